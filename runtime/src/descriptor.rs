@@ -1,0 +1,721 @@
+//! Launch descriptors: which actors a dataflow runs, their parameters and
+//! their restart policies, read from TOML with errors that name file, line and
+//! field and suggest the nearest valid key.
+
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::fmt;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+use toml::de::{DeTable, DeValue};
+use toml::Spanned;
+
+/// The type of an actor parameter.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ParamKind {
+    Int,
+    Float,
+    Str,
+    Bool,
+}
+
+impl ParamKind {
+    fn name(self) -> &'static str {
+        match self {
+            ParamKind::Int => "an integer",
+            ParamKind::Float => "a number",
+            ParamKind::Str => "a string",
+            ParamKind::Bool => "a boolean",
+        }
+    }
+}
+
+/// A parameter value after validation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum ParamValue {
+    Bool(bool),
+    Int(i64),
+    Float(f64),
+    Str(String),
+}
+
+/// One parameter an actor kind accepts, with its default.
+#[derive(Debug, Clone)]
+pub struct ParamSpec {
+    pub name: &'static str,
+    pub kind: ParamKind,
+    pub default: ParamValue,
+    /// Inclusive bounds for numbers.
+    pub range: Option<(f64, f64)>,
+    pub doc: &'static str,
+}
+
+/// An actor kind that `vantage actor KIND` can run, and its parameters.
+#[derive(Debug, Clone)]
+pub struct ActorSpec {
+    pub kind: &'static str,
+    pub doc: &'static str,
+    pub params: Vec<ParamSpec>,
+}
+
+/// Validated parameters of one actor, every parameter present (defaults filled in).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Params(pub BTreeMap<String, ParamValue>);
+
+impl Params {
+    /// The defaults of a spec.
+    pub fn defaults(spec: &ActorSpec) -> Self {
+        Params(
+            spec.params
+                .iter()
+                .map(|p| (p.name.to_string(), p.default.clone()))
+                .collect(),
+        )
+    }
+
+    pub fn int(&self, name: &str) -> Result<i64, String> {
+        match self.0.get(name) {
+            Some(ParamValue::Int(v)) => Ok(*v),
+            other => Err(format!("parameter `{name}`: expected an integer, got {other:?}")),
+        }
+    }
+
+    pub fn float(&self, name: &str) -> Result<f64, String> {
+        match self.0.get(name) {
+            Some(ParamValue::Float(v)) => Ok(*v),
+            Some(ParamValue::Int(v)) => Ok(*v as f64),
+            other => Err(format!("parameter `{name}`: expected a number, got {other:?}")),
+        }
+    }
+
+    pub fn string(&self, name: &str) -> Result<String, String> {
+        match self.0.get(name) {
+            Some(ParamValue::Str(v)) => Ok(v.clone()),
+            other => Err(format!("parameter `{name}`: expected a string, got {other:?}")),
+        }
+    }
+
+    pub fn boolean(&self, name: &str) -> Result<bool, String> {
+        match self.0.get(name) {
+            Some(ParamValue::Bool(v)) => Ok(*v),
+            other => Err(format!("parameter `{name}`: expected a boolean, got {other:?}")),
+        }
+    }
+
+    /// Parameters as passed to a child process (`--params JSON`), re-checked
+    /// against the spec on arrival.
+    pub fn from_json(spec: &ActorSpec, json: &str) -> Result<Self, String> {
+        let given: BTreeMap<String, ParamValue> =
+            serde_json::from_str(json).map_err(|e| format!("--params is not valid JSON: {e}"))?;
+        let mut params = Params::defaults(spec);
+        for (name, value) in given {
+            let p = spec
+                .params
+                .iter()
+                .find(|p| p.name == name)
+                .ok_or_else(|| format!("actor kind `{}` has no parameter `{name}`", spec.kind))?;
+            let value = coerce(p, value).map_err(|e| format!("parameter `{name}`: {e}"))?;
+            params.0.insert(name, value);
+        }
+        Ok(params)
+    }
+
+    pub fn to_json(&self) -> String {
+        serde_json::to_string(&self.0).unwrap_or_else(|_| "{}".to_string())
+    }
+}
+
+fn coerce(spec: &ParamSpec, value: ParamValue) -> Result<ParamValue, String> {
+    let value = match (spec.kind, value) {
+        (ParamKind::Float, ParamValue::Int(v)) => ParamValue::Float(v as f64),
+        (ParamKind::Int, v @ ParamValue::Int(_))
+        | (ParamKind::Float, v @ ParamValue::Float(_))
+        | (ParamKind::Str, v @ ParamValue::Str(_))
+        | (ParamKind::Bool, v @ ParamValue::Bool(_)) => v,
+        (kind, other) => return Err(format!("expected {}, found {other:?}", kind.name())),
+    };
+    if let (Some((lo, hi)), Some(x)) = (spec.range, as_f64(&value)) {
+        if !(x.is_finite() && x >= lo && x <= hi) {
+            return Err(format!("{x} is outside the allowed range [{lo}, {hi}]"));
+        }
+    }
+    Ok(value)
+}
+
+fn as_f64(v: &ParamValue) -> Option<f64> {
+    match v {
+        ParamValue::Int(i) => Some(*i as f64),
+        ParamValue::Float(f) => Some(*f),
+        _ => None,
+    }
+}
+
+/// When a dead actor is started again.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum RestartMode {
+    Never,
+    OnFailure,
+    Always,
+}
+
+/// Restart policy of one actor.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RestartPolicy {
+    pub mode: RestartMode,
+    /// At most this many restarts within `window`; one more and the launcher gives up.
+    pub max_restarts: u32,
+    pub window: Duration,
+    /// Delay before the first restart after a death; doubled for each further
+    /// restart inside the window, up to `backoff_max`.
+    pub backoff_initial: Duration,
+    pub backoff_max: Duration,
+}
+
+impl Default for RestartPolicy {
+    fn default() -> Self {
+        Self {
+            mode: RestartMode::OnFailure,
+            max_restarts: 5,
+            window: Duration::from_secs(30),
+            backoff_initial: Duration::from_millis(20),
+            backoff_max: Duration::from_secs(2),
+        }
+    }
+}
+
+/// One actor of a dataflow.
+#[derive(Debug, Clone)]
+pub struct ActorEntry {
+    /// Instance name (the table name), unique in the descriptor.
+    pub name: String,
+    /// Actor kind, run as `vantage actor KIND`.
+    pub kind: String,
+    pub restart: RestartPolicy,
+    pub params: Params,
+}
+
+/// How the dataflow's time advances.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ClockMode {
+    /// Physics and camera paced by the wall clock (soft real time).
+    Realtime,
+    /// As fast as possible, deterministic for a seed.
+    Lockstep,
+}
+
+/// A parsed and validated descriptor.
+#[derive(Debug, Clone)]
+pub struct Descriptor {
+    pub path: PathBuf,
+    pub clock: ClockMode,
+    /// How long the launcher waits for every actor to report ready.
+    pub ready_timeout: Duration,
+    /// How long actors get between SIGTERM and SIGKILL at shutdown.
+    pub stop_timeout: Duration,
+    pub actors: Vec<ActorEntry>,
+    /// The raw `[chaos]` table, if any, for the fault injector to read.
+    pub chaos: BTreeMap<String, ParamValue>,
+}
+
+/// A descriptor error, located in its file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DescriptorError {
+    pub file: PathBuf,
+    /// 1-based line, 0 when the error concerns the whole file.
+    pub line: usize,
+    pub message: String,
+}
+
+impl fmt::Display for DescriptorError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.line == 0 {
+            write!(f, "{}: {}", self.file.display(), self.message)
+        } else {
+            write!(f, "{}:{}: {}", self.file.display(), self.line, self.message)
+        }
+    }
+}
+
+impl std::error::Error for DescriptorError {}
+
+/// Edit distance, for "did you mean" suggestions.
+pub fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut prev: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut cur = vec![i + 1; b.len() + 1];
+        for (j, cb) in b.iter().enumerate() {
+            let cost = usize::from(ca != *cb);
+            cur[j + 1] = (prev[j] + cost).min(prev[j + 1] + 1).min(cur[j] + 1);
+        }
+        prev = cur;
+    }
+    prev[b.len()]
+}
+
+/// The nearest candidate, if it is near enough to be a likely typo (or a prefix).
+pub fn suggest<'a>(given: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
+    candidates
+        .into_iter()
+        .map(|c| {
+            let d = if c.starts_with(given) || given.starts_with(c) {
+                0
+            } else {
+                edit_distance(given, c)
+            };
+            (d, c)
+        })
+        .filter(|(d, c)| *d <= (c.len().max(given.len()) / 3).max(1))
+        .min_by_key(|(d, _)| *d)
+        .map(|(_, c)| c)
+}
+
+fn did_you_mean<'a>(given: &str, candidates: impl IntoIterator<Item = &'a str>) -> String {
+    let candidates: Vec<&str> = candidates.into_iter().collect();
+    match suggest(given, candidates.iter().copied()) {
+        Some(s) => format!(", did you mean `{s}`?"),
+        None => format!(" (expected one of: {})", candidates.join(", ")),
+    }
+}
+
+struct Ctx<'a> {
+    file: &'a Path,
+    text: &'a str,
+}
+
+impl Ctx<'_> {
+    fn line_of(&self, offset: usize) -> usize {
+        self.text[..offset.min(self.text.len())]
+            .bytes()
+            .filter(|&b| b == b'\n')
+            .count()
+            + 1
+    }
+
+    fn err(&self, span: std::ops::Range<usize>, message: String) -> DescriptorError {
+        DescriptorError {
+            file: self.file.to_path_buf(),
+            line: self.line_of(span.start),
+            message,
+        }
+    }
+}
+
+fn value_to_param(v: &DeValue<'_>) -> Option<ParamValue> {
+    match v {
+        DeValue::Boolean(b) => Some(ParamValue::Bool(*b)),
+        DeValue::String(s) => Some(ParamValue::Str(s.to_string())),
+        DeValue::Integer(i) => {
+            let digits = i.as_str().replace('_', "");
+            let radix = i.radix();
+            let body = digits
+                .trim_start_matches('+')
+                .trim_start_matches("0x")
+                .trim_start_matches("0o")
+                .trim_start_matches("0b");
+            let neg = digits.starts_with('-');
+            let body = body.trim_start_matches('-');
+            i64::from_str_radix(body, radix)
+                .ok()
+                .map(|v| ParamValue::Int(if neg { -v } else { v }))
+        }
+        DeValue::Float(f) => f
+            .as_str()
+            .replace('_', "")
+            .parse::<f64>()
+            .ok()
+            .map(ParamValue::Float),
+        _ => None,
+    }
+}
+
+fn type_name(v: &DeValue<'_>) -> &'static str {
+    match v {
+        DeValue::String(_) => "a string",
+        DeValue::Integer(_) => "an integer",
+        DeValue::Float(_) => "a number",
+        DeValue::Boolean(_) => "a boolean",
+        DeValue::Datetime(_) => "a date",
+        DeValue::Array(_) => "an array",
+        DeValue::Table(_) => "a table",
+    }
+}
+
+const RUN_KEYS: [&str; 3] = ["clock", "ready_timeout_s", "stop_timeout_s"];
+const TOP_KEYS: [&str; 3] = ["run", "actors", "chaos"];
+const ACTOR_KEYS: [&str; 7] = [
+    "kind",
+    "restart",
+    "max_restarts",
+    "restart_window_s",
+    "backoff_initial_ms",
+    "backoff_max_ms",
+    "params",
+];
+
+type Entry<'i> = (&'i Spanned<std::borrow::Cow<'i, str>>, &'i Spanned<DeValue<'i>>);
+
+fn as_table<'a, 'i>(ctx: &Ctx, v: &'a Spanned<DeValue<'i>>, what: &str) -> Result<&'a DeTable<'i>, DescriptorError> {
+    v.get_ref()
+        .as_table()
+        .ok_or_else(|| ctx.err(v.span(), format!("{what} must be a table, found {}", type_name(v.get_ref()))))
+}
+
+fn number(ctx: &Ctx, (k, v): Entry, field: &str, lo: f64, hi: f64) -> Result<f64, DescriptorError> {
+    let x = match value_to_param(v.get_ref()) {
+        Some(ParamValue::Int(i)) => i as f64,
+        Some(ParamValue::Float(f)) => f,
+        _ => {
+            return Err(ctx.err(
+                v.span(),
+                format!("{field}: `{}` must be a number, found {}", k.get_ref(), type_name(v.get_ref())),
+            ))
+        }
+    };
+    if !(x.is_finite() && x >= lo && x <= hi) {
+        return Err(ctx.err(
+            v.span(),
+            format!("{field}: `{}` = {x} is outside [{lo}, {hi}]", k.get_ref()),
+        ));
+    }
+    Ok(x)
+}
+
+fn string<'a>(ctx: &Ctx, (k, v): Entry<'a>, field: &str) -> Result<&'a str, DescriptorError> {
+    v.get_ref().as_str().ok_or_else(|| {
+        ctx.err(
+            v.span(),
+            format!("{field}: `{}` must be a string, found {}", k.get_ref(), type_name(v.get_ref())),
+        )
+    })
+}
+
+/// Reads and validates a descriptor file against the actor kinds in `catalog`.
+pub fn load(path: &Path, catalog: &[ActorSpec]) -> Result<Descriptor, DescriptorError> {
+    let text = std::fs::read_to_string(path).map_err(|e| DescriptorError {
+        file: path.to_path_buf(),
+        line: 0,
+        message: format!("cannot read the descriptor: {e}"),
+    })?;
+    parse(path, &text, catalog)
+}
+
+/// Validates descriptor text; `path` is only used in messages.
+pub fn parse(path: &Path, text: &str, catalog: &[ActorSpec]) -> Result<Descriptor, DescriptorError> {
+    let ctx = Ctx { file: path, text };
+    let root = DeTable::parse(text).map_err(|e| DescriptorError {
+        file: path.to_path_buf(),
+        line: e.span().map(|s| ctx.line_of(s.start)).unwrap_or(0),
+        message: format!("not valid TOML: {}", e.message().trim()),
+    })?;
+    let mut desc = Descriptor {
+        path: path.to_path_buf(),
+        clock: ClockMode::Lockstep,
+        ready_timeout: Duration::from_secs(20),
+        stop_timeout: Duration::from_secs(2),
+        actors: Vec::new(),
+        chaos: BTreeMap::new(),
+    };
+    let mut actors_seen = false;
+    for (key, value) in root.get_ref().iter() {
+        match key.get_ref().as_ref() {
+            "run" => {
+                for entry in as_table(&ctx, value, "[run]")?.iter() {
+                    let (k, v) = entry;
+                    match k.get_ref().as_ref() {
+                        "clock" => {
+                            desc.clock = match string(&ctx, entry, "[run]")? {
+                                "realtime" => ClockMode::Realtime,
+                                "lockstep" => ClockMode::Lockstep,
+                                other => {
+                                    return Err(ctx.err(
+                                        v.span(),
+                                        format!(
+                                            "[run]: clock `{other}` is not a clock mode{}",
+                                            did_you_mean(other, ["realtime", "lockstep"])
+                                        ),
+                                    ))
+                                }
+                            }
+                        }
+                        "ready_timeout_s" => {
+                            desc.ready_timeout = Duration::from_secs_f64(number(&ctx, entry, "[run]", 0.1, 600.0)?)
+                        }
+                        "stop_timeout_s" => {
+                            desc.stop_timeout = Duration::from_secs_f64(number(&ctx, entry, "[run]", 0.0, 60.0)?)
+                        }
+                        other => {
+                            return Err(ctx.err(
+                                k.span(),
+                                format!("[run]: unknown key `{other}`{}", did_you_mean(other, RUN_KEYS)),
+                            ))
+                        }
+                    }
+                }
+            }
+            "actors" => {
+                actors_seen = true;
+                for (name, body) in as_table(&ctx, value, "[actors]")?.iter() {
+                    desc.actors.push(parse_actor(&ctx, name, body, catalog)?);
+                }
+            }
+            "chaos" => {
+                for (k, v) in as_table(&ctx, value, "[chaos]")?.iter() {
+                    let p = value_to_param(v.get_ref()).ok_or_else(|| {
+                        ctx.err(
+                            v.span(),
+                            format!("[chaos]: `{}` must be a string, number or boolean", k.get_ref()),
+                        )
+                    })?;
+                    desc.chaos.insert(k.get_ref().to_string(), p);
+                }
+            }
+            other => {
+                return Err(ctx.err(
+                    key.span(),
+                    format!("unknown top-level key `{other}`{}", did_you_mean(other, TOP_KEYS)),
+                ))
+            }
+        }
+    }
+    if !actors_seen || desc.actors.is_empty() {
+        return Err(DescriptorError {
+            file: path.to_path_buf(),
+            line: 0,
+            message: "no actors: add at least one `[actors.NAME]` table".to_string(),
+        });
+    }
+    Ok(desc)
+}
+
+fn parse_actor(
+    ctx: &Ctx,
+    name: &Spanned<std::borrow::Cow<'_, str>>,
+    body: &Spanned<DeValue<'_>>,
+    catalog: &[ActorSpec],
+) -> Result<ActorEntry, DescriptorError> {
+    let instance = name.get_ref().to_string();
+    let where_ = format!("actor `{instance}`");
+    if instance.is_empty()
+        || !instance
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
+    {
+        return Err(ctx.err(
+            name.span(),
+            format!("{where_}: names use letters, digits, `-` and `_` only"),
+        ));
+    }
+    let table = as_table(ctx, body, &where_)?;
+    // The kind first: parameters are checked against it.
+    let kind_entry = table.iter().find(|(k, _)| k.get_ref() == "kind");
+    let (kind, kind_span) = match kind_entry {
+        Some(entry) => (string(ctx, entry, &where_)?.to_string(), entry.1.span()),
+        None => (instance.clone(), name.span()),
+    };
+    let spec = catalog.iter().find(|s| s.kind == kind).ok_or_else(|| {
+        ctx.err(
+            kind_span,
+            format!(
+                "{where_}: unknown actor kind `{kind}`{}",
+                did_you_mean(&kind, catalog.iter().map(|s| s.kind))
+            ),
+        )
+    })?;
+    let mut entry = ActorEntry {
+        name: instance.clone(),
+        kind: kind.clone(),
+        restart: RestartPolicy::default(),
+        params: Params::defaults(spec),
+    };
+    for item in table.iter() {
+        let (k, v) = item;
+        let r = &mut entry.restart;
+        match k.get_ref().as_ref() {
+            "kind" => {}
+            "restart" => {
+                r.mode = match string(ctx, item, &where_)? {
+                    "never" => RestartMode::Never,
+                    "on-failure" => RestartMode::OnFailure,
+                    "always" => RestartMode::Always,
+                    other => {
+                        return Err(ctx.err(
+                            v.span(),
+                            format!(
+                                "{where_}: restart `{other}` is not a policy{}",
+                                did_you_mean(other, ["never", "on-failure", "always"])
+                            ),
+                        ))
+                    }
+                }
+            }
+            "max_restarts" => r.max_restarts = number(ctx, item, &where_, 0.0, 1e6)? as u32,
+            "restart_window_s" => {
+                r.window = Duration::from_secs_f64(number(ctx, item, &where_, 0.001, 86400.0)?)
+            }
+            "backoff_initial_ms" => {
+                r.backoff_initial = Duration::from_secs_f64(number(ctx, item, &where_, 0.0, 60_000.0)? / 1e3)
+            }
+            "backoff_max_ms" => {
+                r.backoff_max = Duration::from_secs_f64(number(ctx, item, &where_, 0.0, 600_000.0)? / 1e3)
+            }
+            "params" => {
+                for (pk, pv) in as_table(ctx, v, &format!("{where_}: params"))?.iter() {
+                    let pname = pk.get_ref().as_ref();
+                    let pspec = spec.params.iter().find(|p| p.name == pname).ok_or_else(|| {
+                        ctx.err(
+                            pk.span(),
+                            format!(
+                                "{where_}: unknown parameter `{pname}` for kind `{kind}`{}",
+                                did_you_mean(pname, spec.params.iter().map(|p| p.name))
+                            ),
+                        )
+                    })?;
+                    let raw = value_to_param(pv.get_ref()).ok_or_else(|| {
+                        ctx.err(
+                            pv.span(),
+                            format!(
+                                "{where_}: parameter `{pname}` must be {}, found {}",
+                                pspec.kind.name(),
+                                type_name(pv.get_ref())
+                            ),
+                        )
+                    })?;
+                    let value = coerce(pspec, raw).map_err(|e| {
+                        ctx.err(pv.span(), format!("{where_}: parameter `{pname}`: {e}"))
+                    })?;
+                    entry.params.0.insert(pname.to_string(), value);
+                }
+            }
+            other => {
+                let hint = if spec.params.iter().any(|p| p.name == other) {
+                    format!(", it is a parameter: put it under `[actors.{instance}.params]`")
+                } else {
+                    did_you_mean(other, ACTOR_KEYS)
+                };
+                return Err(ctx.err(k.span(), format!("{where_}: unknown key `{other}`{hint}")));
+            }
+        }
+    }
+    if entry.restart.backoff_max < entry.restart.backoff_initial {
+        entry.restart.backoff_max = entry.restart.backoff_initial;
+    }
+    Ok(entry)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn catalog() -> Vec<ActorSpec> {
+        vec![ActorSpec {
+            kind: "fusion",
+            doc: "",
+            params: vec![
+                ParamSpec {
+                    name: "voxel_size",
+                    kind: ParamKind::Float,
+                    default: ParamValue::Float(0.0075),
+                    range: Some((1e-4, 0.1)),
+                    doc: "",
+                },
+                ParamSpec {
+                    name: "label",
+                    kind: ParamKind::Str,
+                    default: ParamValue::Str("x".into()),
+                    range: None,
+                    doc: "",
+                },
+            ],
+        }]
+    }
+
+    fn err(text: &str) -> String {
+        parse(Path::new("launch/t.toml"), text, &catalog())
+            .unwrap_err()
+            .to_string()
+    }
+
+    #[test]
+    fn good_descriptor_fills_defaults_and_policy() {
+        let d = parse(
+            Path::new("t.toml"),
+            "[run]\nclock = \"realtime\"\n[actors.fusion]\nrestart = \"always\"\nmax_restarts = 3\n[actors.fusion.params]\nvoxel_size = 0.01\n",
+            &catalog(),
+        )
+        .unwrap();
+        assert_eq!(d.clock, ClockMode::Realtime);
+        let a = &d.actors[0];
+        assert_eq!(a.restart.mode, RestartMode::Always);
+        assert_eq!(a.restart.max_restarts, 3);
+        assert_eq!(a.params.float("voxel_size").unwrap(), 0.01);
+        assert_eq!(a.params.string("label").unwrap(), "x");
+    }
+
+    #[test]
+    fn unknown_param_names_line_and_suggests() {
+        let e = err("[actors.fusion]\nkind = \"fusion\"\n\n[actors.fusion.params]\nvoxel = 0.01\n");
+        assert_eq!(
+            e,
+            "launch/t.toml:5: actor `fusion`: unknown parameter `voxel` for kind `fusion`, did you mean `voxel_size`?"
+        );
+    }
+
+    #[test]
+    fn unknown_actor_kind_suggests_nearest() {
+        let e = err("[actors.a]\nkind = \"fuson\"\n");
+        assert_eq!(e, "launch/t.toml:2: actor `a`: unknown actor kind `fuson`, did you mean `fusion`?");
+    }
+
+    #[test]
+    fn wrong_type_names_expected_type() {
+        let e = err("[actors.fusion.params]\nvoxel_size = \"big\"\n");
+        assert_eq!(
+            e,
+            "launch/t.toml:2: actor `fusion`: parameter `voxel_size`: expected a number, found Str(\"big\")"
+        );
+    }
+
+    #[test]
+    fn out_of_range_and_unknown_keys() {
+        assert!(err("[actors.fusion.params]\nvoxel_size = 5.0\n").contains("outside the allowed range"));
+        assert_eq!(
+            err("[actors.fusion]\nrestrat = \"always\"\n"),
+            "launch/t.toml:2: actor `fusion`: unknown key `restrat`, did you mean `restart`?"
+        );
+        assert_eq!(
+            err("[actors.fusion]\nvoxel_size = 0.01\n"),
+            "launch/t.toml:2: actor `fusion`: unknown key `voxel_size`, it is a parameter: put it under `[actors.fusion.params]`"
+        );
+        assert_eq!(
+            err("[rn]\nclock = 1\n[actors.fusion]\n"),
+            "launch/t.toml:1: unknown top-level key `rn`, did you mean `run`?"
+        );
+        assert_eq!(
+            err("[run]\nclock = \"realtme\"\n[actors.fusion]\n"),
+            "launch/t.toml:2: [run]: clock `realtme` is not a clock mode, did you mean `realtime`?"
+        );
+        assert!(err("[actors.fusion]\nrestart = \"sometimes\"\n").contains("expected one of: never, on-failure, always"));
+    }
+
+    #[test]
+    fn syntax_error_and_missing_file_and_empty() {
+        let e = err("[actors.fusion\n");
+        assert!(e.starts_with("launch/t.toml:1: not valid TOML"), "{e}");
+        let e = load(Path::new("/nonexistent/x.toml"), &catalog()).unwrap_err().to_string();
+        assert!(e.starts_with("/nonexistent/x.toml: cannot read the descriptor"), "{e}");
+        assert!(err("[run]\n").contains("no actors"));
+    }
+
+    #[test]
+    fn params_survive_json_round_trip_and_are_rechecked() {
+        let spec = &catalog()[0];
+        let mut p = Params::defaults(spec);
+        p.0.insert("voxel_size".into(), ParamValue::Float(0.02));
+        let back = Params::from_json(spec, &p.to_json()).unwrap();
+        assert_eq!(back, p);
+        assert!(Params::from_json(spec, "{\"voxel_size\": 9.0}").is_err());
+        assert!(Params::from_json(spec, "{\"nope\": 1}").is_err());
+    }
+}

@@ -1,0 +1,232 @@
+//! iceoryx2 set-up shared by every process: one configuration, run-scoped
+//! service names, node creation and the clean-up of what dead processes left.
+
+use iceoryx2::config::Config;
+use iceoryx2::node::NodeView;
+use iceoryx2::prelude::*;
+use std::fmt;
+use std::sync::OnceLock;
+
+/// Prefix of every file vantage's iceoryx2 instance creates under /dev/shm and
+/// the iceoryx2 temp folder, so vantage never touches another application's state.
+const FILE_PREFIX: &[u8] = b"vantage_";
+/// Root of all service names: `vantage/<run>/<topic>`.
+pub const SERVICE_ROOT: &str = "vantage";
+
+/// Identifies one run. Every service of a run is named under it, so two runs on
+/// one machine never cross-talk and one run's leftovers can be found.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct RunId(String);
+
+impl RunId {
+    /// A run id from a user-given name: letters, digits, `-` and `_` only, at most 32.
+    pub fn new(name: &str) -> Result<Self, String> {
+        if name.is_empty() || name.len() > 32 {
+            return Err(format!(
+                "run id `{name}` must have 1 to 32 characters, it has {}",
+                name.len()
+            ));
+        }
+        if let Some(c) = name
+            .chars()
+            .find(|c| !(c.is_ascii_alphanumeric() || *c == '-' || *c == '_'))
+        {
+            return Err(format!(
+                "run id `{name}` has `{c}`: use letters, digits, `-` and `_` only"
+            ));
+        }
+        Ok(Self(name.to_string()))
+    }
+
+    /// A fresh id, unique on this machine: pid and start time.
+    pub fn generate() -> Self {
+        let now = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_micros())
+            .unwrap_or(0);
+        Self(format!("r{:x}-{:x}", std::process::id(), now & 0xffff_ffff))
+    }
+
+    pub fn as_str(&self) -> &str {
+        &self.0
+    }
+
+    /// A numeric form for message headers (FNV-1a of the id).
+    pub fn as_u64(&self) -> u64 {
+        self.0.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+            (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3)
+        })
+    }
+
+    /// The full service name of `topic` in this run.
+    pub fn service(&self, topic: &str) -> String {
+        format!("{SERVICE_ROOT}/{}/{topic}", self.0)
+    }
+}
+
+impl fmt::Display for RunId {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+/// The iceoryx2 configuration every vantage process uses.
+pub fn config() -> &'static Config {
+    static CONFIG: OnceLock<Config> = OnceLock::new();
+    CONFIG.get_or_init(|| {
+        // iceoryx2 logs a warning when it finds no config file; vantage sets
+        // everything it needs here, so only errors are worth showing.
+        // VANTAGE_IOX_LOG=info|debug|trace brings the rest back.
+        let level = match std::env::var("VANTAGE_IOX_LOG").as_deref() {
+            Ok("trace") => LogLevel::Trace,
+            Ok("debug") => LogLevel::Debug,
+            Ok("info") => LogLevel::Info,
+            Ok("warn") => LogLevel::Warn,
+            _ => LogLevel::Error,
+        };
+        set_log_level(level);
+        let mut config = Config::default();
+        // The prefix is a short literal of valid file-name bytes.
+        if let Ok(prefix) = iceoryx2::prelude::FileName::new(FILE_PREFIX) {
+            config.global.prefix = prefix;
+        }
+        config
+    })
+}
+
+/// Errors from setting up iceoryx2 entities, with the service they concern.
+#[derive(Debug)]
+pub struct IoxError {
+    pub what: String,
+    pub detail: String,
+}
+
+impl fmt::Display for IoxError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}: {}", self.what, self.detail)
+    }
+}
+
+impl std::error::Error for IoxError {}
+
+impl IoxError {
+    pub fn new(what: impl Into<String>, detail: impl fmt::Debug) -> Self {
+        Self {
+            what: what.into(),
+            detail: format!("{detail:?}"),
+        }
+    }
+}
+
+/// Creates this process's node. Its name is the actor name, which makes dead
+/// nodes attributable in logs. iceoryx2's own signal handling is off: the actor
+/// loop and the launcher install theirs.
+pub fn node(name: &str) -> Result<Node<ipc::Service>, IoxError> {
+    let node_name = NodeName::new(name).map_err(|e| IoxError::new(format!("node name `{name}`"), e))?;
+    NodeBuilder::new()
+        .name(&node_name)
+        .config(config())
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(|e| IoxError::new(format!("creating node `{name}`"), e))
+}
+
+pub fn service_name(name: &str) -> Result<ServiceName, IoxError> {
+    ServiceName::new(name).map_err(|e| IoxError::new(format!("service name `{name}`"), e))
+}
+
+/// What [`remove_dead_nodes`] found and did.
+#[derive(Debug, Default, Clone, PartialEq, Eq)]
+pub struct CleanupReport {
+    /// Names and pids of dead nodes whose resources were removed.
+    pub removed: Vec<(String, u32)>,
+    /// Dead nodes whose resources could not be removed yet (another process
+    /// was cleaning them at the same time, or permissions).
+    pub failed: Vec<(String, u32)>,
+}
+
+/// Finds every dead vantage node (its process is gone: SIGKILL, crash) and
+/// removes its stale iceoryx2 resources, so a restarted actor can open its
+/// services again. Safe while other runs are alive: only dead nodes are touched.
+pub fn remove_dead_nodes() -> Result<CleanupReport, IoxError> {
+    let mut report = CleanupReport::default();
+    let mut dead = Vec::new();
+    Node::<ipc::Service>::list(config(), |state| {
+        if let NodeState::Dead(view) = state {
+            dead.push(view);
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| IoxError::new("listing iceoryx2 nodes", e))?;
+    for view in dead {
+        let (name, pid) = view
+            .details()
+            .as_ref()
+            .map(|d| (d.name().to_string(), d.process_id().value() as u32))
+            .unwrap_or_else(|| ("<unnamed>".to_string(), 0));
+        match view.try_remove_stale_resources() {
+            Ok(()) => report.removed.push((name, pid)),
+            Err(_) => report.failed.push((name, pid)),
+        }
+    }
+    Ok(report)
+}
+
+/// Names of every vantage service that exists now (all runs), each once.
+pub fn list_services() -> Result<Vec<String>, IoxError> {
+    let mut names = Vec::new();
+    ipc::Service::list(config(), |details| {
+        names.push(details.static_details.name().to_string());
+        CallbackProgression::Continue
+    })
+    .map_err(|e| IoxError::new("listing iceoryx2 services", e))?;
+    names.sort();
+    names.dedup();
+    Ok(names)
+}
+
+/// Services of runs other than `keep` that no living node uses any more, and
+/// their removal: what an earlier run that was killed before it could clean up
+/// left behind. Returns the names removed.
+pub fn remove_orphan_services(
+    node: &Node<ipc::Service>,
+    keep: Option<&RunId>,
+) -> Result<Vec<String>, IoxError> {
+    let mut orphans = Vec::new();
+    ipc::Service::list(config(), |details| {
+        let name = details.static_details.name().to_string();
+        let ours = keep.is_some_and(|run| name.starts_with(&format!("{SERVICE_ROOT}/{run}/")));
+        let alive = details.dynamic_details.as_ref().is_some_and(|d| {
+            d.nodes
+                .iter()
+                .any(|n| matches!(n, NodeState::Alive(_) | NodeState::Inaccessible(_)))
+        });
+        if !ours && !alive && name.starts_with(&format!("{SERVICE_ROOT}/")) {
+            use iceoryx2::service::static_config::messaging_pattern::MessagingPattern as Static;
+            let pattern = match details.static_details.messaging_pattern() {
+                Static::PublishSubscribe(_) => Some(MessagingPattern::PublishSubscribe),
+                Static::Event(_) => Some(MessagingPattern::Event),
+                Static::RequestResponse(_) => Some(MessagingPattern::RequestResponse),
+                // vantage creates no other kind of service.
+                _ => None,
+            };
+            if let Some(pattern) = pattern {
+                orphans.push((details.static_details.name().clone(), pattern));
+            }
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| IoxError::new("listing iceoryx2 services", e))?;
+    let mut removed = Vec::new();
+    for (name, pattern) in orphans {
+        // SAFETY (iceoryx2's contract for force removal): no living node uses
+        // the service; we checked that its node list holds no alive node.
+        let result = unsafe { node.force_remove_service(&name, pattern) };
+        if let Ok(true) = result {
+            removed.push(name.to_string());
+        }
+    }
+    removed.sort();
+    removed.dedup();
+    Ok(removed)
+}

@@ -1,0 +1,116 @@
+//! Points, poses, joint states, cloud headers and the policy's state vector.
+
+use iceoryx2::prelude::ZeroCopySend;
+
+/// A 3D point in metres. The frame is given by the message that carries it
+/// (camera frame for raw clouds, world frame after fusion).
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("vantage.Point.v1")]
+#[repr(C)]
+pub struct Point {
+    pub x: f32,
+    pub y: f32,
+    pub z: f32,
+}
+
+impl Point {
+    pub const fn new(x: f32, y: f32, z: f32) -> Self {
+        Self { x, y, z }
+    }
+
+    pub fn is_finite(&self) -> bool {
+        self.x.is_finite() && self.y.is_finite() && self.z.is_finite()
+    }
+}
+
+/// A rigid transform: position in metres and a unit quaternion (x, y, z, w).
+/// It maps the child frame into the parent frame named by its user (for a
+/// camera pose: camera frame into world frame).
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("vantage.Pose.v1")]
+#[repr(C)]
+pub struct Pose {
+    pub position_m: [f64; 3],
+    pub orientation_xyzw: [f64; 4],
+}
+
+impl Default for Pose {
+    fn default() -> Self {
+        Self::IDENTITY
+    }
+}
+
+impl Pose {
+    pub const IDENTITY: Pose = Pose {
+        position_m: [0.0; 3],
+        orientation_xyzw: [0.0, 0.0, 0.0, 1.0],
+    };
+}
+
+/// Most joints a joint-state message carries: six arm joints and two fingers.
+pub const MAX_JOINTS: usize = 8;
+
+/// Arm and gripper joint state. Revolute joints in radians and rad/s,
+/// prismatic joints (fingers) in metres and m/s; only the first `count` are used.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("vantage.JointState.v1")]
+#[repr(C)]
+pub struct JointState {
+    pub stamp_ns: u64,
+    pub count: u32,
+    pub _pad: u32,
+    pub positions: [f64; MAX_JOINTS],
+    pub velocities: [f64; MAX_JOINTS],
+}
+
+/// Header of a point cloud sample; the points follow as the sample's slice payload.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("vantage.CloudHeader.v1")]
+#[repr(C)]
+pub struct CloudHeader {
+    /// Run identifier (also in every service name of the run).
+    pub run: u64,
+    pub episode: u32,
+    /// Exploration cycle within the episode: 0 is the initial view.
+    pub cycle: u32,
+    /// Per-publisher sequence number; a repeat of a request reuses it.
+    pub sequence: u64,
+    /// When the depth frame was captured, CLOCK_MONOTONIC ns.
+    pub capture_time_ns: u64,
+    /// Camera frame into world frame at capture time.
+    pub camera_pose: Pose,
+    /// Organised image size in pixels; `width * height` may exceed the point count
+    /// when pixels without a return are dropped (then `organized` is 0).
+    pub width: u32,
+    pub height: u32,
+    /// Number of points in the payload, so a reader can check for truncation.
+    pub point_count: u32,
+    /// 1 when point `v * width + u` belongs to pixel (u, v).
+    pub organized: u32,
+}
+
+/// Length of the Height Accumulated Features state (METHOD.md section 7).
+pub const STATE_LEN: usize = 52;
+
+/// The 52-number state: 25 object heights, 25 unexplored heights (both divided by
+/// their grid's side, so dimensionless), then delta theta and delta phi in radians.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("vantage.StateVector.v1")]
+#[repr(C)]
+pub struct StateVector {
+    pub run: u64,
+    pub episode: u32,
+    pub cycle: u32,
+    pub values: [f32; STATE_LEN],
+}
+
+impl Default for StateVector {
+    fn default() -> Self {
+        Self {
+            run: 0,
+            episode: 0,
+            cycle: 0,
+            values: [0.0; STATE_LEN],
+        }
+    }
+}

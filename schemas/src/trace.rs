@@ -1,0 +1,91 @@
+//! Per-message latency stamps.
+
+use iceoryx2::prelude::ZeroCopySend;
+
+/// Most stages one trace header can stamp.
+pub const MAX_STAGES: usize = 12;
+
+/// The stages of one exploration cycle, in pipeline order. A stamp is the
+/// CLOCK_MONOTONIC time at which that stage finished its work on the message.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[repr(u8)]
+pub enum Stage {
+    /// Supervisor issued the request for this cycle.
+    Request = 0,
+    /// Motion reached the commanded pose.
+    Motion = 1,
+    /// Sensor captured the depth frame.
+    Capture = 2,
+    /// Sensor sent the cloud (after loan and in-place write).
+    SensorSend = 3,
+    Fusion = 4,
+    Grasp = 5,
+    Encoder = 6,
+    Policy = 7,
+    /// Supervisor received the direction (end of the cycle).
+    Done = 8,
+}
+
+impl Stage {
+    pub const ALL: [Stage; 9] = [
+        Stage::Request,
+        Stage::Motion,
+        Stage::Capture,
+        Stage::SensorSend,
+        Stage::Fusion,
+        Stage::Grasp,
+        Stage::Encoder,
+        Stage::Policy,
+        Stage::Done,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Stage::Request => "request",
+            Stage::Motion => "motion",
+            Stage::Capture => "capture",
+            Stage::SensorSend => "sensor",
+            Stage::Fusion => "fusion",
+            Stage::Grasp => "grasp",
+            Stage::Encoder => "encoder",
+            Stage::Policy => "policy",
+            Stage::Done => "done",
+        }
+    }
+}
+
+/// Stamps carried along a message's path through the dataflow; zero means the
+/// stage has not stamped (yet).
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("vantage.TraceHeader.v1")]
+#[repr(C)]
+pub struct TraceHeader {
+    pub run: u64,
+    pub episode: u32,
+    pub cycle: u32,
+    pub sequence: u64,
+    pub stamps_ns: [u64; MAX_STAGES],
+}
+
+impl TraceHeader {
+    pub fn stamp(&mut self, stage: Stage, now_ns: u64) {
+        self.stamps_ns[stage as usize] = now_ns;
+    }
+
+    pub fn stamp_now(&mut self, stage: Stage) {
+        self.stamp(stage, crate::monotonic_ns());
+    }
+
+    pub fn get(&self, stage: Stage) -> Option<u64> {
+        match self.stamps_ns[stage as usize] {
+            0 => None,
+            t => Some(t),
+        }
+    }
+
+    /// Time from `from` to `to` in nanoseconds, when both are stamped and in order.
+    pub fn span_ns(&self, from: Stage, to: Stage) -> Option<u64> {
+        let (a, b) = (self.get(from)?, self.get(to)?);
+        b.checked_sub(a)
+    }
+}
