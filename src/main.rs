@@ -1,1 +1,128 @@
-fn main(){}
+//! `vantage`: the command-line program. Every process of a dataflow is this
+//! binary: the launcher, the supervisor and each actor (`vantage actor KIND`).
+
+mod bench_idle;
+mod bench_ipc;
+mod launch_cmd;
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "vantage", version, about = "Active-vision grasping on a zero-copy actor runtime")]
+struct Cli {
+    #[command(subcommand)]
+    command: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Launch a dataflow descriptor and supervise it until SIGINT/SIGTERM or --for.
+    Launch {
+        /// Descriptor file (TOML).
+        #[arg(default_value = "launch/probe.toml")]
+        descriptor: PathBuf,
+        /// Run id; every service of the run is named under it (default: generated).
+        #[arg(long)]
+        run: Option<String>,
+        /// Stop after this many seconds (default: run until signalled).
+        #[arg(long = "for", value_name = "SECONDS")]
+        duration: Option<f64>,
+        /// Print one JSON document with the run's events on stdout.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Measure a part of the system.
+    Bench {
+        #[command(subcommand)]
+        what: BenchCmd,
+    },
+    /// Remove what killed runs left in shared memory (dead nodes, orphan services).
+    Cleanup,
+    /// Run one actor (used by the launcher).
+    Actor {
+        kind: String,
+        #[arg(long)]
+        run: String,
+        #[arg(long)]
+        name: Option<String>,
+        /// Parameters as JSON (the launcher passes the descriptor's, validated).
+        #[arg(long, default_value = "{}")]
+        params: String,
+    },
+    /// The other end of a benchmark (started by `vantage bench`).
+    #[command(hide = true)]
+    BenchPeer {
+        #[command(subcommand)]
+        what: PeerCmd,
+    },
+}
+
+#[derive(Subcommand)]
+enum BenchCmd {
+    /// Zero-copy shared memory against a Unix-socket copy, 1k to 300k points.
+    Ipc {
+        #[arg(long)]
+        json: bool,
+        /// Round trips measured per size and transport.
+        #[arg(long, default_value_t = 400)]
+        iterations: usize,
+    },
+    /// CPU use of an idle dataflow of seven actor processes.
+    Idle {
+        #[arg(long)]
+        json: bool,
+        /// Measurement window in seconds.
+        #[arg(long, default_value_t = 5.0)]
+        seconds: f64,
+    },
+}
+
+#[derive(Subcommand)]
+enum PeerCmd {
+    Ipc {
+        #[arg(long)]
+        run: String,
+        #[arg(long)]
+        socket: PathBuf,
+        #[arg(long, default_value = "block")]
+        wait: String,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Cmd::Launch {
+            descriptor,
+            run,
+            duration,
+            json,
+        } => launch_cmd::launch(&descriptor, run.as_deref(), duration, json),
+        Cmd::Bench { what } => match what {
+            BenchCmd::Ipc { json, iterations } => bench_ipc::run(json, iterations),
+            BenchCmd::Idle { json, seconds } => bench_idle::run(json, seconds),
+        },
+        Cmd::Cleanup => launch_cmd::cleanup(),
+        Cmd::Actor {
+            kind,
+            run,
+            name,
+            params,
+        } => vantage_runtime::RunId::new(&run).and_then(|run| {
+            let name = name.unwrap_or_else(|| kind.clone());
+            vantage_actors::run(&kind, &run, &name, &params)
+        }),
+        Cmd::BenchPeer { what } => match what {
+            PeerCmd::Ipc { run, socket, wait } => bench_ipc::peer(&run, &socket, &wait),
+        },
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(message) => {
+            eprintln!("error: {message}");
+            ExitCode::FAILURE
+        }
+    }
+}

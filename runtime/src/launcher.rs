@@ -1,0 +1,502 @@
+//! Spawns a descriptor's actors as child processes, waits until each is ready,
+//! restarts the ones that die by their policy, and tears all of them down on
+//! exit or signal.
+//!
+//! No child outlives the launcher: each child asks the kernel for SIGKILL when
+//! its parent dies (PR_SET_PDEATHSIG), which also covers a SIGKILLed launcher.
+//! The kernel sends that signal when the *thread* that forked the child ends,
+//! so a [`Launcher`] is driven from one long-lived thread (the one that created
+//! it); it is deliberately not `Send`.
+
+use crate::descriptor::{ActorEntry, Descriptor, RestartMode};
+use crate::iox::{self, RunId};
+use crossbeam_channel::{Receiver, Sender};
+use std::collections::VecDeque;
+use std::io::BufRead;
+use std::os::unix::process::{CommandExt, ExitStatusExt};
+use std::path::PathBuf;
+use std::process::{Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+/// How an actor process ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ExitInfo {
+    Code(i32),
+    Signal(i32),
+}
+
+impl ExitInfo {
+    fn from_status(status: ExitStatus) -> Self {
+        match (status.code(), status.signal()) {
+            (Some(c), _) => ExitInfo::Code(c),
+            (None, Some(s)) => ExitInfo::Signal(s),
+            (None, None) => ExitInfo::Code(-1),
+        }
+    }
+
+    pub fn is_success(self) -> bool {
+        self == ExitInfo::Code(0)
+    }
+}
+
+impl std::fmt::Display for ExitInfo {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ExitInfo::Code(c) => write!(f, "exit code {c}"),
+            ExitInfo::Signal(s) => write!(f, "killed by signal {s}"),
+        }
+    }
+}
+
+/// What the launcher tells the supervisor loop.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LauncherEvent {
+    /// An actor process died; `restart_in` is the backoff before it is started
+    /// again, `None` when it will not be.
+    Died {
+        actor: String,
+        pid: u32,
+        exit: ExitInfo,
+        restart_in: Option<Duration>,
+    },
+    /// A restarted actor is ready again; `downtime` runs from its death.
+    Restarted {
+        actor: String,
+        pid: u32,
+        restarts: u32,
+        downtime: Duration,
+    },
+    /// An actor is dead for good: its policy is `never`, or it used up its restarts.
+    GaveUp { actor: String, reason: String },
+    /// An actor ended with exit code 0 under policy `on-failure`: its work is done.
+    Finished { actor: String },
+    /// iceoryx2 reported dead nodes whose resources were removed.
+    CleanedDeadNodes { nodes: Vec<(String, u32)> },
+}
+
+#[derive(Debug)]
+pub struct LaunchError(pub String);
+
+impl std::fmt::Display for LaunchError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for LaunchError {}
+
+enum Msg {
+    Ready { idx: usize, generation: u64 },
+    Exited { idx: usize, generation: u64, exit: ExitInfo },
+}
+
+struct ActorProc {
+    entry: ActorEntry,
+    pid: Option<u32>,
+    generation: u64,
+    ready: bool,
+    /// Deaths inside the restart window, for the restart limit and backoff.
+    deaths: VecDeque<Instant>,
+    restarts: u32,
+    restart_at: Option<Instant>,
+    died_at: Option<Instant>,
+    gave_up: bool,
+}
+
+/// Options for starting a dataflow.
+#[derive(Debug, Clone)]
+pub struct LaunchOptions {
+    /// The `vantage` executable to run as `EXE actor KIND ...`.
+    pub exe: PathBuf,
+    pub run: RunId,
+    /// Extra arguments appended to every actor's command line.
+    pub extra_args: Vec<String>,
+}
+
+/// A running dataflow.
+pub struct Launcher {
+    run: RunId,
+    desc: Descriptor,
+    opts: LaunchOptions,
+    actors: Vec<ActorProc>,
+    tx: Sender<Msg>,
+    rx: Receiver<Msg>,
+    last_node_scan: Instant,
+    shut_down: bool,
+    /// Raw pointers are !Send: the launcher must stay on the thread that forked
+    /// its children (see the module docs).
+    _not_send: std::marker::PhantomData<*const ()>,
+}
+
+/// Removes what killed runs left behind: dead nodes' resources, then services
+/// of other runs that no living process uses. Returns what it removed.
+pub fn clean_leftovers(keep: Option<&RunId>) -> Result<(Vec<(String, u32)>, Vec<String>), LaunchError> {
+    let report = iox::remove_dead_nodes().map_err(|e| LaunchError(e.to_string()))?;
+    let node = iox::node("vantage-cleaner").map_err(|e| LaunchError(e.to_string()))?;
+    let services = iox::remove_orphan_services(&node, keep).map_err(|e| LaunchError(e.to_string()))?;
+    Ok((report.removed, services))
+}
+
+impl Launcher {
+    /// Cleans leftovers of earlier killed runs, spawns every actor and waits
+    /// until all report ready (or the descriptor's ready timeout passes).
+    pub fn start(desc: Descriptor, opts: LaunchOptions) -> Result<Self, LaunchError> {
+        crate::signal::install_termination_handler();
+        clean_leftovers(Some(&opts.run))?;
+        let (tx, rx) = crossbeam_channel::unbounded();
+        let actors = desc
+            .actors
+            .iter()
+            .map(|entry| ActorProc {
+                entry: entry.clone(),
+                pid: None,
+                generation: 0,
+                ready: false,
+                deaths: VecDeque::new(),
+                restarts: 0,
+                restart_at: None,
+                died_at: None,
+                gave_up: false,
+            })
+            .collect();
+        let mut launcher = Launcher {
+            run: opts.run.clone(),
+            desc,
+            opts,
+            actors,
+            tx,
+            rx,
+            last_node_scan: Instant::now(),
+            shut_down: false,
+            _not_send: std::marker::PhantomData,
+        };
+        for idx in 0..launcher.actors.len() {
+            if let Err(e) = launcher.spawn(idx) {
+                launcher.shutdown();
+                return Err(e);
+            }
+        }
+        let deadline = Instant::now() + launcher.desc.ready_timeout;
+        while launcher.actors.iter().any(|a| !a.ready) {
+            let now = Instant::now();
+            let msg = if now < deadline {
+                launcher.rx.recv_timeout(deadline - now).ok()
+            } else {
+                None
+            };
+            match msg {
+                Some(Msg::Ready { idx, generation }) if launcher.actors[idx].generation == generation => {
+                    launcher.actors[idx].ready = true;
+                }
+                Some(Msg::Exited { idx, generation, exit }) if launcher.actors[idx].generation == generation => {
+                    let name = launcher.actors[idx].entry.name.clone();
+                    launcher.actors[idx].pid = None;
+                    launcher.shutdown();
+                    return Err(LaunchError(format!(
+                        "actor `{name}` ended before it was ready ({exit}); its messages are above"
+                    )));
+                }
+                Some(_) => {}
+                None => {
+                    let waiting: Vec<String> = launcher
+                        .actors
+                        .iter()
+                        .filter(|a| !a.ready)
+                        .map(|a| format!("`{}`", a.entry.name))
+                        .collect();
+                    launcher.shutdown();
+                    return Err(LaunchError(format!(
+                        "{} not ready after {:.1} s (ready_timeout_s in [run])",
+                        waiting.join(", "),
+                        launcher.desc.ready_timeout.as_secs_f64()
+                    )));
+                }
+            }
+        }
+        Ok(launcher)
+    }
+
+    pub fn run_id(&self) -> &RunId {
+        &self.run
+    }
+
+    pub fn descriptor(&self) -> &Descriptor {
+        &self.desc
+    }
+
+    /// Pid of a running actor instance.
+    pub fn pid(&self, actor: &str) -> Option<u32> {
+        self.actors.iter().find(|a| a.entry.name == actor).and_then(|a| a.pid)
+    }
+
+    /// Restarts so far, per actor instance.
+    pub fn restarts(&self) -> Vec<(String, u32)> {
+        self.actors.iter().map(|a| (a.entry.name.clone(), a.restarts)).collect()
+    }
+
+    /// True while at least one actor is running or due to restart.
+    pub fn any_alive(&self) -> bool {
+        self.actors.iter().any(|a| a.pid.is_some() || a.restart_at.is_some())
+    }
+
+    fn spawn(&mut self, idx: usize) -> Result<(), LaunchError> {
+        let a = &mut self.actors[idx];
+        a.generation += 1;
+        a.ready = false;
+        let generation = a.generation;
+        let mut cmd = Command::new(&self.opts.exe);
+        cmd.arg("actor")
+            .arg(&a.entry.kind)
+            .arg("--run")
+            .arg(self.run.as_str())
+            .arg("--name")
+            .arg(&a.entry.name)
+            .arg("--params")
+            .arg(a.entry.params.to_json())
+            .args(&self.opts.extra_args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit());
+        // SAFETY: getpid has no preconditions.
+        let launcher_pid = unsafe { libc::getpid() };
+        // SAFETY: only async-signal-safe calls between fork and exec.
+        unsafe {
+            cmd.pre_exec(move || {
+                // Own process group: a terminal's Ctrl-C reaches the launcher,
+                // which then stops the actors in order.
+                libc::setpgid(0, 0);
+                libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL);
+                // The launcher may have died between fork and prctl.
+                if libc::getppid() != launcher_pid {
+                    libc::_exit(70);
+                }
+                Ok(())
+            });
+        }
+        let mut child = cmd.spawn().map_err(|e| {
+            LaunchError(format!(
+                "cannot start actor `{}` ({} actor {}): {e}",
+                a.entry.name,
+                self.opts.exe.display(),
+                a.entry.kind
+            ))
+        })?;
+        a.pid = Some(child.id());
+        let stdout = child.stdout.take();
+        let name = a.entry.name.clone();
+        let tx = self.tx.clone();
+        std::thread::spawn(move || {
+            if let Some(stdout) = stdout {
+                for line in std::io::BufReader::new(stdout).lines() {
+                    let Ok(line) = line else { break };
+                    if line.trim() == crate::READY_LINE {
+                        let _ = tx.send(Msg::Ready { idx, generation });
+                    } else {
+                        // Actors log to stderr; anything else on stdout is shown, not lost.
+                        eprintln!("[{name}] {line}");
+                    }
+                }
+            }
+        });
+        let tx = self.tx.clone();
+        std::thread::spawn(move || {
+            let exit = match child.wait() {
+                Ok(status) => ExitInfo::from_status(status),
+                Err(_) => ExitInfo::Code(-1),
+            };
+            let _ = tx.send(Msg::Exited { idx, generation, exit });
+        });
+        Ok(())
+    }
+
+    /// Handles what happened since the last call, for at most `timeout`:
+    /// deaths, restarts that are due, readiness of restarted actors, and a
+    /// periodic iceoryx2 dead-node scan. Returns the events in order.
+    pub fn poll(&mut self, timeout: Duration) -> Vec<LauncherEvent> {
+        let mut events = Vec::new();
+        if self.shut_down {
+            return events;
+        }
+        let deadline = Instant::now() + timeout;
+        loop {
+            let now = Instant::now();
+            // Wake for the earliest due restart, or the deadline.
+            let next_restart = self.actors.iter().filter_map(|a| a.restart_at).min();
+            let wake = next_restart.map_or(deadline, |t| t.min(deadline));
+            let msg = if wake > now {
+                self.rx.recv_timeout(wake - now).ok()
+            } else {
+                self.rx.try_recv().ok()
+            };
+            if let Some(msg) = msg {
+                self.handle(msg, &mut events);
+            }
+            self.restart_due(&mut events);
+            if self.last_node_scan.elapsed() >= Duration::from_millis(500) {
+                self.last_node_scan = Instant::now();
+                if let Ok(report) = iox::remove_dead_nodes() {
+                    if !report.removed.is_empty() {
+                        events.push(LauncherEvent::CleanedDeadNodes { nodes: report.removed });
+                    }
+                }
+            }
+            if Instant::now() >= deadline || !events.is_empty() {
+                // Collect whatever else is already queued without waiting.
+                while let Ok(msg) = self.rx.try_recv() {
+                    self.handle(msg, &mut events);
+                }
+                return events;
+            }
+        }
+    }
+
+    fn handle(&mut self, msg: Msg, events: &mut Vec<LauncherEvent>) {
+        match msg {
+            Msg::Ready { idx, generation } => {
+                let a = &mut self.actors[idx];
+                if a.generation != generation {
+                    return;
+                }
+                a.ready = true;
+                if let (Some(died), Some(pid)) = (a.died_at.take(), a.pid) {
+                    events.push(LauncherEvent::Restarted {
+                        actor: a.entry.name.clone(),
+                        pid,
+                        restarts: a.restarts,
+                        downtime: died.elapsed(),
+                    });
+                }
+            }
+            Msg::Exited { idx, generation, exit } => {
+                let a = &mut self.actors[idx];
+                if a.generation != generation {
+                    return;
+                }
+                let pid = a.pid.take().unwrap_or(0);
+                a.ready = false;
+                let now = Instant::now();
+                let policy = a.entry.restart;
+                let name = a.entry.name.clone();
+                // Its node is dead now: free the resources before anyone reopens them.
+                if let Ok(report) = iox::remove_dead_nodes() {
+                    if !report.removed.is_empty() {
+                        events.push(LauncherEvent::CleanedDeadNodes { nodes: report.removed });
+                    }
+                }
+                let restart = match policy.mode {
+                    RestartMode::Never => Err(format!("died ({exit}); restart policy is `never`")),
+                    RestartMode::OnFailure if exit.is_success() => {
+                        events.push(LauncherEvent::Finished { actor: name });
+                        return;
+                    }
+                    RestartMode::OnFailure | RestartMode::Always => {
+                        while a.deaths.front().is_some_and(|t| now.duration_since(*t) > policy.window) {
+                            a.deaths.pop_front();
+                        }
+                        if a.deaths.len() as u32 >= policy.max_restarts {
+                            Err(format!(
+                                "died ({exit}) after {} restarts within {:.1} s (max_restarts)",
+                                a.deaths.len(),
+                                policy.window.as_secs_f64()
+                            ))
+                        } else {
+                            let factor = 1u32 << a.deaths.len().min(16);
+                            Ok(policy.backoff_initial.saturating_mul(factor).min(policy.backoff_max))
+                        }
+                    }
+                };
+                a.deaths.push_back(now);
+                a.died_at = Some(now);
+                match restart {
+                    Ok(delay) => {
+                        a.restart_at = Some(now + delay);
+                        events.push(LauncherEvent::Died {
+                            actor: name,
+                            pid,
+                            exit,
+                            restart_in: Some(delay),
+                        });
+                    }
+                    Err(reason) => {
+                        a.gave_up = true;
+                        events.push(LauncherEvent::Died {
+                            actor: name.clone(),
+                            pid,
+                            exit,
+                            restart_in: None,
+                        });
+                        events.push(LauncherEvent::GaveUp { actor: name, reason });
+                    }
+                }
+            }
+        }
+    }
+
+    fn restart_due(&mut self, events: &mut Vec<LauncherEvent>) {
+        let now = Instant::now();
+        for idx in 0..self.actors.len() {
+            if self.actors[idx].restart_at.is_some_and(|t| t <= now) {
+                self.actors[idx].restart_at = None;
+                self.actors[idx].restarts += 1;
+                if let Err(e) = self.spawn(idx) {
+                    let a = &mut self.actors[idx];
+                    a.gave_up = true;
+                    events.push(LauncherEvent::GaveUp {
+                        actor: a.entry.name.clone(),
+                        reason: e.0,
+                    });
+                }
+            }
+        }
+    }
+
+    /// Sends SIGTERM to every actor, waits up to the descriptor's stop timeout,
+    /// SIGKILLs the rest and removes what they left in shared memory.
+    pub fn shutdown(&mut self) {
+        if self.shut_down {
+            return;
+        }
+        self.shut_down = true;
+        for a in &mut self.actors {
+            a.restart_at = None;
+            if let Some(pid) = a.pid {
+                // SAFETY: pid is our live child (we have not seen it exit).
+                unsafe { libc::kill(pid as i32, libc::SIGTERM) };
+            }
+        }
+        let deadline = Instant::now() + self.desc.stop_timeout;
+        let mut killed = false;
+        while self.actors.iter().any(|a| a.pid.is_some()) {
+            let now = Instant::now();
+            if now >= deadline && !killed {
+                for a in &self.actors {
+                    if let Some(pid) = a.pid {
+                        // SAFETY: as above.
+                        unsafe { libc::kill(pid as i32, libc::SIGKILL) };
+                    }
+                }
+                killed = true;
+            }
+            let wait = if killed {
+                Duration::from_secs(2)
+            } else {
+                deadline.saturating_duration_since(now)
+            };
+            match self.rx.recv_timeout(wait) {
+                Ok(Msg::Exited { idx, generation, .. }) if self.actors[idx].generation == generation => {
+                    self.actors[idx].pid = None;
+                }
+                Ok(_) => {}
+                Err(_) if killed => break,
+                Err(_) => {}
+            }
+        }
+        let _ = iox::remove_dead_nodes();
+    }
+}
+
+impl Drop for Launcher {
+    fn drop(&mut self) {
+        self.shutdown();
+    }
+}

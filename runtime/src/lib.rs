@@ -11,7 +11,7 @@ pub mod iox;
 pub mod latency;
 pub mod launcher;
 pub mod port;
-mod signal;
+pub mod signal;
 
 pub use iox::RunId;
 

@@ -19,7 +19,7 @@ mod validate;
 
 pub use command::{Command, CommandKind, Direction, DirectionMsg, GraspFailure, GraspResult};
 pub use geometry::{CloudHeader, JointState, Point, Pose, StateVector, MAX_JOINTS, STATE_LEN};
-pub use trace::{Stage, TraceHeader, MAX_STAGES};
+pub use trace::{CloudReceipt, Stage, TraceHeader, MAX_STAGES};
 pub use validate::{validate_cloud, Validate, ValidationError};
 
 /// Re-exported so that users of the schemas derive the same trait version.
@@ -35,4 +35,46 @@ pub fn monotonic_ns() -> u64 {
     // CLOCK_MONOTONIC is always available on Linux.
     unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
     ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+}
+
+/// Order-sensitive checksum of a cloud that reads every coordinate, so that a
+/// receiver proves it saw every point (and a truncated or reordered cloud fails).
+pub fn checksum(points: &[Point]) -> u64 {
+    // Four independent lanes keep the loop memory-bound rather than bound by
+    // one long multiply chain.
+    let mut lanes = [0u64; 4];
+    for (i, p) in points.iter().enumerate() {
+        let word = (p.x.to_bits() as u64) ^ ((p.y.to_bits() as u64) << 21) ^ ((p.z.to_bits() as u64) << 42);
+        let lane = &mut lanes[i & 3];
+        *lane = lane
+            .rotate_left(5)
+            .wrapping_add(word ^ (i as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
+    }
+    lanes
+        .iter()
+        .fold(points.len() as u64, |acc, l| acc.wrapping_mul(0x1000_0000_01b3).wrapping_add(*l))
+}
+
+/// The deterministic test pattern the probes and the IPC benchmark send:
+/// point `i` of cloud `sequence`.
+pub fn pattern_point(sequence: u64, i: usize) -> Point {
+    Point::new(i as f32 * 1e-4, (sequence % 1000) as f32 * 1e-3, -(i as f32) * 2e-4)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn checksum_sees_every_point_and_order() {
+        let a: Vec<Point> = (0..1001).map(|i| pattern_point(3, i)).collect();
+        let mut b = a.clone();
+        assert_eq!(checksum(&a), checksum(&b));
+        b[777].z += 1e-3;
+        assert_ne!(checksum(&a), checksum(&b));
+        let mut c = a.clone();
+        c.swap(10, 11);
+        assert_ne!(checksum(&a), checksum(&c));
+        assert_ne!(checksum(&a), checksum(&a[..1000]));
+    }
 }

@@ -89,3 +89,25 @@ impl TraceHeader {
         b.checked_sub(a)
     }
 }
+
+/// What a cloud receiver reports back for every cloud it read: used by the
+/// dataflow probes, the IPC benchmark and the end-to-end tests to prove that
+/// every point arrived.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("vantage.CloudReceipt.v1")]
+#[repr(C)]
+pub struct CloudReceipt {
+    pub run: u64,
+    pub sequence: u64,
+    pub points: u64,
+    /// [`crate::checksum`] of the points as read in place by the receiver.
+    pub checksum: u64,
+    /// Header stamp (send time) to receipt, ns.
+    pub latency_ns: u64,
+    /// Receipt to end of the checksum pass over every point, ns.
+    pub read_ns: u64,
+    /// Receiver's pid, so a test can tell a restarted receiver from the old one.
+    pub receiver_pid: u32,
+    /// 1 when the cloud passed validation, 0 when it was rejected.
+    pub valid: u32,
+}

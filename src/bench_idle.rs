@@ -1,0 +1,85 @@
+//! `vantage bench idle`: CPU use of an idle dataflow of seven actor processes
+//! (each blocked on its input, nothing published), plus the launcher itself.
+//! CPU time comes from /proc/PID/schedstat (nanoseconds on the CPU), read at
+//! the start and the end of the window.
+
+use std::path::Path;
+use std::time::{Duration, Instant};
+use vantage_runtime::descriptor;
+use vantage_runtime::launcher::{LaunchOptions, Launcher};
+use vantage_runtime::RunId;
+
+const ACTORS: usize = 7;
+
+fn cpu_ns(pid: u32) -> Result<u64, String> {
+    // Threads of a process each have their own schedstat; sum them all.
+    let dir = format!("/proc/{pid}/task");
+    let mut total = 0;
+    for task in std::fs::read_dir(&dir).map_err(|e| format!("{dir}: {e}"))? {
+        let path = task.map_err(|e| e.to_string())?.path().join("schedstat");
+        if let Ok(s) = std::fs::read_to_string(&path) {
+            total += s.split_whitespace().next().and_then(|v| v.parse::<u64>().ok()).unwrap_or(0);
+        }
+    }
+    Ok(total)
+}
+
+pub fn run(json: bool, seconds: f64) -> Result<(), String> {
+    let mut text = String::from("[run]\nready_timeout_s = 30\n");
+    for i in 0..ACTORS {
+        text.push_str(&format!(
+            "[actors.idle{i}]\nkind = \"cloud-sink\"\nrestart = \"never\"\n[actors.idle{i}.params]\ntopic = \"idle/in{i}\"\nreceipts = \"idle/out{i}\"\n"
+        ));
+    }
+    let desc = descriptor::parse(Path::new("<bench idle>"), &text, &vantage_actors::catalog())
+        .map_err(|e| e.to_string())?;
+    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+    let mut launcher = Launcher::start(
+        desc,
+        LaunchOptions {
+            exe,
+            run: RunId::generate(),
+            extra_args: Vec::new(),
+        },
+    )
+    .map_err(|e| e.to_string())?;
+    // Let start-up work settle before measuring.
+    launcher.poll(Duration::from_millis(500));
+    let mut pids: Vec<u32> = (0..ACTORS)
+        .filter_map(|i| launcher.pid(&format!("idle{i}")))
+        .collect();
+    pids.push(std::process::id());
+    let before: Vec<u64> = pids.iter().map(|&p| cpu_ns(p)).collect::<Result<_, _>>()?;
+    let start = Instant::now();
+    let window = Duration::from_secs_f64(seconds.max(0.5));
+    while start.elapsed() < window {
+        launcher.poll(window.saturating_sub(start.elapsed()));
+    }
+    let after: Vec<u64> = pids.iter().map(|&p| cpu_ns(p)).collect::<Result<_, _>>()?;
+    let wall = start.elapsed().as_secs_f64();
+    launcher.shutdown();
+    let per: Vec<f64> = before
+        .iter()
+        .zip(&after)
+        .map(|(b, a)| (a - b) as f64 / 1e9 / wall * 100.0)
+        .collect();
+    let actors_pct: f64 = per[..ACTORS].iter().sum();
+    let launcher_pct = per[ACTORS];
+    if json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "processes": ACTORS,
+                "window_s": wall,
+                "actors_cpu_pct_of_one_core": actors_pct,
+                "launcher_cpu_pct_of_one_core": launcher_pct,
+                "total_cpu_pct_of_one_core": actors_pct + launcher_pct,
+            })
+        );
+    }
+    eprintln!(
+        "idle dataflow of {ACTORS} actors over {wall:.1} s: actors {actors_pct:.3}% of one core, launcher {launcher_pct:.3}%, total {:.3}%",
+        actors_pct + launcher_pct
+    );
+    Ok(())
+}
