@@ -18,7 +18,11 @@ fn cpu_ns(pid: u32) -> Result<u64, String> {
     for task in std::fs::read_dir(&dir).map_err(|e| format!("{dir}: {e}"))? {
         let path = task.map_err(|e| e.to_string())?.path().join("schedstat");
         if let Ok(s) = std::fs::read_to_string(&path) {
-            total += s.split_whitespace().next().and_then(|v| v.parse::<u64>().ok()).unwrap_or(0);
+            total += s
+                .split_whitespace()
+                .next()
+                .and_then(|v| v.parse::<u64>().ok())
+                .unwrap_or(0);
         }
     }
     Ok(total)

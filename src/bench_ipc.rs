@@ -21,7 +21,7 @@ use std::os::unix::net::{UnixListener, UnixStream};
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::Duration;
-use vantage_runtime::latency::LatencyRecorder;
+use vantage_runtime::latency::{ChromeTrace, LatencyRecorder};
 use vantage_runtime::port::{Publisher, SlicePublisher, SliceSubscriber, Subscriber, TopicOptions};
 use vantage_runtime::{iox, RunId};
 use vantage_schemas::{checksum, monotonic_ns, pattern_point, CloudHeader, CloudReceipt, Point};
@@ -52,12 +52,13 @@ fn us(ns: f64) -> f64 {
     ns / 1e3
 }
 
-pub fn run(json: bool, iterations: usize) -> Result<(), String> {
+pub fn run(json: bool, iterations: usize, out_dir: Option<&Path>) -> Result<(), String> {
     let iterations = iterations.max(10);
     let run = RunId::generate();
     let socket_path = std::env::temp_dir().join(format!("vantage-bench-{}.sock", run.as_str()));
     let _ = std::fs::remove_file(&socket_path);
-    let listener = UnixListener::bind(&socket_path).map_err(|e| format!("binding {}: {e}", socket_path.display()))?;
+    let listener = UnixListener::bind(&socket_path)
+        .map_err(|e| format!("binding {}: {e}", socket_path.display()))?;
 
     let node = iox::node("bench-ipc-pub").map_err(|e| e.to_string())?;
     let (cloud_opts, receipt_opts) = topics();
@@ -67,16 +68,42 @@ pub fn run(json: bool, iterations: usize) -> Result<(), String> {
     let receipts: Subscriber<CloudReceipt> =
         Subscriber::new(&node, &run, RECEIPT, receipt_opts).map_err(|e| e.to_string())?;
 
+    let mut recording = Recording {
+        hist: LatencyRecorder::new(),
+        trace: ChromeTrace::new(),
+    };
     let mut rows = Vec::new();
     for mode in [Wait::Poll, Wait::Block] {
         // Publisher and socket are reused; the receiver process is new per mode.
-        let measured = spawn_and_measure(&run, &socket_path, &listener, &publisher, &receipts, iterations, mode);
+        let measured = spawn_and_measure(
+            &run,
+            &socket_path,
+            &listener,
+            &publisher,
+            &receipts,
+            iterations,
+            mode,
+            &mut recording,
+        );
         if measured.is_err() {
             let _ = std::fs::remove_file(&socket_path);
         }
         rows.push((mode, measured?));
     }
     let _ = std::fs::remove_file(&socket_path);
+    if let Some(dir) = out_dir {
+        recording
+            .hist
+            .write_histograms(dir)
+            .and_then(|()| recording.trace.write(&dir.join("trace.json")))
+            .map_err(|e| format!("writing to {}: {e}", dir.display()))?;
+        eprintln!(
+            "wrote {} histograms and a trace of {} messages to {}",
+            recording.hist.summaries().len(),
+            recording.trace.len(),
+            dir.display()
+        );
+    }
     // The contract's fields carry the polling figures (transport cost); the
     // blocking ones sit beside them under their own names.
     let (_, poll) = &rows[0];
@@ -86,7 +113,13 @@ pub fn run(json: bool, iterations: usize) -> Result<(), String> {
         .zip(block)
         .map(|(p, b)| {
             let mut row = p.clone();
-            for key in ["zero_copy_p50_us", "zero_copy_p99_us", "copy_p50_us", "copy_p99_us", "copy_over_zero_copy_p50"] {
+            for key in [
+                "zero_copy_p50_us",
+                "zero_copy_p99_us",
+                "copy_p50_us",
+                "copy_p99_us",
+                "copy_over_zero_copy_p50",
+            ] {
                 // zero_copy_p50_us -> zero_copy_blocking_p50_us, and so on.
                 let blocking = key.replacen("_p", "_blocking_p", 1);
                 row[blocking] = b[key].clone();
@@ -95,7 +128,8 @@ pub fn run(json: bool, iterations: usize) -> Result<(), String> {
         })
         .collect();
     if json {
-        let doc = serde_json::json!({ "sizes": rows, "iterations": iterations, "machine": machine() });
+        let doc =
+            serde_json::json!({ "sizes": rows, "iterations": iterations, "machine": machine() });
         println!("{doc}");
     }
     for (title, infix) in [("receiver polls", ""), ("receiver blocks", "blocking_")] {
@@ -153,10 +187,19 @@ fn spawn_and_measure(
     receipts: &Subscriber<CloudReceipt>,
     iterations: usize,
     mode: Wait,
+    out: &mut Recording,
 ) -> Result<Vec<serde_json::Value>, String> {
     let exe = std::env::current_exe().map_err(|e| e.to_string())?;
     let mut child = Command::new(exe)
-        .args(["bench-peer", "ipc", "--run", run.as_str(), "--wait", mode.arg(), "--socket"])
+        .args([
+            "bench-peer",
+            "ipc",
+            "--run",
+            run.as_str(),
+            "--wait",
+            mode.arg(),
+            "--socket",
+        ])
         .arg(socket_path)
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
@@ -172,7 +215,7 @@ fn spawn_and_measure(
         let _ = child.wait();
         return Err("the receiver process did not start".to_string());
     }
-    let result = measure(publisher, receipts, listener, iterations);
+    let result = measure(publisher, receipts, listener, iterations, mode, out);
     if result.is_err() {
         let _ = child.kill();
     }
@@ -190,8 +233,44 @@ fn machine() -> serde_json::Value {
                 .map(|s| s.trim().to_string())
         })
         .unwrap_or_default();
-    let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(0);
+    let cores = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(0);
     serde_json::json!({ "cpu": cpu, "cores": cores })
+}
+
+/// Everything a run measured, for `--out`: histograms and a trace of each message.
+struct Recording {
+    hist: LatencyRecorder,
+    trace: ChromeTrace,
+}
+
+impl Recording {
+    fn add(
+        &mut self,
+        mode: Wait,
+        transport: &str,
+        n: usize,
+        start_ns: u64,
+        latency_ns: u64,
+        seq: u64,
+    ) {
+        let stage = format!("{}-{transport}-{n}", mode.arg());
+        self.hist.record(&stage, latency_ns);
+        let track = match transport {
+            "zero-copy" => 0,
+            _ => 1,
+        } + 2 * (mode == Wait::Block) as u32;
+        let name = format!("{transport} ({} receiver)", mode.arg());
+        self.trace.span(
+            track,
+            &name,
+            &format!("{n} points"),
+            start_ns,
+            start_ns + latency_ns,
+            &[("sequence", seq.into())],
+        );
+    }
 }
 
 fn measure(
@@ -199,6 +278,8 @@ fn measure(
     receipts: &Subscriber<CloudReceipt>,
     listener: &UnixListener,
     iterations: usize,
+    mode: Wait,
+    out: &mut Recording,
 ) -> Result<Vec<serde_json::Value>, String> {
     let mut zc = LatencyRecorder::new();
     let mut seq = 0u64;
@@ -207,6 +288,7 @@ fn measure(
         for it in 0..WARMUP + iterations {
             let expected = checksum(&(0..n).map(|i| pattern_point(seq, i)).collect::<Vec<_>>());
             let s = seq;
+            let stamp = std::cell::Cell::new(0);
             publisher
                 .send_from_fn(
                     n,
@@ -215,7 +297,10 @@ fn measure(
                         *h = CloudHeader {
                             sequence: s,
                             point_count: n as u32,
-                            capture_time_ns: monotonic_ns(),
+                            capture_time_ns: {
+                                stamp.set(monotonic_ns());
+                                stamp.get()
+                            },
                             ..Default::default()
                         }
                     },
@@ -229,6 +314,7 @@ fn measure(
             if it >= WARMUP {
                 zc.record(&format!("zc{n}"), receipt.latency_ns);
                 zc.record(&format!("zcread{n}"), receipt.read_ns);
+                out.add(mode, "zero-copy", n, stamp.get(), receipt.latency_ns, seq);
             }
             seq += 1;
         }
@@ -237,8 +323,12 @@ fn measure(
         .send_from_fn(0, |i| pattern_point(0, i), |h| h.sequence = END)
         .map_err(|e| e.to_string())?;
     // Phase 2: the same clouds copied through a Unix domain socket.
-    let (mut stream, _) = listener.accept().map_err(|e| format!("accepting the receiver: {e}"))?;
-    stream.set_read_timeout(Some(TIMEOUT)).map_err(|e| e.to_string())?;
+    let (mut stream, _) = listener
+        .accept()
+        .map_err(|e| format!("accepting the receiver: {e}"))?;
+    stream
+        .set_read_timeout(Some(TIMEOUT))
+        .map_err(|e| e.to_string())?;
     let mut copy = LatencyRecorder::new();
     let mut buf = Vec::with_capacity(HEADER_BYTES + SIZES[SIZES.len() - 1] * POINT_BYTES);
     for &n in &SIZES {
@@ -255,10 +345,15 @@ fn measure(
                 buf.extend_from_slice(&p.y.to_le_bytes());
                 buf.extend_from_slice(&p.z.to_le_bytes());
             }
-            stream.write_all(&buf).map_err(|e| format!("socket write: {e}"))?;
+            stream
+                .write_all(&buf)
+                .map_err(|e| format!("socket write: {e}"))?;
             let mut r = [0u8; RECEIPT_BYTES];
-            stream.read_exact(&mut r).map_err(|e| format!("socket receipt: {e}"))?;
-            let word = |k: usize| u64::from_le_bytes(r[k * 8..k * 8 + 8].try_into().unwrap_or([0; 8]));
+            stream
+                .read_exact(&mut r)
+                .map_err(|e| format!("socket receipt: {e}"))?;
+            let word =
+                |k: usize| u64::from_le_bytes(r[k * 8..k * 8 + 8].try_into().unwrap_or([0; 8]));
             let receipt = CloudReceipt {
                 sequence: word(0),
                 points: word(1),
@@ -271,6 +366,7 @@ fn measure(
             check(&receipt, seq, n, expected)?;
             if it >= WARMUP {
                 copy.record(&format!("copy{n}"), receipt.latency_ns);
+                out.add(mode, "socket-copy", n, stamp, receipt.latency_ns, seq);
             }
             seq += 1;
         }
@@ -278,7 +374,9 @@ fn measure(
     drop(stream);
     let mut rows = Vec::new();
     for &n in &SIZES {
-        let z = zc.summary(&format!("zc{n}")).ok_or("no zero-copy samples")?;
+        let z = zc
+            .summary(&format!("zc{n}"))
+            .ok_or("no zero-copy samples")?;
         let zr = zc.summary(&format!("zcread{n}")).ok_or("no read samples")?;
         let c = copy.summary(&format!("copy{n}")).ok_or("no copy samples")?;
         // Summaries are in ms; the contract wants microseconds.
@@ -344,7 +442,8 @@ pub fn peer(run: &str, socket: &Path, wait: &str) -> Result<(), String> {
             })
             .map_err(|e| e.to_string())?;
     }
-    let stream = UnixStream::connect(socket).map_err(|e| format!("connecting {}: {e}", socket.display()))?;
+    let stream =
+        UnixStream::connect(socket).map_err(|e| format!("connecting {}: {e}", socket.display()))?;
     stream
         .set_nonblocking(wait == Wait::Poll)
         .map_err(|e| e.to_string())?;
@@ -358,13 +457,18 @@ pub fn peer(run: &str, socket: &Path, wait: &str) -> Result<(), String> {
             Err(e) if e.kind() == std::io::ErrorKind::UnexpectedEof => return Ok(()),
             Err(e) => return Err(format!("socket read: {e}")),
         }
-        let word = |k: usize| u64::from_le_bytes(header[k * 8..k * 8 + 8].try_into().unwrap_or([0; 8]));
+        let word =
+            |k: usize| u64::from_le_bytes(header[k * 8..k * 8 + 8].try_into().unwrap_or([0; 8]));
         let (seq, stamp, n) = (word(0), word(1), word(2) as usize);
         if n > 10_000_000 {
-            return Err(format!("socket message declares {n} points, more than any benchmark size"));
+            return Err(format!(
+                "socket message declares {n} points, more than any benchmark size"
+            ));
         }
         body.resize(n * POINT_BYTES, 0);
-        stream.read_exact(&mut body).map_err(|e| format!("socket read: {e}"))?;
+        stream
+            .read_exact(&mut body)
+            .map_err(|e| format!("socket read: {e}"))?;
         let received = monotonic_ns();
         let points: Vec<Point> = body
             .chunks_exact(POINT_BYTES)
@@ -376,15 +480,27 @@ pub fn peer(run: &str, socket: &Path, wait: &str) -> Result<(), String> {
         let sum = checksum(&points);
         let read_ns = monotonic_ns() - received;
         let mut r = Vec::with_capacity(RECEIPT_BYTES);
-        for w in [seq, n as u64, sum, received.saturating_sub(stamp), read_ns, 0] {
+        for w in [
+            seq,
+            n as u64,
+            sum,
+            received.saturating_sub(stamp),
+            read_ns,
+            0,
+        ] {
             r.extend_from_slice(&w.to_le_bytes());
         }
-        stream.write_all(&r).map_err(|e| format!("socket write: {e}"))?;
+        stream
+            .write_all(&r)
+            .map_err(|e| format!("socket write: {e}"))?;
     }
 }
 
 /// Spins on `f` until it yields a value or `timeout` passes.
-fn poll_until<T, E>(timeout: Duration, mut f: impl FnMut() -> Result<Option<T>, E>) -> Result<Option<T>, E> {
+fn poll_until<T, E>(
+    timeout: Duration,
+    mut f: impl FnMut() -> Result<Option<T>, E>,
+) -> Result<Option<T>, E> {
     let deadline = std::time::Instant::now() + timeout;
     loop {
         if let Some(v) = f()? {

@@ -6,13 +6,19 @@ use vantage_runtime::descriptor;
 use vantage_runtime::launcher::{clean_leftovers, LaunchOptions, Launcher, LauncherEvent};
 use vantage_runtime::RunId;
 
-pub fn launch(path: &Path, run: Option<&str>, duration: Option<f64>, json: bool) -> Result<(), String> {
+pub fn launch(
+    path: &Path,
+    run: Option<&str>,
+    duration: Option<f64>,
+    json: bool,
+) -> Result<(), String> {
     let desc = descriptor::load(path, &vantage_actors::catalog()).map_err(|e| e.to_string())?;
     let run = match run {
         Some(r) => RunId::new(r)?,
         None => RunId::generate(),
     };
-    let exe = std::env::current_exe().map_err(|e| format!("cannot find the vantage executable: {e}"))?;
+    let exe =
+        std::env::current_exe().map_err(|e| format!("cannot find the vantage executable: {e}"))?;
     let started = Instant::now();
     let mut launcher = Launcher::start(
         desc,
@@ -38,7 +44,9 @@ pub fn launch(path: &Path, run: Option<&str>, duration: Option<f64>, json: bool)
         for event in launcher.poll(Duration::from_millis(100)) {
             eprintln!("run {run}: {}", describe(&event));
             if let LauncherEvent::GaveUp { actor, reason } = &event {
-                failure = Some(format!("actor `{actor}` {reason}: the dataflow was shut down"));
+                failure = Some(format!(
+                    "actor `{actor}` {reason}: the dataflow was shut down"
+                ));
             }
             log.push(event);
         }
@@ -48,7 +56,10 @@ pub fn launch(path: &Path, run: Option<&str>, duration: Option<f64>, json: bool)
     }
     let restarts = launcher.restarts();
     launcher.shutdown();
-    eprintln!("run {run}: stopped after {:.1} s", started.elapsed().as_secs_f64());
+    eprintln!(
+        "run {run}: stopped after {:.1} s",
+        started.elapsed().as_secs_f64()
+    );
     if json {
         let doc = serde_json::json!({
             "run": run.as_str(),
@@ -73,7 +84,10 @@ pub fn describe(event: &LauncherEvent) -> String {
             exit,
             restart_in,
         } => match restart_in {
-            Some(d) => format!("actor `{actor}` (pid {pid}) died ({exit}); restarting in {} ms", d.as_millis()),
+            Some(d) => format!(
+                "actor `{actor}` (pid {pid}) died ({exit}); restarting in {} ms",
+                d.as_millis()
+            ),
             None => format!("actor `{actor}` (pid {pid}) died ({exit})"),
         },
         LauncherEvent::Restarted {
@@ -88,14 +102,18 @@ pub fn describe(event: &LauncherEvent) -> String {
         LauncherEvent::GaveUp { actor, reason } => format!("actor `{actor}` {reason}: giving up"),
         LauncherEvent::Finished { actor } => format!("actor `{actor}` finished"),
         LauncherEvent::CleanedDeadNodes { nodes } => {
-            let list: Vec<String> = nodes.iter().map(|(n, p)| format!("{n} (pid {p})")).collect();
+            let list: Vec<String> = nodes
+                .iter()
+                .map(|(n, p)| format!("{n} (pid {p})"))
+                .collect();
             format!("removed stale resources of dead nodes: {}", list.join(", "))
         }
     }
 }
 
 pub fn cleanup() -> Result<(), String> {
-    let (nodes, services) = clean_leftovers(None).map_err(|e| e.to_string())?;
+    let removed = clean_leftovers(None).map_err(|e| e.to_string())?;
+    let (nodes, services) = (removed.nodes, removed.services);
     eprintln!(
         "removed {} dead node(s) and {} orphan service(s)",
         nodes.len(),

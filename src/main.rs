@@ -10,7 +10,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "vantage", version, about = "Active-vision grasping on a zero-copy actor runtime")]
+#[command(
+    name = "vantage",
+    version,
+    about = "Active-vision grasping on a zero-copy actor runtime"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Cmd,
@@ -68,6 +72,9 @@ enum BenchCmd {
         /// Round trips measured per size and transport.
         #[arg(long, default_value_t = 400)]
         iterations: usize,
+        /// Write per-size HDR histograms (.hgrm) and a Chrome trace here.
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
     /// CPU use of an idle dataflow of seven actor processes.
     Idle {
@@ -101,7 +108,11 @@ fn main() -> ExitCode {
             json,
         } => launch_cmd::launch(&descriptor, run.as_deref(), duration, json),
         Cmd::Bench { what } => match what {
-            BenchCmd::Ipc { json, iterations } => bench_ipc::run(json, iterations),
+            BenchCmd::Ipc {
+                json,
+                iterations,
+                out,
+            } => bench_ipc::run(json, iterations, out.as_deref()),
             BenchCmd::Idle { json, seconds } => bench_idle::run(json, seconds),
         },
         Cmd::Cleanup => launch_cmd::cleanup(),

@@ -16,18 +16,18 @@ pub fn catalog() -> Vec<ActorSpec> {
 /// Runs actor `kind` as this process until it stops or is signalled.
 pub fn run(kind: &str, run: &RunId, name: &str, params_json: &str) -> Result<(), String> {
     let catalog = catalog();
-    let spec = catalog
-        .iter()
-        .find(|s| s.kind == kind)
-        .ok_or_else(|| {
-            let kinds: Vec<&str> = catalog.iter().map(|s| s.kind).collect();
-            format!("unknown actor kind `{kind}` (known: {})", kinds.join(", "))
-        })?;
-    let params = Params::from_json(spec, params_json).map_err(|e| format!("actor `{name}`: {e}"))?;
+    let spec = catalog.iter().find(|s| s.kind == kind).ok_or_else(|| {
+        let kinds: Vec<&str> = catalog.iter().map(|s| s.kind).collect();
+        format!("unknown actor kind `{kind}` (known: {})", kinds.join(", "))
+    })?;
+    let params =
+        Params::from_json(spec, params_json).map_err(|e| format!("actor `{name}`: {e}"))?;
     match kind {
         "cloud-source" => probe::run_source(run, name, &params),
         "cloud-sink" => probe::run_sink(run, name, &params),
-        _ => Err(format!("actor kind `{kind}` is in the catalog but has no shell")),
+        _ => Err(format!(
+            "actor kind `{kind}` is in the catalog but has no shell"
+        )),
     }
     .map_err(|e| format!("actor `{name}` ({kind}): {e}"))
 }

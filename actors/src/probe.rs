@@ -6,9 +6,12 @@ use std::cell::Cell;
 use std::time::Duration;
 use vantage_runtime::descriptor::{ActorSpec, ParamKind, ParamSpec, ParamValue, Params};
 use vantage_runtime::event_loop::{self, Flow, Wake};
+use vantage_runtime::latency::LatencyRecorder;
 use vantage_runtime::port::{Publisher, SlicePublisher, SliceSubscriber, TopicOptions, Wakeable};
 use vantage_runtime::{iox, RunId};
-use vantage_schemas::{checksum, monotonic_ns, pattern_point, validate_cloud, CloudHeader, CloudReceipt, Point};
+use vantage_schemas::{
+    checksum, monotonic_ns, pattern_point, validate_cloud, CloudHeader, CloudReceipt, Point,
+};
 
 fn int(name: &'static str, default: i64, lo: f64, hi: f64, doc: &'static str) -> ParamSpec {
     ParamSpec {
@@ -37,7 +40,13 @@ pub fn source_spec() -> ActorSpec {
         params: vec![
             text("topic", "cloud", "topic the clouds go to"),
             int("points", 1000, 0.0, 10_000_000.0, "points per cloud"),
-            int("capacity", 300_000, 1.0, 10_000_000.0, "largest cloud the topic can carry"),
+            int(
+                "capacity",
+                300_000,
+                1.0,
+                10_000_000.0,
+                "largest cloud the topic can carry",
+            ),
             ParamSpec {
                 name: "rate_hz",
                 kind: ParamKind::Float,
@@ -79,7 +88,8 @@ pub fn run_source(run: &RunId, name: &str, params: &Params) -> Result<(), String
     let period = Duration::from_secs_f64(1.0 / params.float("rate_hz")?);
     let node = iox::node(name).map_err(|e| e.to_string())?;
     let publisher: SlicePublisher<CloudHeader, Point> =
-        SlicePublisher::new(&node, run, &topic, capacity, cloud_topic()).map_err(|e| e.to_string())?;
+        SlicePublisher::new(&node, run, &topic, capacity, cloud_topic())
+            .map_err(|e| e.to_string())?;
     vantage_runtime::announce_ready();
     let sequence = Cell::new(0u64);
     let run_u64 = run.as_u64();
@@ -115,13 +125,29 @@ pub fn run_source(run: &RunId, name: &str, params: &Params) -> Result<(), String
 pub fn run_sink(run: &RunId, name: &str, params: &Params) -> Result<(), String> {
     let node = iox::node(name).map_err(|e| e.to_string())?;
     let input: SliceSubscriber<CloudHeader, Point> =
-        SliceSubscriber::new(&node, run, &params.string("topic")?, cloud_topic()).map_err(|e| e.to_string())?;
+        SliceSubscriber::new(&node, run, &params.string("topic")?, cloud_topic())
+            .map_err(|e| e.to_string())?;
     let receipts: Publisher<CloudReceipt> =
-        Publisher::new(&node, run, &params.string("receipts")?, receipt_topic()).map_err(|e| e.to_string())?;
+        Publisher::new(&node, run, &params.string("receipts")?, receipt_topic())
+            .map_err(|e| e.to_string())?;
     vantage_runtime::announce_ready();
     let pid = std::process::id();
     let inputs: [&dyn Wakeable; 1] = [&input];
-    event_loop::run(&inputs, None, |_| {
+    // Once a second, a line on what arrived (nothing when nothing did).
+    let mut window = LatencyRecorder::new();
+    let mut rejected = 0u64;
+    event_loop::run(&inputs, Some(Duration::from_secs(1)), |wake| {
+        if wake == Wake::Tick {
+            if let Some(s) = window.summary("cloud") {
+                eprintln!(
+                    "[{name}] {} clouds/s read in place and checksummed, {rejected} rejected; send to receipt p50 {:.3} ms, max {:.3} ms",
+                    s.count, s.p50, s.max
+                );
+            }
+            window = LatencyRecorder::new();
+            rejected = 0;
+            return Ok(Flow::Continue);
+        }
         while let Some(sample) = input.receive().map_err(|e| e.to_string())? {
             let received = monotonic_ns();
             let header = *sample.header();
@@ -129,18 +155,23 @@ pub fn run_sink(run: &RunId, name: &str, params: &Params) -> Result<(), String> 
             let (valid, sum) = match validate_cloud(&header, points) {
                 Ok(()) => (1, checksum(points)),
                 Err(reason) => {
+                    rejected += 1;
                     eprintln!("[{name}] rejected cloud {}: {reason}", header.sequence);
                     (0, 0)
                 }
             };
             let read_ns = monotonic_ns() - received;
+            let latency_ns = received.saturating_sub(header.capture_time_ns);
+            if valid == 1 {
+                window.record("cloud", latency_ns);
+            }
             receipts
                 .send(CloudReceipt {
                     run: header.run,
                     sequence: header.sequence,
                     points: points.len() as u64,
                     checksum: sum,
-                    latency_ns: received.saturating_sub(header.capture_time_ns),
+                    latency_ns,
                     read_ns,
                     receiver_pid: pid,
                     valid,

@@ -77,7 +77,9 @@ impl Params {
     pub fn int(&self, name: &str) -> Result<i64, String> {
         match self.0.get(name) {
             Some(ParamValue::Int(v)) => Ok(*v),
-            other => Err(format!("parameter `{name}`: expected an integer, got {other:?}")),
+            other => Err(format!(
+                "parameter `{name}`: expected an integer, got {other:?}"
+            )),
         }
     }
 
@@ -85,21 +87,27 @@ impl Params {
         match self.0.get(name) {
             Some(ParamValue::Float(v)) => Ok(*v),
             Some(ParamValue::Int(v)) => Ok(*v as f64),
-            other => Err(format!("parameter `{name}`: expected a number, got {other:?}")),
+            other => Err(format!(
+                "parameter `{name}`: expected a number, got {other:?}"
+            )),
         }
     }
 
     pub fn string(&self, name: &str) -> Result<String, String> {
         match self.0.get(name) {
             Some(ParamValue::Str(v)) => Ok(v.clone()),
-            other => Err(format!("parameter `{name}`: expected a string, got {other:?}")),
+            other => Err(format!(
+                "parameter `{name}`: expected a string, got {other:?}"
+            )),
         }
     }
 
     pub fn boolean(&self, name: &str) -> Result<bool, String> {
         match self.0.get(name) {
             Some(ParamValue::Bool(v)) => Ok(*v),
-            other => Err(format!("parameter `{name}`: expected a boolean, got {other:?}")),
+            other => Err(format!(
+                "parameter `{name}`: expected a boolean, got {other:?}"
+            )),
         }
     }
 
@@ -110,11 +118,10 @@ impl Params {
             serde_json::from_str(json).map_err(|e| format!("--params is not valid JSON: {e}"))?;
         let mut params = Params::defaults(spec);
         for (name, value) in given {
-            let p = spec
-                .params
-                .iter()
-                .find(|p| p.name == name)
-                .ok_or_else(|| format!("actor kind `{}` has no parameter `{name}`", spec.kind))?;
+            let p =
+                spec.params.iter().find(|p| p.name == name).ok_or_else(|| {
+                    format!("actor kind `{}` has no parameter `{name}`", spec.kind)
+                })?;
             let value = coerce(p, value).map_err(|e| format!("parameter `{name}`: {e}"))?;
             params.0.insert(name, value);
         }
@@ -354,12 +361,22 @@ const ACTOR_KEYS: [&str; 7] = [
     "params",
 ];
 
-type Entry<'i> = (&'i Spanned<std::borrow::Cow<'i, str>>, &'i Spanned<DeValue<'i>>);
+type Entry<'i> = (
+    &'i Spanned<std::borrow::Cow<'i, str>>,
+    &'i Spanned<DeValue<'i>>,
+);
 
-fn as_table<'a, 'i>(ctx: &Ctx, v: &'a Spanned<DeValue<'i>>, what: &str) -> Result<&'a DeTable<'i>, DescriptorError> {
-    v.get_ref()
-        .as_table()
-        .ok_or_else(|| ctx.err(v.span(), format!("{what} must be a table, found {}", type_name(v.get_ref()))))
+fn as_table<'a, 'i>(
+    ctx: &Ctx,
+    v: &'a Spanned<DeValue<'i>>,
+    what: &str,
+) -> Result<&'a DeTable<'i>, DescriptorError> {
+    v.get_ref().as_table().ok_or_else(|| {
+        ctx.err(
+            v.span(),
+            format!("{what} must be a table, found {}", type_name(v.get_ref())),
+        )
+    })
 }
 
 fn number(ctx: &Ctx, (k, v): Entry, field: &str, lo: f64, hi: f64) -> Result<f64, DescriptorError> {
@@ -369,7 +386,11 @@ fn number(ctx: &Ctx, (k, v): Entry, field: &str, lo: f64, hi: f64) -> Result<f64
         _ => {
             return Err(ctx.err(
                 v.span(),
-                format!("{field}: `{}` must be a number, found {}", k.get_ref(), type_name(v.get_ref())),
+                format!(
+                    "{field}: `{}` must be a number, found {}",
+                    k.get_ref(),
+                    type_name(v.get_ref())
+                ),
             ))
         }
     };
@@ -386,7 +407,11 @@ fn string<'a>(ctx: &Ctx, (k, v): Entry<'a>, field: &str) -> Result<&'a str, Desc
     v.get_ref().as_str().ok_or_else(|| {
         ctx.err(
             v.span(),
-            format!("{field}: `{}` must be a string, found {}", k.get_ref(), type_name(v.get_ref())),
+            format!(
+                "{field}: `{}` must be a string, found {}",
+                k.get_ref(),
+                type_name(v.get_ref())
+            ),
         )
     })
 }
@@ -402,7 +427,11 @@ pub fn load(path: &Path, catalog: &[ActorSpec]) -> Result<Descriptor, Descriptor
 }
 
 /// Validates descriptor text; `path` is only used in messages.
-pub fn parse(path: &Path, text: &str, catalog: &[ActorSpec]) -> Result<Descriptor, DescriptorError> {
+pub fn parse(
+    path: &Path,
+    text: &str,
+    catalog: &[ActorSpec],
+) -> Result<Descriptor, DescriptorError> {
     let ctx = Ctx { file: path, text };
     let root = DeTable::parse(text).map_err(|e| DescriptorError {
         file: path.to_path_buf(),
@@ -440,15 +469,20 @@ pub fn parse(path: &Path, text: &str, catalog: &[ActorSpec]) -> Result<Descripto
                             }
                         }
                         "ready_timeout_s" => {
-                            desc.ready_timeout = Duration::from_secs_f64(number(&ctx, entry, "[run]", 0.1, 600.0)?)
+                            desc.ready_timeout =
+                                Duration::from_secs_f64(number(&ctx, entry, "[run]", 0.1, 600.0)?)
                         }
                         "stop_timeout_s" => {
-                            desc.stop_timeout = Duration::from_secs_f64(number(&ctx, entry, "[run]", 0.0, 60.0)?)
+                            desc.stop_timeout =
+                                Duration::from_secs_f64(number(&ctx, entry, "[run]", 0.0, 60.0)?)
                         }
                         other => {
                             return Err(ctx.err(
                                 k.span(),
-                                format!("[run]: unknown key `{other}`{}", did_you_mean(other, RUN_KEYS)),
+                                format!(
+                                    "[run]: unknown key `{other}`{}",
+                                    did_you_mean(other, RUN_KEYS)
+                                ),
                             ))
                         }
                     }
@@ -465,7 +499,10 @@ pub fn parse(path: &Path, text: &str, catalog: &[ActorSpec]) -> Result<Descripto
                     let p = value_to_param(v.get_ref()).ok_or_else(|| {
                         ctx.err(
                             v.span(),
-                            format!("[chaos]: `{}` must be a string, number or boolean", k.get_ref()),
+                            format!(
+                                "[chaos]: `{}` must be a string, number or boolean",
+                                k.get_ref()
+                            ),
                         )
                     })?;
                     desc.chaos.insert(k.get_ref().to_string(), p);
@@ -474,7 +511,10 @@ pub fn parse(path: &Path, text: &str, catalog: &[ActorSpec]) -> Result<Descripto
             other => {
                 return Err(ctx.err(
                     key.span(),
-                    format!("unknown top-level key `{other}`{}", did_you_mean(other, TOP_KEYS)),
+                    format!(
+                        "unknown top-level key `{other}`{}",
+                        did_you_mean(other, TOP_KEYS)
+                    ),
                 ))
             }
         }
@@ -555,23 +595,29 @@ fn parse_actor(
                 r.window = Duration::from_secs_f64(number(ctx, item, &where_, 0.001, 86400.0)?)
             }
             "backoff_initial_ms" => {
-                r.backoff_initial = Duration::from_secs_f64(number(ctx, item, &where_, 0.0, 60_000.0)? / 1e3)
+                r.backoff_initial =
+                    Duration::from_secs_f64(number(ctx, item, &where_, 0.0, 60_000.0)? / 1e3)
             }
             "backoff_max_ms" => {
-                r.backoff_max = Duration::from_secs_f64(number(ctx, item, &where_, 0.0, 600_000.0)? / 1e3)
+                r.backoff_max =
+                    Duration::from_secs_f64(number(ctx, item, &where_, 0.0, 600_000.0)? / 1e3)
             }
             "params" => {
                 for (pk, pv) in as_table(ctx, v, &format!("{where_}: params"))?.iter() {
                     let pname = pk.get_ref().as_ref();
-                    let pspec = spec.params.iter().find(|p| p.name == pname).ok_or_else(|| {
-                        ctx.err(
-                            pk.span(),
-                            format!(
-                                "{where_}: unknown parameter `{pname}` for kind `{kind}`{}",
-                                did_you_mean(pname, spec.params.iter().map(|p| p.name))
-                            ),
-                        )
-                    })?;
+                    let pspec = spec
+                        .params
+                        .iter()
+                        .find(|p| p.name == pname)
+                        .ok_or_else(|| {
+                            ctx.err(
+                                pk.span(),
+                                format!(
+                                    "{where_}: unknown parameter `{pname}` for kind `{kind}`{}",
+                                    did_you_mean(pname, spec.params.iter().map(|p| p.name))
+                                ),
+                            )
+                        })?;
                     let raw = value_to_param(pv.get_ref()).ok_or_else(|| {
                         ctx.err(
                             pv.span(),
@@ -665,7 +711,10 @@ mod tests {
     #[test]
     fn unknown_actor_kind_suggests_nearest() {
         let e = err("[actors.a]\nkind = \"fuson\"\n");
-        assert_eq!(e, "launch/t.toml:2: actor `a`: unknown actor kind `fuson`, did you mean `fusion`?");
+        assert_eq!(
+            e,
+            "launch/t.toml:2: actor `a`: unknown actor kind `fuson`, did you mean `fusion`?"
+        );
     }
 
     #[test]
@@ -679,7 +728,9 @@ mod tests {
 
     #[test]
     fn out_of_range_and_unknown_keys() {
-        assert!(err("[actors.fusion.params]\nvoxel_size = 5.0\n").contains("outside the allowed range"));
+        assert!(
+            err("[actors.fusion.params]\nvoxel_size = 5.0\n").contains("outside the allowed range")
+        );
         assert_eq!(
             err("[actors.fusion]\nrestrat = \"always\"\n"),
             "launch/t.toml:2: actor `fusion`: unknown key `restrat`, did you mean `restart`?"
@@ -696,15 +747,21 @@ mod tests {
             err("[run]\nclock = \"realtme\"\n[actors.fusion]\n"),
             "launch/t.toml:2: [run]: clock `realtme` is not a clock mode, did you mean `realtime`?"
         );
-        assert!(err("[actors.fusion]\nrestart = \"sometimes\"\n").contains("expected one of: never, on-failure, always"));
+        assert!(err("[actors.fusion]\nrestart = \"sometimes\"\n")
+            .contains("expected one of: never, on-failure, always"));
     }
 
     #[test]
     fn syntax_error_and_missing_file_and_empty() {
         let e = err("[actors.fusion\n");
         assert!(e.starts_with("launch/t.toml:1: not valid TOML"), "{e}");
-        let e = load(Path::new("/nonexistent/x.toml"), &catalog()).unwrap_err().to_string();
-        assert!(e.starts_with("/nonexistent/x.toml: cannot read the descriptor"), "{e}");
+        let e = load(Path::new("/nonexistent/x.toml"), &catalog())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("/nonexistent/x.toml: cannot read the descriptor"),
+            "{e}"
+        );
         assert!(err("[run]\n").contains("no actors"));
     }
 

@@ -97,18 +97,15 @@ pub fn run<E>(
                 let wake = if tick_guard.as_ref().is_some_and(|g| id.has_event_from(g)) {
                     Some(Wake::Tick)
                 } else {
-                    guards
-                        .iter()
-                        .position(|g| id.has_event_from(g))
-                        .map(|i| {
-                            // Consume the notifications first: the handler drains
-                            // the data, and a later send notifies again.
-                            if let Err(e) = drain(inputs[i].listener(), inputs[i].topic()) {
-                                outcome = Err(LoopError::Port(e));
-                                stopped = true;
-                            }
-                            Wake::Input(i)
-                        })
+                    guards.iter().position(|g| id.has_event_from(g)).map(|i| {
+                        // Consume the notifications first: the handler drains
+                        // the data, and a later send notifies again.
+                        if let Err(e) = drain(inputs[i].listener(), inputs[i].topic()) {
+                            outcome = Err(LoopError::Port(e));
+                            stopped = true;
+                        }
+                        Wake::Input(i)
+                    })
                 };
                 if let Some(wake) = wake.filter(|_| !stopped) {
                     match handler(wake) {

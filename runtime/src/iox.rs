@@ -122,7 +122,8 @@ impl IoxError {
 /// nodes attributable in logs. iceoryx2's own signal handling is off: the actor
 /// loop and the launcher install theirs.
 pub fn node(name: &str) -> Result<Node<ipc::Service>, IoxError> {
-    let node_name = NodeName::new(name).map_err(|e| IoxError::new(format!("node name `{name}`"), e))?;
+    let node_name =
+        NodeName::new(name).map_err(|e| IoxError::new(format!("node name `{name}`"), e))?;
     NodeBuilder::new()
         .name(&node_name)
         .config(config())
@@ -211,7 +212,7 @@ pub fn remove_orphan_services(
                 _ => None,
             };
             if let Some(pattern) = pattern {
-                orphans.push((details.static_details.name().clone(), pattern));
+                orphans.push((*details.static_details.name(), pattern));
             }
         }
         CallbackProgression::Continue

@@ -63,11 +63,20 @@ impl LatencyRecorder {
     pub fn write_histograms(&self, dir: &Path) -> std::io::Result<()> {
         std::fs::create_dir_all(dir)?;
         for (stage, h) in &self.stages {
-            let mut f = std::io::BufWriter::new(std::fs::File::create(dir.join(format!("{stage}.hgrm")))?);
-            writeln!(f, "{:>12} {:>14} {:>10} {:>14}", "Value(ms)", "Percentile", "TotalCount", "1/(1-Percentile)")?;
+            let mut f =
+                std::io::BufWriter::new(std::fs::File::create(dir.join(format!("{stage}.hgrm")))?);
+            writeln!(
+                f,
+                "{:>12} {:>14} {:>10} {:>14}",
+                "Value(ms)", "Percentile", "TotalCount", "1/(1-Percentile)"
+            )?;
             for v in h.iter_quantiles(1) {
                 let q = v.quantile_iterated_to();
-                let inv = if q < 1.0 { 1.0 / (1.0 - q) } else { f64::INFINITY };
+                let inv = if q < 1.0 {
+                    1.0 / (1.0 - q)
+                } else {
+                    f64::INFINITY
+                };
                 writeln!(
                     f,
                     "{:>12.4} {:>14.12} {:>10} {:>14.2}",
@@ -77,8 +86,18 @@ impl LatencyRecorder {
                     inv
                 )?;
             }
-            writeln!(f, "#[Mean = {:.4} ms, StdDeviation = {:.4} ms]", h.mean() / 1e6, h.stdev() / 1e6)?;
-            writeln!(f, "#[Max = {:.4} ms, Total count = {}]", h.max() as f64 / 1e6, h.len())?;
+            writeln!(
+                f,
+                "#[Mean = {:.4} ms, StdDeviation = {:.4} ms]",
+                h.mean() / 1e6,
+                h.stdev() / 1e6
+            )?;
+            writeln!(
+                f,
+                "#[Max = {:.4} ms, Total count = {}]",
+                h.max() as f64 / 1e6,
+                h.len()
+            )?;
         }
         Ok(())
     }
@@ -124,8 +143,18 @@ impl ChromeTrace {
     }
 
     /// Adds a span on `track` from `start_ns` to `end_ns` (CLOCK_MONOTONIC).
-    pub fn span(&mut self, track: u32, track_name: &str, name: &str, start_ns: u64, end_ns: u64, args: &[(&str, serde_json::Value)]) {
-        self.tracks.entry(track).or_insert_with(|| track_name.to_string());
+    pub fn span(
+        &mut self,
+        track: u32,
+        track_name: &str,
+        name: &str,
+        start_ns: u64,
+        end_ns: u64,
+        args: &[(&str, serde_json::Value)],
+    ) {
+        self.tracks
+            .entry(track)
+            .or_insert_with(|| track_name.to_string());
         self.events.push(TraceEvent {
             name: name.to_string(),
             cat: track_name.to_string(),
@@ -134,7 +163,10 @@ impl ChromeTrace {
             dur: end_ns.saturating_sub(start_ns) as f64 / 1e3,
             pid: 1,
             tid: track,
-            args: args.iter().map(|(k, v)| (k.to_string(), v.clone())).collect(),
+            args: args
+                .iter()
+                .map(|(k, v)| (k.to_string(), v.clone()))
+                .collect(),
         });
     }
 
@@ -184,22 +216,34 @@ mod tests {
     #[test]
     fn chrome_trace_is_valid_json_with_complete_events() {
         let mut t = ChromeTrace::new();
-        t.span(3, "fusion", "fuse", 1_000_000, 3_500_000, &[("cycle", 2.into())]);
+        t.span(
+            3,
+            "fusion",
+            "fuse",
+            1_000_000,
+            3_500_000,
+            &[("cycle", 2.into())],
+        );
         let dir = std::env::temp_dir().join(format!("vantage-trace-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("trace.json");
         t.write(&path).unwrap();
-        let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
         let events = v["traceEvents"].as_array().unwrap();
         let x = events.iter().find(|e| e["ph"] == "X").unwrap();
         assert_eq!(x["ts"], 1000.0);
         assert_eq!(x["dur"], 2500.0);
         assert_eq!(x["args"]["cycle"], 2);
-        assert!(events.iter().any(|e| e["ph"] == "M" && e["args"]["name"] == "fusion"));
+        assert!(events
+            .iter()
+            .any(|e| e["ph"] == "M" && e["args"]["name"] == "fusion"));
         let mut r = LatencyRecorder::new();
         r.record("grasp", 2_000_000);
         r.write_histograms(&dir).unwrap();
-        assert!(std::fs::read_to_string(dir.join("grasp.hgrm")).unwrap().contains("Total count = 1"));
+        assert!(std::fs::read_to_string(dir.join("grasp.hgrm"))
+            .unwrap()
+            .contains("Total count = 1"));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -86,8 +86,15 @@ impl std::fmt::Display for LaunchError {
 impl std::error::Error for LaunchError {}
 
 enum Msg {
-    Ready { idx: usize, generation: u64 },
-    Exited { idx: usize, generation: u64, exit: ExitInfo },
+    Ready {
+        idx: usize,
+        generation: u64,
+    },
+    Exited {
+        idx: usize,
+        generation: u64,
+        exit: ExitInfo,
+    },
 }
 
 struct ActorProc {
@@ -128,13 +135,26 @@ pub struct Launcher {
     _not_send: std::marker::PhantomData<*const ()>,
 }
 
+/// What [`clean_leftovers`] removed.
+#[derive(Debug, Default, Clone, PartialEq, Eq)]
+pub struct Leftovers {
+    /// Dead nodes (name, pid) whose resources were removed.
+    pub nodes: Vec<(String, u32)>,
+    /// Orphan services removed.
+    pub services: Vec<String>,
+}
+
 /// Removes what killed runs left behind: dead nodes' resources, then services
 /// of other runs that no living process uses. Returns what it removed.
-pub fn clean_leftovers(keep: Option<&RunId>) -> Result<(Vec<(String, u32)>, Vec<String>), LaunchError> {
+pub fn clean_leftovers(keep: Option<&RunId>) -> Result<Leftovers, LaunchError> {
     let report = iox::remove_dead_nodes().map_err(|e| LaunchError(e.to_string()))?;
     let node = iox::node("vantage-cleaner").map_err(|e| LaunchError(e.to_string()))?;
-    let services = iox::remove_orphan_services(&node, keep).map_err(|e| LaunchError(e.to_string()))?;
-    Ok((report.removed, services))
+    let services =
+        iox::remove_orphan_services(&node, keep).map_err(|e| LaunchError(e.to_string()))?;
+    Ok(Leftovers {
+        nodes: report.removed,
+        services,
+    })
 }
 
 impl Launcher {
@@ -185,10 +205,16 @@ impl Launcher {
                 None
             };
             match msg {
-                Some(Msg::Ready { idx, generation }) if launcher.actors[idx].generation == generation => {
+                Some(Msg::Ready { idx, generation })
+                    if launcher.actors[idx].generation == generation =>
+                {
                     launcher.actors[idx].ready = true;
                 }
-                Some(Msg::Exited { idx, generation, exit }) if launcher.actors[idx].generation == generation => {
+                Some(Msg::Exited {
+                    idx,
+                    generation,
+                    exit,
+                }) if launcher.actors[idx].generation == generation => {
                     let name = launcher.actors[idx].entry.name.clone();
                     launcher.actors[idx].pid = None;
                     launcher.shutdown();
@@ -226,17 +252,25 @@ impl Launcher {
 
     /// Pid of a running actor instance.
     pub fn pid(&self, actor: &str) -> Option<u32> {
-        self.actors.iter().find(|a| a.entry.name == actor).and_then(|a| a.pid)
+        self.actors
+            .iter()
+            .find(|a| a.entry.name == actor)
+            .and_then(|a| a.pid)
     }
 
     /// Restarts so far, per actor instance.
     pub fn restarts(&self) -> Vec<(String, u32)> {
-        self.actors.iter().map(|a| (a.entry.name.clone(), a.restarts)).collect()
+        self.actors
+            .iter()
+            .map(|a| (a.entry.name.clone(), a.restarts))
+            .collect()
     }
 
     /// True while at least one actor is running or due to restart.
     pub fn any_alive(&self) -> bool {
-        self.actors.iter().any(|a| a.pid.is_some() || a.restart_at.is_some())
+        self.actors
+            .iter()
+            .any(|a| a.pid.is_some() || a.restart_at.is_some())
     }
 
     fn spawn(&mut self, idx: usize) -> Result<(), LaunchError> {
@@ -304,7 +338,11 @@ impl Launcher {
                 Ok(status) => ExitInfo::from_status(status),
                 Err(_) => ExitInfo::Code(-1),
             };
-            let _ = tx.send(Msg::Exited { idx, generation, exit });
+            let _ = tx.send(Msg::Exited {
+                idx,
+                generation,
+                exit,
+            });
         });
         Ok(())
     }
@@ -336,7 +374,9 @@ impl Launcher {
                 self.last_node_scan = Instant::now();
                 if let Ok(report) = iox::remove_dead_nodes() {
                     if !report.removed.is_empty() {
-                        events.push(LauncherEvent::CleanedDeadNodes { nodes: report.removed });
+                        events.push(LauncherEvent::CleanedDeadNodes {
+                            nodes: report.removed,
+                        });
                     }
                 }
             }
@@ -367,7 +407,11 @@ impl Launcher {
                     });
                 }
             }
-            Msg::Exited { idx, generation, exit } => {
+            Msg::Exited {
+                idx,
+                generation,
+                exit,
+            } => {
                 let a = &mut self.actors[idx];
                 if a.generation != generation {
                     return;
@@ -380,7 +424,9 @@ impl Launcher {
                 // Its node is dead now: free the resources before anyone reopens them.
                 if let Ok(report) = iox::remove_dead_nodes() {
                     if !report.removed.is_empty() {
-                        events.push(LauncherEvent::CleanedDeadNodes { nodes: report.removed });
+                        events.push(LauncherEvent::CleanedDeadNodes {
+                            nodes: report.removed,
+                        });
                     }
                 }
                 let restart = match policy.mode {
@@ -390,7 +436,11 @@ impl Launcher {
                         return;
                     }
                     RestartMode::OnFailure | RestartMode::Always => {
-                        while a.deaths.front().is_some_and(|t| now.duration_since(*t) > policy.window) {
+                        while a
+                            .deaths
+                            .front()
+                            .is_some_and(|t| now.duration_since(*t) > policy.window)
+                        {
                             a.deaths.pop_front();
                         }
                         if a.deaths.len() as u32 >= policy.max_restarts {
@@ -401,7 +451,10 @@ impl Launcher {
                             ))
                         } else {
                             let factor = 1u32 << a.deaths.len().min(16);
-                            Ok(policy.backoff_initial.saturating_mul(factor).min(policy.backoff_max))
+                            Ok(policy
+                                .backoff_initial
+                                .saturating_mul(factor)
+                                .min(policy.backoff_max))
                         }
                     }
                 };
@@ -425,7 +478,10 @@ impl Launcher {
                             exit,
                             restart_in: None,
                         });
-                        events.push(LauncherEvent::GaveUp { actor: name, reason });
+                        events.push(LauncherEvent::GaveUp {
+                            actor: name,
+                            reason,
+                        });
                     }
                 }
             }
@@ -483,7 +539,9 @@ impl Launcher {
                 deadline.saturating_duration_since(now)
             };
             match self.rx.recv_timeout(wait) {
-                Ok(Msg::Exited { idx, generation, .. }) if self.actors[idx].generation == generation => {
+                Ok(Msg::Exited {
+                    idx, generation, ..
+                }) if self.actors[idx].generation == generation => {
                     self.actors[idx].pid = None;
                 }
                 Ok(_) => {}

@@ -27,4 +27,3 @@ pub fn announce_ready() {
     let _ = writeln!(out, "{READY_LINE}");
     let _ = out.flush();
 }
-

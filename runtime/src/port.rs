@@ -52,8 +52,14 @@ pub enum PortError {
         requested: usize,
         capacity: usize,
     },
-    Send { topic: String, detail: String },
-    Receive { topic: String, detail: String },
+    Send {
+        topic: String,
+        detail: String,
+    },
+    Receive {
+        topic: String,
+        detail: String,
+    },
 }
 
 impl fmt::Display for PortError {
@@ -336,10 +342,13 @@ where
         finish: impl FnOnce(&mut H),
     ) -> Result<(), PortError> {
         self.check(len)?;
-        let sample = self.inner.loan_slice_uninit(len).map_err(|e| PortError::Send {
-            topic: self.topic.clone(),
-            detail: format!("loan of {len} elements: {e:?}"),
-        })?;
+        let sample = self
+            .inner
+            .loan_slice_uninit(len)
+            .map_err(|e| PortError::Send {
+                topic: self.topic.clone(),
+                detail: format!("loan of {len} elements: {e:?}"),
+            })?;
         let mut sample = sample.write_from_fn(fill);
         finish(sample.user_header_mut());
         sample.send().map_err(|e| PortError::Send {
@@ -352,7 +361,11 @@ where
     /// Copies `points` into a loaned sample and sends it; for producers that
     /// already hold their output in a Vec (the data still crosses processes
     /// without a further copy).
-    pub fn send_from_slice(&self, points: &[P], finish: impl FnOnce(&mut H)) -> Result<(), PortError> {
+    pub fn send_from_slice(
+        &self,
+        points: &[P],
+        finish: impl FnOnce(&mut H),
+    ) -> Result<(), PortError> {
         self.send_from_fn(points.len(), |i| points[i], finish)
     }
 }

@@ -44,21 +44,27 @@ pub fn checksum(points: &[Point]) -> u64 {
     // one long multiply chain.
     let mut lanes = [0u64; 4];
     for (i, p) in points.iter().enumerate() {
-        let word = (p.x.to_bits() as u64) ^ ((p.y.to_bits() as u64) << 21) ^ ((p.z.to_bits() as u64) << 42);
+        let word = (p.x.to_bits() as u64)
+            ^ ((p.y.to_bits() as u64) << 21)
+            ^ ((p.z.to_bits() as u64) << 42);
         let lane = &mut lanes[i & 3];
         *lane = lane
             .rotate_left(5)
             .wrapping_add(word ^ (i as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
     }
-    lanes
-        .iter()
-        .fold(points.len() as u64, |acc, l| acc.wrapping_mul(0x1000_0000_01b3).wrapping_add(*l))
+    lanes.iter().fold(points.len() as u64, |acc, l| {
+        acc.wrapping_mul(0x1000_0000_01b3).wrapping_add(*l)
+    })
 }
 
 /// The deterministic test pattern the probes and the IPC benchmark send:
 /// point `i` of cloud `sequence`.
 pub fn pattern_point(sequence: u64, i: usize) -> Point {
-    Point::new(i as f32 * 1e-4, (sequence % 1000) as f32 * 1e-3, -(i as f32) * 2e-4)
+    Point::new(
+        i as f32 * 1e-4,
+        (sequence % 1000) as f32 * 1e-3,
+        -(i as f32) * 2e-4,
+    )
 }
 
 #[cfg(test)]

@@ -39,10 +39,7 @@ impl fmt::Display for ValidationError {
                 value,
                 min,
                 max,
-            } => write!(
-                f,
-                "field `{field}` = {value} is outside [{min}, {max}]"
-            ),
+            } => write!(f, "field `{field}` = {value} is outside [{min}, {max}]"),
             ValidationError::LengthMismatch {
                 field,
                 declared,
@@ -86,7 +83,12 @@ impl Validate for Pose {
     fn validate(&self) -> Result<(), ValidationError> {
         finite("position_m", &self.position_m)?;
         finite("orientation_xyzw", &self.orientation_xyzw)?;
-        let norm = self.orientation_xyzw.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let norm = self
+            .orientation_xyzw
+            .iter()
+            .map(|v| v * v)
+            .sum::<f64>()
+            .sqrt();
         // A quaternion that went through f64 arithmetic stays unit within ~1e-12;
         // 1e-6 only rejects ones that are not rotations at all.
         in_range("orientation_xyzw norm", norm, 1.0 - 1e-6, 1.0 + 1e-6)
