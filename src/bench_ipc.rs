@@ -75,16 +75,14 @@ pub fn run(json: bool, iterations: usize, out_dir: Option<&Path>) -> Result<(), 
     let mut rows = Vec::new();
     for mode in [Wait::Poll, Wait::Block] {
         // Publisher and socket are reused; the receiver process is new per mode.
-        let measured = spawn_and_measure(
-            &run,
-            &socket_path,
-            &listener,
-            &publisher,
-            &receipts,
-            iterations,
-            mode,
-            &mut recording,
-        );
+        let sender = Sender {
+            run: &run,
+            socket_path: &socket_path,
+            listener: &listener,
+            publisher: &publisher,
+            receipts: &receipts,
+        };
+        let measured = spawn_and_measure(&sender, iterations, mode, &mut recording);
         if measured.is_err() {
             let _ = std::fs::remove_file(&socket_path);
         }
@@ -179,16 +177,28 @@ impl Wait {
     }
 }
 
+/// The sending side's ports and socket, shared by both receiver modes.
+struct Sender<'a> {
+    run: &'a RunId,
+    socket_path: &'a Path,
+    listener: &'a UnixListener,
+    publisher: &'a SlicePublisher<CloudHeader, Point>,
+    receipts: &'a Subscriber<CloudReceipt>,
+}
+
 fn spawn_and_measure(
-    run: &RunId,
-    socket_path: &Path,
-    listener: &UnixListener,
-    publisher: &SlicePublisher<CloudHeader, Point>,
-    receipts: &Subscriber<CloudReceipt>,
+    tx: &Sender,
     iterations: usize,
     mode: Wait,
     out: &mut Recording,
 ) -> Result<Vec<serde_json::Value>, String> {
+    let Sender {
+        run,
+        socket_path,
+        listener,
+        publisher,
+        receipts,
+    } = *tx;
     let exe = std::env::current_exe().map_err(|e| e.to_string())?;
     let mut child = Command::new(exe)
         .args([
