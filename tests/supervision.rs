@@ -6,12 +6,15 @@ use common::{alive, children_of, probe_descriptor, temp_dir, write, Launch};
 use std::time::{Duration, Instant};
 use vantage_runtime::port::{Subscriber, TopicOptions};
 use vantage_runtime::{iox, RunId};
+use iceoryx2::prelude::{ipc, Node};
 use vantage_schemas::CloudReceipt;
 
-fn receipts(run: &RunId) -> Subscriber<CloudReceipt> {
-    let node = Box::leak(Box::new(iox::node("test-watch").unwrap()));
-    Subscriber::new(
-        node,
+/// The test's node and its subscriber to the sink's receipts (the node must
+/// outlive the subscriber and be dropped, so it leaves no dead node behind).
+fn receipts(run: &RunId) -> (Node<ipc::Service>, Subscriber<CloudReceipt>) {
+    let node = iox::node("test-watch").unwrap();
+    let sub = Subscriber::new(
+        &node,
         run,
         "receipts",
         TopicOptions {
@@ -19,7 +22,8 @@ fn receipts(run: &RunId) -> Subscriber<CloudReceipt> {
             ..TopicOptions::default()
         },
     )
-    .unwrap()
+    .unwrap();
+    (node, sub)
 }
 
 /// The next valid receipt, within `timeout`.
@@ -50,7 +54,7 @@ fn killed_actor_under_always_is_back_within_a_second_and_never_shuts_down() {
     assert!(launch
         .wait_for("actors ready", Duration::from_secs(30))
         .is_some());
-    let sub = receipts(&run);
+    let (_node, sub) = receipts(&run);
     let mut pid = next(&sub, Duration::from_secs(5))
         .expect("receipts flow")
         .receiver_pid;
@@ -95,7 +99,7 @@ fn killed_actor_under_always_is_back_within_a_second_and_never_shuts_down() {
     assert!(launch
         .wait_for("actors ready", Duration::from_secs(30))
         .is_some());
-    let sub = receipts(&run);
+    let (_node, sub) = receipts(&run);
     let r = next(&sub, Duration::from_secs(5)).expect("receipts flow");
     let children = children_of(launch.pid());
     unsafe { libc::kill(r.receiver_pid as i32, libc::SIGKILL) };
