@@ -3,10 +3,10 @@
 mod common;
 
 use common::{alive, children_of, probe_descriptor, temp_dir, write, Launch};
+use iceoryx2::prelude::{ipc, Node};
 use std::time::{Duration, Instant};
 use vantage_runtime::port::{Subscriber, TopicOptions};
 use vantage_runtime::{iox, RunId};
-use iceoryx2::prelude::{ipc, Node};
 use vantage_schemas::CloudReceipt;
 
 /// The test's node and its subscriber to the sink's receipts (the node must

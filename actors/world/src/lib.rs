@@ -1,0 +1,11 @@
+//! The simulated world shared by the motion and sensor actors: the object
+//! library and mesh loading, the pose sampler, the viewsphere, the depth
+//! camera, and point-cloud export. Pure code: no processes, no physics engine.
+
+pub mod camera;
+pub mod convert;
+pub mod export;
+pub mod mesh;
+pub mod objects;
+pub mod rng;
+pub mod viewsphere;

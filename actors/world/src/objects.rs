@@ -1,0 +1,548 @@
+//! The object library of METHOD.md section 10, built procedurally, plus any
+//! OBJ/STL mesh by path and scale; and the pose sampler.
+//!
+//! Object frame: z up when the object stands, origin at the centre of its base.
+
+use crate::mesh::{Mesh, MeshError};
+use crate::rng::Rng;
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use serde::Serialize;
+use std::f32::consts::{FRAC_PI_2, TAU};
+use std::path::Path;
+
+/// Training or test object (METHOD.md section 10).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Split {
+    Train,
+    Test,
+}
+
+/// A convex piece of an object's collision shape, in the object frame.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Part {
+    Cuboid {
+        half: Vector3<f32>,
+        pose: Isometry3<f32>,
+    },
+    /// A cylinder along the part's local z axis, centred on the part origin.
+    Cylinder {
+        radius: f32,
+        half_height: f32,
+        pose: Isometry3<f32>,
+    },
+    /// The convex hull of these points (object frame); loaded meshes use it.
+    Hull { points: Vec<Point3<f32>> },
+}
+
+impl Part {
+    /// Points whose convex hull is the part (cylinders: 16-gons on both caps).
+    pub fn outline(&self) -> Vec<Point3<f32>> {
+        match self {
+            Part::Cuboid { half, pose } => (0..8)
+                .map(|k| {
+                    let s = |bit: usize| if k & bit == 0 { -1.0 } else { 1.0 };
+                    pose * Point3::new(s(1) * half.x, s(2) * half.y, s(4) * half.z)
+                })
+                .collect(),
+            Part::Cylinder {
+                radius,
+                half_height,
+                pose,
+            } => (0..32)
+                .map(|k| {
+                    let a = (k % 16) as f32 / 16.0 * TAU;
+                    let z = if k < 16 { -half_height } else { *half_height };
+                    pose * Point3::new(radius * a.cos(), radius * a.sin(), z)
+                })
+                .collect(),
+            Part::Hull { points } => points.clone(),
+        }
+    }
+}
+
+/// A way the object can rest on the table: a rotation of the object frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Rest {
+    pub name: &'static str,
+    pub rotation: UnitQuaternion<f32>,
+}
+
+/// An object: the mesh the camera sees, the parts physics uses, how it rests.
+#[derive(Debug, Clone)]
+pub struct ObjectModel {
+    pub name: String,
+    pub split: Split,
+    pub description: String,
+    pub mesh: Mesh,
+    pub parts: Vec<Part>,
+    pub rests: Vec<Rest>,
+    /// Total mass, kg.
+    pub mass_kg: f32,
+}
+
+/// The gripper's largest opening (METHOD.md section 6).
+pub const MAX_GRIPPER_WIDTH_M: f32 = 0.08;
+
+fn standing() -> Rest {
+    Rest {
+        name: "standing",
+        rotation: UnitQuaternion::identity(),
+    }
+}
+
+fn lying(name: &'static str, axis: Vector3<f32>) -> Rest {
+    Rest {
+        name,
+        rotation: UnitQuaternion::from_scaled_axis(axis * FRAC_PI_2),
+    }
+}
+
+fn at(x: f32, y: f32, z: f32) -> Isometry3<f32> {
+    Isometry3::translation(x, y, z)
+}
+
+/// A box object standing on its base: `w` x `d` footprint, `h` tall.
+fn prism(name: &str, split: Split, w: f32, d: f32, h: f32, description: &str) -> ObjectModel {
+    let half = Vector3::new(w / 2.0, d / 2.0, h / 2.0);
+    let mut rests = vec![standing(), lying("lying", Vector3::x())];
+    if (w - d).abs() > 1e-6 {
+        rests.push(lying("lying-narrow", Vector3::y()));
+    }
+    ObjectModel {
+        name: name.to_string(),
+        split,
+        description: format!(
+            "{description}, {:.0} x {:.0} x {:.0} mm",
+            w * 1e3,
+            d * 1e3,
+            h * 1e3
+        ),
+        mesh: Mesh::cuboid(half).transformed(&at(0.0, 0.0, h / 2.0)),
+        parts: vec![Part::Cuboid {
+            half,
+            pose: at(0.0, 0.0, h / 2.0),
+        }],
+        rests,
+        // Painted wood, ~600 kg/m^3.
+        mass_kg: 600.0 * w * d * h,
+    }
+}
+
+/// Wall pieces of a thin shell of revolution from (r0, z0) to (r1, z1).
+fn shell_parts(r0: f32, z0: f32, r1: f32, z1: f32, wall: f32, pieces: usize) -> Vec<Part> {
+    let rm = (r0 + r1) / 2.0 - wall / 2.0;
+    let zm = (z0 + z1) / 2.0;
+    let slope = ((r1 - r0) / (z1 - z0)).atan();
+    let len = ((r1 - r0).powi(2) + (z1 - z0).powi(2)).sqrt();
+    // Each piece spans its share of the circumference at the widest radius, so
+    // neighbours overlap instead of leaving gaps.
+    let tangential = TAU * r0.max(r1) / pieces as f32 / 2.0 * 1.05;
+    (0..pieces)
+        .map(|k| {
+            let a = k as f32 / pieces as f32 * TAU;
+            let yaw = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), a);
+            // Tilt the piece about its tangential axis to follow the profile.
+            let tilt = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), slope);
+            let centre = yaw * Vector3::new(rm, 0.0, zm);
+            Part::Cuboid {
+                half: Vector3::new(wall / 2.0, tangential, len / 2.0),
+                pose: Isometry3::from_parts(Translation3::from(centre), yaw * tilt),
+            }
+        })
+        .collect()
+}
+
+fn bowl(name: &str, split: Split, diameter: f32, height: f32) -> ObjectModel {
+    let (r, wall) = (diameter / 2.0, 0.005);
+    let rb = r * 0.55;
+    // Profile: outside from the base up a gently curved wall, the rim, the inside back down.
+    let n = 8;
+    let mut profile = vec![(0.0, 0.0), (rb, 0.0)];
+    for i in 1..=n {
+        let s = i as f32 / n as f32;
+        // A quarter-ellipse flare from the base to the rim.
+        profile.push((rb + (r - rb) * (s * FRAC_PI_2).sin(), height * s));
+    }
+    let outer: Vec<(f32, f32)> = profile[1..].to_vec();
+    for &(pr, pz) in outer.iter().rev() {
+        profile.push(((pr - wall).max(0.0), pz.max(wall)));
+    }
+    profile.push((0.0, wall));
+    let mesh = Mesh::revolve(&profile, 48);
+    let mut parts = vec![Part::Cylinder {
+        radius: rb,
+        half_height: wall / 2.0,
+        pose: at(0.0, 0.0, wall / 2.0),
+    }];
+    parts.extend(shell_parts(rb, 0.0, r, height, wall, 20));
+    ObjectModel {
+        name: name.to_string(),
+        split,
+        description: format!(
+            "bowl, {:.0} mm across the rim, {:.0} mm tall, 5 mm wall",
+            diameter * 1e3,
+            height * 1e3
+        ),
+        mass_kg: 2400.0 * mesh.volume() as f32,
+        mesh,
+        parts,
+        rests: vec![standing()],
+    }
+}
+
+fn glass(name: &str, split: Split, diameter: f32, height: f32) -> ObjectModel {
+    let (r, wall, base) = (diameter / 2.0, 0.003, 0.008);
+    let mesh = Mesh::revolve(
+        &[
+            (0.0, 0.0),
+            (r, 0.0),
+            (r, height),
+            (r - wall, height),
+            (r - wall, base),
+            (0.0, base),
+        ],
+        48,
+    );
+    let mut parts = vec![Part::Cylinder {
+        radius: r,
+        half_height: base / 2.0,
+        pose: at(0.0, 0.0, base / 2.0),
+    }];
+    parts.extend(shell_parts(r, 0.0, r, height, wall, 20));
+    ObjectModel {
+        name: name.to_string(),
+        split,
+        description: format!(
+            "glass, hollow with an open top, {:.0} mm across, {:.0} mm tall, 3 mm wall",
+            diameter * 1e3,
+            height * 1e3
+        ),
+        mass_kg: 2500.0 * mesh.volume() as f32,
+        mesh,
+        parts,
+        rests: vec![standing(), lying("lying", Vector3::x())],
+    }
+}
+
+/// A cordless drill: battery base, handle, motor body and chuck pointing +x.
+fn drill() -> ObjectModel {
+    let pieces: [(Vector3<f32>, Point3<f32>); 2] = [
+        // Battery pack the drill stands on.
+        (
+            Vector3::new(0.040, 0.045, 0.015),
+            Point3::new(0.0, 0.0, 0.015),
+        ),
+        // Handle.
+        (
+            Vector3::new(0.018, 0.022, 0.060),
+            Point3::new(0.0, 0.0, 0.090),
+        ),
+    ];
+    let mut mesh = Mesh::default();
+    let mut parts = Vec::new();
+    for (half, c) in pieces {
+        mesh.append(&Mesh::cuboid(half).transformed(&at(c.x, c.y, c.z)));
+        parts.push(Part::Cuboid {
+            half,
+            pose: at(c.x, c.y, c.z),
+        });
+    }
+    // Motor body and chuck: cylinders along +x.
+    let along_x = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), FRAC_PI_2);
+    for (radius, x0, len) in [(0.030f32, -0.050f32, 0.170f32), (0.016, 0.120, 0.050)] {
+        let pose = Isometry3::from_parts(Translation3::new(x0, 0.0, 0.180), along_x);
+        mesh.append(&Mesh::cylinder(radius, len, 32).transformed(&pose));
+        parts.push(Part::Cylinder {
+            radius,
+            half_height: len / 2.0,
+            pose: Isometry3::from_parts(Translation3::new(x0 + len / 2.0, 0.0, 0.180), along_x),
+        });
+    }
+    ObjectModel {
+        name: "drill".to_string(),
+        split: Split::Test,
+        description: "cordless drill: 80 x 90 mm battery base, 36 x 44 x 120 mm handle, 60 mm motor body, 32 mm chuck; 220 mm long, 210 mm tall".to_string(),
+        mesh,
+        parts,
+        rests: vec![standing(), lying("lying", Vector3::x())],
+        mass_kg: 1.2,
+    }
+}
+
+/// Every built-in object; its index is its `object_id` in commands.
+pub fn library() -> Vec<ObjectModel> {
+    vec![
+        prism(
+            "square_prism",
+            Split::Train,
+            0.05,
+            0.05,
+            0.15,
+            "square prism",
+        ),
+        bowl("bowl", Split::Train, 0.14, 0.06),
+        prism(
+            "test_square_prism",
+            Split::Test,
+            0.06,
+            0.06,
+            0.12,
+            "square prism",
+        ),
+        bowl("test_bowl", Split::Test, 0.16, 0.07),
+        prism(
+            "rectangular_prism",
+            Split::Test,
+            0.04,
+            0.07,
+            0.16,
+            "rectangular prism",
+        ),
+        drill(),
+        glass("glass", Split::Test, 0.075, 0.12),
+    ]
+}
+
+/// An object named on the command line: a built-in name, or a mesh path with
+/// an optional scale (`mug.obj@0.05`; default 1.0).
+pub fn resolve(spec: &str) -> Result<ObjectModel, String> {
+    let lib = library();
+    if let Some(obj) = lib.iter().find(|o| o.name == spec) {
+        return Ok(obj.clone());
+    }
+    let (path, scale) = match spec.rsplit_once('@') {
+        Some((p, s)) => (
+            p,
+            s.parse::<f32>()
+                .map_err(|_| format!("object `{spec}`: scale `{s}` is not a number"))?,
+        ),
+        None => (spec, 1.0),
+    };
+    let looks_like_file = path.contains('/') || path.contains('.');
+    if !looks_like_file {
+        let names: Vec<&str> = lib.iter().map(|o| o.name.as_str()).collect();
+        return Err(format!(
+            "unknown object `{spec}`: use a built-in name ({}) or a mesh file such as mug.obj@0.05",
+            names.join(", ")
+        ));
+    }
+    from_mesh(Path::new(path), scale).map_err(|e| e.to_string())
+}
+
+/// An object from a mesh file: its convex hull for physics, solid for grasping.
+pub fn from_mesh(path: &Path, scale: f32) -> Result<ObjectModel, MeshError> {
+    let mut mesh = Mesh::load(path, scale)?;
+    // Put the origin at the centre of the base, like the built-ins.
+    let (lo, hi) = mesh.aabb().ok_or_else(|| MeshError {
+        source: path.display().to_string(),
+        message: "the mesh is empty".into(),
+    })?;
+    let shift = Vector3::new(-(lo.x + hi.x) / 2.0, -(lo.y + hi.y) / 2.0, -lo.z);
+    for p in &mut mesh.vertices {
+        p.coords += shift;
+    }
+    let e = mesh.extents();
+    Ok(ObjectModel {
+        name: path
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or("mesh")
+            .to_string(),
+        split: Split::Test,
+        description: format!(
+            "mesh {} at scale {scale}, {:.0} x {:.0} x {:.0} mm",
+            path.display(),
+            e.x * 1e3,
+            e.y * 1e3,
+            e.z * 1e3
+        ),
+        parts: vec![Part::Hull {
+            points: mesh.vertices.clone(),
+        }],
+        rests: vec![
+            standing(),
+            lying("lying", Vector3::x()),
+            lying("lying-y", Vector3::y()),
+        ],
+        mass_kg: (500.0 * mesh.volume().abs() as f32).max(0.05),
+        mesh,
+    })
+}
+
+/// A sampled pose on the table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObjectPose {
+    pub rest: usize,
+    pub rest_name: &'static str,
+    pub yaw_rad: f32,
+    /// Object frame into world frame, the lowest point on z = `drop_height_m`.
+    pub iso: Isometry3<f32>,
+}
+
+/// The pose sampler's settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PoseSampler {
+    /// Uniform offset of the object from the table centre, metres.
+    pub max_offset_m: f32,
+    /// Height of the lowest point above the table when the object is dropped.
+    pub drop_height_m: f32,
+    pub gripper_width_m: f32,
+}
+
+impl Default for PoseSampler {
+    fn default() -> Self {
+        Self {
+            max_offset_m: 0.02,
+            drop_height_m: 0.002,
+            gripper_width_m: MAX_GRIPPER_WIDTH_M,
+        }
+    }
+}
+
+impl ObjectModel {
+    /// Widths across the object in rest `rest`, along the two horizontal axes.
+    pub fn horizontal_widths(&self, rest: usize) -> (f32, f32) {
+        let rotated = self.mesh.transformed(&Isometry3::from_parts(
+            Translation3::identity(),
+            self.rests[rest].rotation,
+        ));
+        let e = rotated.extents();
+        (e.x, e.y)
+    }
+
+    /// Can a parallel gripper of `width` grasp the object in this rest at all?
+    /// It closes horizontally, so some convex part of the object (the whole
+    /// prism, the drill's handle, a bowl's wall) must have a horizontal width
+    /// that fits between the fingers.
+    pub fn graspable_in_principle(&self, rest: usize, width: f32) -> bool {
+        let rotation = self.rests[rest].rotation;
+        self.parts.iter().any(|part| {
+            let points = part.outline();
+            let rotated: Vec<Point3<f32>> = points.iter().map(|p| rotation * p).collect();
+            let (lo, hi) = rotated.iter().fold(
+                (Point3::from([f32::MAX; 3]), Point3::from([f32::MIN; 3])),
+                |(lo, hi), p| (lo.inf(p), hi.sup(p)),
+            );
+            (hi.x - lo.x).min(hi.y - lo.y) <= width
+        })
+    }
+}
+
+impl PoseSampler {
+    /// Samples a rest (standing or lying), a uniform yaw and an offset,
+    /// rejecting rests that the gripper cannot grasp in principle.
+    pub fn sample(&self, object: &ObjectModel, rng: &mut Rng) -> Result<ObjectPose, String> {
+        let allowed: Vec<usize> = (0..object.rests.len())
+            .filter(|&r| object.graspable_in_principle(r, self.gripper_width_m))
+            .collect();
+        if allowed.is_empty() {
+            let (a, b) = object.horizontal_widths(0);
+            return Err(format!(
+                "object `{}` cannot be grasped by an {:.0} mm gripper in any rest (standing it is {:.0} x {:.0} mm)",
+                object.name,
+                self.gripper_width_m * 1e3,
+                a * 1e3,
+                b * 1e3
+            ));
+        }
+        let rest = allowed[rng.below(allowed.len())];
+        let yaw = rng.range(0.0, std::f64::consts::TAU) as f32;
+        let r = rng.range(0.0, 1.0).sqrt() as f32 * self.max_offset_m;
+        let a = rng.range(0.0, std::f64::consts::TAU) as f32;
+        let rotation =
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw) * object.rests[rest].rotation;
+        let rotated = object
+            .mesh
+            .transformed(&Isometry3::from_parts(Translation3::identity(), rotation));
+        let (lo, hi) = rotated.aabb().ok_or("empty mesh")?;
+        // Centre the footprint on the sampled offset and lift the lowest point.
+        let t = Vector3::new(
+            r * a.cos() - (lo.x + hi.x) / 2.0,
+            r * a.sin() - (lo.y + hi.y) / 2.0,
+            self.drop_height_m - lo.z,
+        );
+        Ok(ObjectPose {
+            rest,
+            rest_name: object.rests[rest].name,
+            yaw_rad: yaw,
+            iso: Isometry3::from_parts(Translation3::from(t), rotation),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn library_meshes_are_valid_closed_and_sized() {
+        for o in library() {
+            o.mesh.validate(&o.name).unwrap();
+            assert!(o.mesh.volume() > 0.0, "{} is not outward-oriented", o.name);
+            assert!(
+                o.mesh.triangles.len() <= 4000,
+                "{}: {} triangles",
+                o.name,
+                o.mesh.triangles.len()
+            );
+            assert!(!o.parts.is_empty() && !o.rests.is_empty());
+            let (lo, _) = o.mesh.aabb().unwrap();
+            assert!(lo.z.abs() < 1e-6, "{} has its base at z = {}", o.name, lo.z);
+        }
+        let names: Vec<String> = library().into_iter().map(|o| o.name).collect();
+        assert_eq!(names.len(), 7);
+    }
+
+    #[test]
+    fn sampler_rests_on_the_table_and_rejects_ungraspable_rests() {
+        let s = PoseSampler::default();
+        let mut rng = Rng::new(3);
+        for o in library() {
+            for _ in 0..20 {
+                let p = s.sample(&o, &mut rng).unwrap();
+                let placed = o.mesh.transformed(&p.iso);
+                let (lo, _) = placed.aabb().unwrap();
+                assert!((lo.z - s.drop_height_m).abs() < 1e-5);
+            }
+        }
+        // A 100 x 100 x 50 mm slab: standing its widths are 100 and 100 (too
+        // wide); lying on a side, 50 x 100 fits. The sampler never stands it up.
+        let slab = prism("slab", Split::Test, 0.1, 0.1, 0.05, "slab");
+        assert!(!slab.graspable_in_principle(0, 0.08));
+        assert!(slab.graspable_in_principle(1, 0.08));
+        for _ in 0..50 {
+            assert_ne!(s.sample(&slab, &mut rng).unwrap().rest_name, "standing");
+        }
+        // A 100 mm cube fits no rest: a clear error.
+        let cube = prism("cube", Split::Test, 0.1, 0.1, 0.1, "cube");
+        let e = s.sample(&cube, &mut rng).unwrap_err();
+        assert!(e.contains("cannot be grasped by an 80 mm gripper"), "{e}");
+        // A hollow bowl wider than the gripper is graspable at its rim.
+        let b = bowl("b", Split::Test, 0.2, 0.07);
+        assert!(b.graspable_in_principle(0, 0.08));
+    }
+
+    #[test]
+    fn resolve_names_and_meshes() {
+        assert_eq!(resolve("drill").unwrap().name, "drill");
+        let e = resolve("dril").unwrap_err();
+        assert!(
+            e.contains("unknown object `dril`") && e.contains("drill"),
+            "{e}"
+        );
+        let d = std::env::temp_dir().join(format!("vantage-obj-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        let path = d.join("tri.obj");
+        std::fs::write(
+            &path,
+            "v 0 0 0\nv 100 0 0\nv 0 100 0\nv 0 0 100\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n",
+        )
+        .unwrap();
+        let o = resolve(&format!("{}@0.001", path.display())).unwrap();
+        assert!((o.mesh.extents().x - 0.1).abs() < 1e-6);
+        let e = resolve(&format!("{}@big", path.display())).unwrap_err();
+        assert!(e.contains("scale `big` is not a number"), "{e}");
+        std::fs::remove_dir_all(d).ok();
+    }
+}
