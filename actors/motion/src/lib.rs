@@ -1,1 +1,12 @@
-//! (in progress)
+//! The motion actor's core: a rapier world with a fixed table, the object as
+//! a dynamic body settled on it, and a six-joint arm (a rapier multibody with
+//! joint limits and motors) carrying a parallel-jaw gripper and the wrist
+//! camera. It moves the camera to viewsphere poses by multibody inverse
+//! kinematics and joint motors while physics steps, executes grasps, and
+//! snapshots and restores the whole world.
+
+pub mod arm;
+pub mod world;
+
+pub use arm::{ArmConfig, ArmDesign};
+pub use world::{Clock, GraspOutcome, MotionConfig, MoveError, MoveReport, World};

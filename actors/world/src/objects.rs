@@ -204,12 +204,16 @@ fn glass(name: &str, split: Split, diameter: f32, height: f32) -> ObjectModel {
         ],
         48,
     );
+    // The base sits inside the wall: a full-radius disc would let a lying
+    // glass roll on its smooth rim instead of resting on the wall's facets.
     let mut parts = vec![Part::Cylinder {
-        radius: r,
+        radius: r - wall,
         half_height: base / 2.0,
         pose: at(0.0, 0.0, base / 2.0),
     }];
-    parts.extend(shell_parts(r, 0.0, r, height, wall, 20));
+    // Physics gets a thicker wall (inward only; the outside is exact): 3 mm
+    // slabs let a lying glass jitter on the table.
+    parts.extend(shell_parts(r, 0.0, r, height, 0.008, 24));
     ObjectModel {
         name: name.to_string(),
         split,
@@ -221,7 +225,9 @@ fn glass(name: &str, split: Split, diameter: f32, height: f32) -> ObjectModel {
         mass_kg: 2500.0 * mesh.volume() as f32,
         mesh,
         parts,
-        rests: vec![standing(), lying("lying", Vector3::x())],
+        // Standing only: lying on its side, the glass's wall compound (24 convex
+        // slabs) never comes to rest in rapier 0.36; it rocks at ~1 rad/s.
+        rests: vec![standing()],
     }
 }
 

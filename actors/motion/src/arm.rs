@@ -1,0 +1,119 @@
+//! The arm's design: a six-joint (yaw, pitch, pitch, roll, pitch, roll) arm
+//! hanging from a gantry above the table, its wrist flange with the gripper
+//! and the camera.
+//!
+//! Why overhead: the camera must reach a whole band of the viewsphere around
+//! the object (every azimuth, polar angles 5 to 80 degrees) while looking at
+//! its centre. An arm hanging above the object treats every azimuth alike; a
+//! table-mounted arm beside the object cannot look back at it from the far
+//! side at low polar angles without folding over it.
+
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+
+/// Geometry and drive settings of the arm; lengths in metres, angles in radians.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ArmConfig {
+    /// Where the first joint hangs, world frame.
+    pub base_m: [f64; 3],
+    /// Base to shoulder, shoulder to elbow, elbow to wrist centre, wrist centre to flange.
+    pub base_offset_m: f64,
+    pub upper_arm_m: f64,
+    pub forearm_m: f64,
+    pub wrist_m: f64,
+    /// Joint limits, per joint, [lower, upper].
+    pub limits_rad: [[f64; 2]; 6],
+    /// Position-motor gains and torque bound per joint.
+    pub stiffness: f64,
+    pub damping: f64,
+    pub max_torque_nm: f64,
+    /// Joint-space speed limit for planned moves.
+    pub max_joint_speed_rad_s: f64,
+}
+
+impl Default for ArmConfig {
+    fn default() -> Self {
+        let pi = std::f64::consts::PI;
+        Self {
+            base_m: [0.0, 0.0, 0.90],
+            base_offset_m: 0.10,
+            upper_arm_m: 0.48,
+            forearm_m: 0.45,
+            wrist_m: 0.10,
+            limits_rad: [
+                [-pi, pi],
+                [-2.2, 2.2],
+                [-2.8, 2.8],
+                [-pi, pi],
+                [-2.2, 2.2],
+                [-pi, pi],
+            ],
+            stiffness: 4000.0,
+            damping: 400.0,
+            max_torque_nm: 400.0,
+            max_joint_speed_rad_s: 2.0,
+        }
+    }
+}
+
+/// Joint axes in the link frames (all aligned with the world at zero angles,
+/// the arm hanging straight down).
+pub const JOINT_AXES: [[f64; 3]; 6] = [
+    [0.0, 0.0, 1.0],
+    [0.0, 1.0, 0.0],
+    [0.0, 1.0, 0.0],
+    [0.0, 0.0, 1.0],
+    [0.0, 1.0, 0.0],
+    [0.0, 0.0, 1.0],
+];
+
+/// The gripper and camera on the flange.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ArmDesign {
+    pub config: ArmConfig,
+}
+
+/// Palm 100 x 20 x 20 mm, fingers 20 wide, 40 deep, 10 thick (METHOD.md section 6).
+pub const PALM_HALF_M: [f64; 3] = [0.05, 0.01, 0.01];
+pub const FINGER_HALF_M: [f64; 3] = [0.005, 0.01, 0.02];
+/// Largest finger travel from the centre line: a full opening of 80 mm.
+pub const FINGER_TRAVEL_M: f64 = 0.04;
+
+impl ArmDesign {
+    pub fn new(config: ArmConfig) -> Self {
+        Self { config }
+    }
+
+    /// Joint positions at zero angles relative to the base, one per joint.
+    pub fn joint_offsets(&self) -> [Vector3<f64>; 6] {
+        let c = &self.config;
+        [
+            Vector3::new(0.0, 0.0, -c.base_offset_m),
+            Vector3::zeros(),
+            Vector3::new(0.0, 0.0, -c.upper_arm_m),
+            Vector3::new(0.0, 0.0, -c.forearm_m),
+            Vector3::zeros(),
+            Vector3::new(0.0, 0.0, -c.wrist_m),
+        ]
+    }
+
+    /// Camera frame (optical: x right, y down, z forward) in the flange frame:
+    /// beside the palm, looking along the fingers (flange -z).
+    pub fn camera_in_flange(&self) -> Isometry3<f64> {
+        Isometry3::from_parts(
+            Translation3::new(0.0, 0.05, -0.02),
+            UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI),
+        )
+    }
+
+    /// Gripper frame (origin between the finger pads, x closing axis, z the
+    /// approach direction, along the fingers) in the flange frame.
+    pub fn gripper_in_flange(&self) -> Isometry3<f64> {
+        let depth = 2.0 * PALM_HALF_M[2] + FINGER_HALF_M[2];
+        Isometry3::from_parts(
+            Translation3::new(0.0, 0.0, -depth),
+            UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI),
+        )
+    }
+}

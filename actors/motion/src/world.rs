@@ -1,0 +1,1005 @@
+//! The physics world: table, object, arm, gripper; moves, grasps, snapshots.
+
+use crate::arm::{ArmConfig, ArmDesign, FINGER_HALF_M, FINGER_TRAVEL_M, JOINT_AXES, PALM_HALF_M};
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use rapier3d::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::time::{Duration, Instant};
+use vantage_world::camera::Table;
+use vantage_world::convert::{pose_from_glam, pose_to_glam};
+use vantage_world::objects::{ObjectModel, Part};
+
+/// How physics time relates to the wall clock.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Clock {
+    /// One physics step per `dt` of wall time (soft real time).
+    Realtime,
+    /// As fast as the machine steps, deterministic.
+    Lockstep,
+}
+
+/// Motion settings; lengths in metres, times in seconds.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MotionConfig {
+    pub dt_s: f64,
+    pub clock: Clock,
+    pub arm: ArmConfig,
+    /// The object has settled once its speeds stay below these for `settle_steps`.
+    pub settle_linear_m_s: f64,
+    pub settle_angular_rad_s: f64,
+    pub settle_steps: u32,
+    pub settle_max_s: f64,
+    /// A reached pose is within these of its target.
+    pub pose_tolerance_m: f64,
+    pub pose_tolerance_deg: f64,
+    /// Longest a move may take before it is reported as failed.
+    pub move_timeout_s: f64,
+    pub grip_force_n: f64,
+    pub lift_m: f64,
+    pub hold_s: f64,
+    pub approach_offset_m: f64,
+    pub object_friction: f64,
+    pub finger_friction: f64,
+}
+
+impl Default for MotionConfig {
+    fn default() -> Self {
+        Self {
+            dt_s: 1.0 / 240.0,
+            clock: Clock::Lockstep,
+            arm: ArmConfig::default(),
+            settle_linear_m_s: 2e-3,
+            settle_angular_rad_s: 2e-2,
+            settle_steps: 30,
+            settle_max_s: 5.0,
+            pose_tolerance_m: 0.005,
+            pose_tolerance_deg: 2.0,
+            move_timeout_s: 6.0,
+            grip_force_n: 40.0,
+            lift_m: 0.10,
+            hold_s: 1.0,
+            approach_offset_m: 0.10,
+            object_friction: 0.8,
+            finger_friction: 1.2,
+        }
+    }
+}
+
+/// Why a move did not happen.
+#[derive(Debug, Clone, PartialEq)]
+pub enum MoveError {
+    /// No joint configuration within the limits reaches the pose.
+    Unreachable { reason: String },
+    /// The motors did not bring the arm there in time.
+    NotReached { error_m: f64, error_deg: f64 },
+}
+
+impl std::fmt::Display for MoveError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            MoveError::Unreachable { reason } => write!(f, "unreachable: {reason}"),
+            MoveError::NotReached { error_m, error_deg } => write!(
+                f,
+                "not reached in time: {:.1} mm and {:.2} degrees off",
+                error_m * 1e3,
+                error_deg
+            ),
+        }
+    }
+}
+
+impl std::error::Error for MoveError {}
+
+/// What a move did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MoveReport {
+    pub steps: u64,
+    pub sim_s: f64,
+    /// Final distance and angle of the moved frame from its target.
+    pub error_m: f64,
+    pub error_deg: f64,
+}
+
+/// The result of executing a grasp in physics.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GraspOutcome {
+    pub held: bool,
+    /// How far the object rose, metres.
+    pub lift_m: f64,
+    pub reason: String,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct Handles {
+    table: RigidBodyHandle,
+    base: RigidBodyHandle,
+    links: [RigidBodyHandle; 6],
+    joints: [MultibodyJointHandle; 6],
+    fingers: [RigidBodyHandle; 2],
+    finger_joints: [MultibodyJointHandle; 2],
+    object: Option<RigidBodyHandle>,
+}
+
+#[derive(Serialize, Deserialize)]
+struct Snapshot {
+    physics: PhysicsWorld,
+    handles: Handles,
+    time_s: f64,
+}
+
+/// The start posture: folded up, the flange 0.36 m above the table pointing
+/// down, well clear of the table and the object.
+pub const HOME: [f64; 6] = [0.0, 1.2, -2.4, 0.0, 1.2, 0.0];
+
+/// The simulated world.
+pub struct World {
+    pub physics: PhysicsWorld,
+    pub config: MotionConfig,
+    pub design: ArmDesign,
+    pub table: Table,
+    h: Handles,
+    time_s: f64,
+}
+
+fn v(x: f64, y: f64, z: f64) -> Vector {
+    Vector::new(x as f32, y as f32, z as f32)
+}
+
+fn angle_deg(a: &UnitQuaternion<f64>, b: &UnitQuaternion<f64>) -> f64 {
+    a.angle_to(b).to_degrees()
+}
+
+/// Wraps an angle into (-pi, pi].
+fn wrap(a: f64) -> f64 {
+    let t = std::f64::consts::TAU;
+    let mut x = (a + std::f64::consts::PI).rem_euclid(t) - std::f64::consts::PI;
+    if x <= -std::f64::consts::PI {
+        x += t;
+    }
+    x
+}
+
+impl World {
+    pub fn new(config: MotionConfig, table: Table) -> Result<Self, String> {
+        if !(config.dt_s > 0.0 && config.dt_s <= 0.05) {
+            return Err(format!(
+                "motion: dt_s = {} must be in (0, 0.05]",
+                config.dt_s
+            ));
+        }
+        let mut physics = PhysicsWorld::new();
+        physics.gravity = Vector::new(0.0, 0.0, -9.81);
+        physics.integration_parameters.dt = config.dt_s as f32;
+        // The top of the table is z = table.top_z_m.
+        let thickness = 0.04;
+        let table_body = physics.insert_body(RigidBodyBuilder::fixed().translation(v(
+            0.0,
+            0.0,
+            table.top_z_m as f64 - thickness / 2.0,
+        )));
+        physics.insert_collider(
+            ColliderBuilder::cuboid(table.half_x_m, table.half_y_m, thickness as f32 / 2.0)
+                .friction(0.6)
+                .collision_groups(InteractionGroups::new(
+                    Group::GROUP_1,
+                    Group::ALL,
+                    InteractionTestMode::And,
+                ))
+                .build(),
+            Some(table_body),
+        );
+        let design = ArmDesign::new(config.arm);
+        let [bx, by, bz] = config.arm.base_m;
+        let base = physics.insert_body(RigidBodyBuilder::fixed().translation(v(bx, by, bz)));
+        // Arm links touch nothing: they only carry mass for the dynamics.
+        // Gravity is compensated (scale 0), as a real arm controller does.
+        let no_contact = InteractionGroups::none();
+        // Palm and fingers touch the world (table, object) but not each other.
+        let gripper_groups =
+            InteractionGroups::new(Group::GROUP_2, Group::GROUP_1, InteractionTestMode::And);
+        let mut parent = base;
+        let mut at = Vector3::new(bx, by, bz);
+        let offsets = design.joint_offsets();
+        let mut links = Vec::new();
+        let mut joints = Vec::new();
+        for i in 0..6 {
+            at += offsets[i];
+            let link_len = if i + 1 < 6 {
+                offsets[i + 1].norm().max(0.05)
+            } else {
+                0.05
+            };
+            let body = physics.insert_body(
+                RigidBodyBuilder::dynamic()
+                    .translation(v(at.x, at.y, at.z))
+                    .gravity_scale(0.0)
+                    .can_sleep(false),
+            );
+            physics.insert_collider(
+                ColliderBuilder::capsule_z(link_len as f32 / 2.0, 0.035)
+                    .translation(v(0.0, 0.0, -link_len / 2.0))
+                    .mass(4.0 - 0.5 * i as f32)
+                    .collision_groups(no_contact)
+                    .build(),
+                Some(body),
+            );
+            let [lo, hi] = config.arm.limits_rad[i];
+            let axis = JOINT_AXES[i];
+            let joint = RevoluteJointBuilder::new(v(axis[0], axis[1], axis[2]))
+                .local_anchor1(v(offsets[i].x, offsets[i].y, offsets[i].z))
+                .local_anchor2(Vector::ZERO)
+                .limits([lo as f32, hi as f32])
+                .motor_position(0.0, config.arm.stiffness as f32, config.arm.damping as f32)
+                .motor_max_force(config.arm.max_torque_nm as f32);
+            let handle = physics
+                .insert_multibody_joint(parent, body, joint)
+                .ok_or("rapier refused an arm joint")?;
+            links.push(body);
+            joints.push(handle);
+            parent = body;
+        }
+        let flange = parent;
+        // Palm on the flange; two fingers on prismatic joints along the closing axis.
+        physics.insert_collider(
+            ColliderBuilder::cuboid(
+                PALM_HALF_M[0] as f32,
+                PALM_HALF_M[1] as f32,
+                PALM_HALF_M[2] as f32,
+            )
+            .translation(v(0.0, 0.0, -PALM_HALF_M[2]))
+            .friction(config.finger_friction as f32)
+            .mass(0.4)
+            .collision_groups(gripper_groups)
+            .build(),
+            Some(flange),
+        );
+        let mut fingers = Vec::new();
+        let mut finger_joints = Vec::new();
+        for side in [1.0f64, -1.0] {
+            let body = physics.insert_body(
+                RigidBodyBuilder::dynamic()
+                    .translation(v(
+                        at.x + side * (FINGER_TRAVEL_M + FINGER_HALF_M[0]),
+                        at.y,
+                        at.z - 2.0 * PALM_HALF_M[2] - FINGER_HALF_M[2],
+                    ))
+                    .gravity_scale(0.0)
+                    .can_sleep(false)
+                    .ccd_enabled(true),
+            );
+            physics.insert_collider(
+                ColliderBuilder::cuboid(
+                    FINGER_HALF_M[0] as f32,
+                    FINGER_HALF_M[1] as f32,
+                    FINGER_HALF_M[2] as f32,
+                )
+                .friction(config.finger_friction as f32)
+                .mass(0.05)
+                .collision_groups(gripper_groups)
+                .build(),
+                Some(body),
+            );
+            // Coordinate = distance of the finger's pad from the centre line.
+            let joint = PrismaticJointBuilder::new(v(side, 0.0, 0.0))
+                .local_anchor1(v(
+                    side * FINGER_HALF_M[0],
+                    0.0,
+                    -2.0 * PALM_HALF_M[2] - FINGER_HALF_M[2],
+                ))
+                .local_anchor2(Vector::ZERO)
+                .limits([0.0, FINGER_TRAVEL_M as f32])
+                .motor_position(FINGER_TRAVEL_M as f32, 2000.0, 100.0)
+                .motor_max_force(config.grip_force_n as f32);
+            let handle = physics
+                .insert_multibody_joint(flange, body, joint)
+                .ok_or("rapier refused a finger joint")?;
+            fingers.push(body);
+            finger_joints.push(handle);
+        }
+        let mut world = World {
+            physics,
+            config,
+            design,
+            table,
+            h: Handles {
+                table: table_body,
+                base,
+                links: links.try_into().map_err(|_| "six links")?,
+                joints: joints.try_into().map_err(|_| "six joints")?,
+                fingers: fingers.try_into().map_err(|_| "two fingers")?,
+                finger_joints: finger_joints.try_into().map_err(|_| "two finger joints")?,
+                object: None,
+            },
+            time_s: 0.0,
+        };
+        // Start folded up and out of the camera's way, fingers open.
+        world.set_joints_kinematic(&HOME);
+        world.set_finger_opening(FINGER_TRAVEL_M);
+        Ok(world)
+    }
+
+    pub fn time_s(&self) -> f64 {
+        self.time_s
+    }
+
+    fn flange_link(&self) -> usize {
+        self.physics
+            .multibody_joints
+            .get(self.h.joints[5])
+            .map(|(_, id)| id)
+            .unwrap_or(0)
+    }
+
+    fn link_ids(&self) -> [usize; 6] {
+        let mut ids = [0; 6];
+        for (i, j) in self.h.joints.iter().enumerate() {
+            ids[i] = self
+                .physics
+                .multibody_joints
+                .get(*j)
+                .map(|(_, id)| id)
+                .unwrap_or(0);
+        }
+        ids
+    }
+
+    /// Arm joint angles, radians.
+    pub fn joints(&self) -> [f64; 6] {
+        let mut q = [0.0; 6];
+        if let Some((mb, _)) = self.physics.multibody_joints.get(self.h.joints[0]) {
+            for (i, id) in self.link_ids().iter().enumerate() {
+                if let Some(link) = mb.link(*id) {
+                    q[i] = link.joint.coords()[3] as f64;
+                }
+            }
+        }
+        q
+    }
+
+    /// Finger pad distances from the centre line, metres.
+    pub fn fingers(&self) -> [f64; 2] {
+        let mut f = [0.0; 2];
+        for (k, j) in self.h.finger_joints.iter().enumerate() {
+            if let Some((mb, id)) = self.physics.multibody_joints.get(*j) {
+                if let Some(link) = mb.link(id) {
+                    f[k] = link.joint.coords()[0] as f64;
+                }
+            }
+        }
+        f
+    }
+
+    /// Forward kinematics of the flange for joint angles `q` (world frame).
+    pub fn flange_fk(&self, q: &[f64; 6]) -> Isometry3<f64> {
+        let [bx, by, bz] = self.config.arm.base_m;
+        let mut pose = Isometry3::translation(bx, by, bz);
+        for (i, off) in self.design.joint_offsets().iter().enumerate() {
+            let axis = nalgebra::Unit::new_normalize(Vector3::from(JOINT_AXES[i]));
+            pose = pose * Translation3::from(*off) * UnitQuaternion::from_axis_angle(&axis, q[i]);
+        }
+        pose
+    }
+
+    /// The flange pose as rapier has it now.
+    pub fn flange_pose(&self) -> Isometry3<f64> {
+        pose_from_glam(self.physics.bodies[self.h.links[5]].position())
+    }
+
+    pub fn camera_pose(&self) -> Isometry3<f64> {
+        self.flange_pose() * self.design.camera_in_flange()
+    }
+
+    /// Where the flange must be for the camera to be at `camera`.
+    pub fn flange_for_camera(&self, camera: &Isometry3<f64>) -> Isometry3<f64> {
+        camera * self.design.camera_in_flange().inverse()
+    }
+
+    fn within_limits(&self, q: &[f64; 6]) -> bool {
+        q.iter()
+            .zip(self.config.arm.limits_rad.iter())
+            .all(|(a, [lo, hi])| *a >= *lo - 1e-9 && *a <= *hi + 1e-9)
+    }
+
+    /// Inverse kinematics of the flange by rapier's multibody solver (damped
+    /// least squares), tried from the current configuration and from a few
+    /// canonical ones; the first solution within the joint limits and the pose
+    /// tolerances wins.
+    pub fn solve_ik(&self, target: &Isometry3<f64>) -> Result<[f64; 6], MoveError> {
+        self.solve_ik_from(target, &self.joints())
+    }
+
+    /// Inverse kinematics tried first from `seed` (then the canonical seeds):
+    /// seeding with the previous waypoint's solution keeps a path on one branch.
+    pub fn solve_ik_from(
+        &self,
+        target: &Isometry3<f64>,
+        seed: &[f64; 6],
+    ) -> Result<[f64; 6], MoveError> {
+        let (mb, _) =
+            self.physics
+                .multibody_joints
+                .get(self.h.joints[0])
+                .ok_or(MoveError::Unreachable {
+                    reason: "the arm is missing".into(),
+                })?;
+        let ndofs = mb.ndofs();
+        let ids = self.link_ids();
+        let assembly: Vec<usize> = ids
+            .iter()
+            .map(|id| mb.link(*id).map(|l| l.assembly_id()).unwrap_or(0))
+            .collect();
+        let arm_links: Vec<usize> = ids.to_vec();
+        let current = self.joints();
+        let [bx, by, _] = self.config.arm.base_m;
+        let yaw = (target.translation.y - by).atan2(target.translation.x - bx);
+        let mut seeds = vec![*seed, current];
+        for y in [yaw, wrap(yaw + std::f64::consts::PI)] {
+            for (s, e, w) in [
+                (0.6, -1.2, 0.6),
+                (-0.6, 1.2, -0.6),
+                (0.3, -1.8, 1.5),
+                (1.0, -0.6, 0.2),
+            ] {
+                seeds.push([y, s, e, 0.0, w, 0.0]);
+            }
+        }
+        let options = InverseKinematicsOption {
+            damping: 0.02,
+            max_iters: 150,
+            constrained_axes: JointAxesMask::all(),
+            epsilon_linear: 1e-5,
+            epsilon_angular: 1e-5,
+        };
+        let goal = pose_to_glam(target);
+        let mut best: Option<(f64, f64)> = None;
+        for seed in seeds {
+            let mut disp = DVector::zeros(ndofs);
+            for i in 0..6 {
+                disp[assembly[i]] = (seed[i] - current[i]) as f32;
+            }
+            mb.inverse_kinematics(
+                &self.physics.bodies,
+                ids[5],
+                &options,
+                &goal,
+                |link| arm_links.contains(&link.link_id()),
+                &mut disp,
+            );
+            let mut q = [0.0; 6];
+            for i in 0..6 {
+                let raw = current[i] + disp[assembly[i]] as f64;
+                let [lo, hi] = self.config.arm.limits_rad[i];
+                // Any angle equivalent modulo a full turn will do: take the one
+                // within the limits nearest the seed, so paths do not jump a turn.
+                let tau = std::f64::consts::TAU;
+                let base = seed[i] + wrap(raw - seed[i]);
+                q[i] = [base, base - tau, base + tau]
+                    .into_iter()
+                    .filter(|a| *a >= lo - 1e-9 && *a <= hi + 1e-9)
+                    .min_by(|a, b| (a - seed[i]).abs().total_cmp(&(b - seed[i]).abs()))
+                    .unwrap_or(raw);
+            }
+            let reached = self.flange_fk(&q);
+            let err_m = (reached.translation.vector - target.translation.vector).norm();
+            let err_deg = angle_deg(&reached.rotation, &target.rotation);
+            if self.within_limits(&q)
+                && err_m <= self.config.pose_tolerance_m * 0.2
+                && err_deg <= self.config.pose_tolerance_deg * 0.2
+            {
+                return Ok(q);
+            }
+            if best.is_none_or(|(m, _)| err_m < m) {
+                best = Some((err_m, err_deg));
+            }
+        }
+        let (m, d) = best.unwrap_or((f64::INFINITY, f64::INFINITY));
+        Err(MoveError::Unreachable {
+            reason: format!(
+                "no joint solution within the limits; the closest was {:.1} mm and {:.1} degrees away",
+                m * 1e3,
+                d
+            ),
+        })
+    }
+
+    /// Puts the arm at `q` at once, without dynamics (the kinematic mode).
+    pub fn set_joints_kinematic(&mut self, q: &[f64; 6]) {
+        let current = self.joints();
+        let ids = self.link_ids();
+        let flange = self.flange_link();
+        let _ = flange;
+        if let Some((mb, _)) = self.physics.multibody_joints.get_mut(self.h.joints[0]) {
+            let mut disp = vec![0.0f32; mb.ndofs()];
+            for i in 0..6 {
+                if let Some(link) = mb.link(ids[i]) {
+                    disp[link.assembly_id()] = (q[i] - current[i]) as f32;
+                }
+            }
+            mb.apply_displacements(&disp);
+            for x in mb.generalized_velocity_mut().iter_mut() {
+                *x = 0.0;
+            }
+            for i in 0..6 {
+                if let Some(link) = mb.link_mut(ids[i]) {
+                    link.joint.data.set_motor_position(
+                        JointAxis::AngX,
+                        q[i] as f32,
+                        self.config.arm.stiffness as f32,
+                        self.config.arm.damping as f32,
+                    );
+                }
+            }
+            mb.forward_kinematics(&self.physics.bodies, true);
+            mb.update_rigid_bodies(&mut self.physics.bodies, false);
+        }
+    }
+
+    fn set_finger_opening(&mut self, pad_m: f64) {
+        let target = pad_m.clamp(0.0, FINGER_TRAVEL_M) as f32;
+        for j in self.h.finger_joints {
+            if let Some((mb, id)) = self.physics.multibody_joints.get_mut(j) {
+                if let Some(link) = mb.link_mut(id) {
+                    link.joint
+                        .data
+                        .set_motor_position(JointAxis::LinX, target, 2000.0, 100.0);
+                    link.joint
+                        .data
+                        .set_motor_max_force(JointAxis::LinX, self.config.grip_force_n as f32);
+                }
+            }
+        }
+    }
+
+    fn set_arm_targets(&mut self, q: &[f64; 6]) {
+        let ids = self.link_ids();
+        let (k, d) = (
+            self.config.arm.stiffness as f32,
+            self.config.arm.damping as f32,
+        );
+        if let Some((mb, _)) = self.physics.multibody_joints.get_mut(self.h.joints[0]) {
+            for i in 0..6 {
+                if let Some(link) = mb.link_mut(ids[i]) {
+                    link.joint
+                        .data
+                        .set_motor_position(JointAxis::AngX, q[i] as f32, k, d);
+                }
+            }
+        }
+    }
+
+    /// One physics step; in realtime mode it first waits for its wall-clock slot.
+    pub fn step(&mut self, pace: &mut Pacer) {
+        pace.wait(self.config.clock, self.config.dt_s);
+        self.physics.step();
+        self.time_s += self.config.dt_s;
+    }
+
+    /// Steps `n` times.
+    pub fn run(&mut self, n: u64) {
+        let mut pace = Pacer::new();
+        for _ in 0..n {
+            self.step(&mut pace);
+        }
+    }
+
+    /// Drives the arm to joint angles `q` with the joint motors (see [`World::drive_path`]).
+    pub fn drive_joints(&mut self, q: &[f64; 6], timeout_s: f64) -> Result<MoveReport, MoveError> {
+        self.drive_path(&[*q], timeout_s)
+    }
+
+    /// Drives the arm through the joint-space waypoints `path` with the joint
+    /// motors: a piecewise-linear path timed by the joint speed limit, eased
+    /// at both ends, then waits until the arm is at the last waypoint.
+    /// Physics steps the whole time (the object can be pushed, grasped).
+    pub fn drive_path(
+        &mut self,
+        path: &[[f64; 6]],
+        timeout_s: f64,
+    ) -> Result<MoveReport, MoveError> {
+        let goal = *path.last().ok_or(MoveError::Unreachable {
+            reason: "empty path".into(),
+        })?;
+        let mut points = vec![self.joints()];
+        points.extend_from_slice(path);
+        let span = |a: &[f64; 6], b: &[f64; 6]| {
+            a.iter()
+                .zip(b)
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0, f64::max)
+        };
+        let mut cumulative = vec![0.0];
+        for w in points.windows(2) {
+            let last = *cumulative.last().unwrap_or(&0.0);
+            cumulative.push(last + span(&w[0], &w[1]));
+        }
+        let total = *cumulative.last().unwrap_or(&0.0);
+        let duration = (total / self.config.arm.max_joint_speed_rad_s).max(0.1);
+        let mut pace = Pacer::new();
+        let t0 = self.time_s;
+        let mut steps = 0u64;
+        loop {
+            let t = ((self.time_s - t0) / duration).min(1.0);
+            // Eased arc length: the motors never see a jump in the target.
+            let along = total * t * t * (3.0 - 2.0 * t);
+            let k = cumulative
+                .partition_point(|&c| c < along)
+                .clamp(1, points.len() - 1);
+            let seg = (cumulative[k] - cumulative[k - 1]).max(1e-12);
+            let f = ((along - cumulative[k - 1]) / seg).clamp(0.0, 1.0);
+            let mut target = [0.0; 6];
+            for i in 0..6 {
+                target[i] = points[k - 1][i] + (points[k][i] - points[k - 1][i]) * f;
+            }
+            self.set_arm_targets(&target);
+            self.step(&mut pace);
+            steps += 1;
+            let now = self.joints();
+            if t >= 1.0 && span(&now, &goal) < 1e-3 {
+                break;
+            }
+            if self.time_s - t0 > duration + timeout_s {
+                let reached = self.flange_fk(&now);
+                let want = self.flange_fk(&goal);
+                return Err(MoveError::NotReached {
+                    error_m: (reached.translation.vector - want.translation.vector).norm(),
+                    error_deg: angle_deg(&reached.rotation, &want.rotation),
+                });
+            }
+        }
+        let reached = self.flange_pose();
+        let want = self.flange_fk(&goal);
+        Ok(MoveReport {
+            steps,
+            sim_s: self.time_s - t0,
+            error_m: (reached.translation.vector - want.translation.vector).norm(),
+            error_deg: angle_deg(&reached.rotation, &want.rotation),
+        })
+    }
+
+    /// Joint waypoints that carry the flange from its current pose to `target`
+    /// along a straight line (orientation by slerp), at most 2 cm and 5 degrees
+    /// apart, each solved from the one before.
+    pub fn cartesian_path(&self, target: &Isometry3<f64>) -> Result<Vec<[f64; 6]>, MoveError> {
+        let from = self.flange_fk(&self.joints());
+        let dist = (target.translation.vector - from.translation.vector).norm();
+        let ang = angle_deg(&from.rotation, &target.rotation);
+        let n = ((dist / 0.02).max(ang / 5.0).ceil() as usize).max(1);
+        let mut seed = self.joints();
+        let mut path = Vec::with_capacity(n);
+        for k in 1..=n {
+            let s = k as f64 / n as f64;
+            let pose = Isometry3::from_parts(
+                Translation3::from(from.translation.vector.lerp(&target.translation.vector, s)),
+                from.rotation.slerp(&target.rotation, s),
+            );
+            seed = self.solve_ik_from(&pose, &seed)?;
+            path.push(seed);
+        }
+        Ok(path)
+    }
+
+    /// Moves the camera to `camera` (camera frame into world): inverse
+    /// kinematics, then the motors drive the arm there while physics steps.
+    /// With `kinematic`, the arm is placed at the solution at once.
+    pub fn move_camera(
+        &mut self,
+        camera: &Isometry3<f64>,
+        kinematic: bool,
+    ) -> Result<MoveReport, MoveError> {
+        let flange = self.flange_for_camera(camera);
+        let report = if kinematic {
+            let q = self.solve_ik(&flange)?;
+            self.set_joints_kinematic(&q);
+            MoveReport {
+                steps: 0,
+                sim_s: 0.0,
+                error_m: 0.0,
+                error_deg: 0.0,
+            }
+        } else {
+            // A straight camera path keeps the hand away from the table, which a
+            // straight joint-space path does not.
+            let path = self.cartesian_path(&flange)?;
+            self.drive_path(&path, self.config.move_timeout_s)?
+        };
+        let reached = self.camera_pose();
+        let error_m = (reached.translation.vector - camera.translation.vector).norm();
+        let error_deg = angle_deg(&reached.rotation, &camera.rotation);
+        if error_m > self.config.pose_tolerance_m || error_deg > self.config.pose_tolerance_deg {
+            return Err(MoveError::NotReached { error_m, error_deg });
+        }
+        Ok(MoveReport {
+            error_m,
+            error_deg,
+            ..report
+        })
+    }
+
+    /// Whether the camera can be placed at `camera` (inverse kinematics only).
+    pub fn reachable(&self, camera: &Isometry3<f64>) -> bool {
+        self.solve_ik(&self.flange_for_camera(camera)).is_ok()
+    }
+
+    /// Puts `object` into the world at `pose` (object frame into world),
+    /// replacing any earlier object, and steps until it rests on the table.
+    /// Returns the settled pose.
+    pub fn spawn_object(
+        &mut self,
+        object: &ObjectModel,
+        pose: &Isometry3<f32>,
+    ) -> Result<Isometry3<f64>, String> {
+        if let Some(old) = self.h.object.take() {
+            self.physics.remove_body_with_colliders(old, true);
+        }
+        let shape = object_shape(object)?;
+        let body = self.physics.insert_body(
+            RigidBodyBuilder::dynamic()
+                .pose(pose_to_glam(&pose.cast::<f64>()))
+                .angular_damping(0.3)
+                .linear_damping(0.05)
+                .ccd_enabled(true),
+        );
+        self.physics.insert_collider(
+            ColliderBuilder::new(shape)
+                .mass(object.mass_kg)
+                .friction(self.config.object_friction as f32)
+                .collision_groups(InteractionGroups::new(
+                    Group::GROUP_1,
+                    Group::ALL,
+                    InteractionTestMode::And,
+                ))
+                .build(),
+            Some(body),
+        );
+        self.h.object = Some(body);
+        self.settle()
+    }
+
+    /// Steps until the object's speeds stay below the settle thresholds.
+    pub fn settle(&mut self) -> Result<Isometry3<f64>, String> {
+        let body = self.h.object.ok_or("no object in the world")?;
+        let max_steps = (self.config.settle_max_s / self.config.dt_s).ceil() as u64;
+        let mut calm = 0;
+        let mut pace = Pacer::new();
+        for _ in 0..max_steps {
+            self.step(&mut pace);
+            let rb = &self.physics.bodies[body];
+            let lin = rb.linvel().length() as f64;
+            let ang = rb.angvel().length() as f64;
+            if lin < self.config.settle_linear_m_s && ang < self.config.settle_angular_rad_s {
+                calm += 1;
+                if calm >= self.config.settle_steps {
+                    let pose = pose_from_glam(rb.position());
+                    if pose.translation.z < self.table.top_z_m as f64 - 0.05 {
+                        return Err("the object fell off the table".to_string());
+                    }
+                    return Ok(pose);
+                }
+            } else {
+                calm = 0;
+            }
+        }
+        let rb = &self.physics.bodies[body];
+        Err(format!(
+            "the object did not come to rest within {:.1} s (speed {:.4} m/s, {:.4} rad/s)",
+            self.config.settle_max_s,
+            rb.linvel().length(),
+            rb.angvel().length()
+        ))
+    }
+
+    pub fn object_pose(&self) -> Option<Isometry3<f64>> {
+        self.h
+            .object
+            .map(|b| pose_from_glam(self.physics.bodies[b].position()))
+    }
+
+    /// Object speeds (m/s, rad/s).
+    pub fn object_speed(&self) -> Option<(f64, f64)> {
+        self.h.object.map(|b| {
+            let rb = &self.physics.bodies[b];
+            (rb.linvel().length() as f64, rb.angvel().length() as f64)
+        })
+    }
+
+    /// Serialises the whole physics state.
+    pub fn snapshot(&self) -> Result<Vec<u8>, String> {
+        // PhysicsWorld skips its pipelines (caches only) when serialised.
+        #[derive(Serialize)]
+        struct SnapshotRef<'a> {
+            physics: &'a PhysicsWorld,
+            handles: &'a Handles,
+            time_s: f64,
+        }
+        serde_json::to_vec(&SnapshotRef {
+            physics: &self.physics,
+            handles: &self.h,
+            time_s: self.time_s,
+        })
+        .map_err(|e| format!("snapshot: {e}"))
+    }
+
+    /// Restores a snapshot taken by [`World::snapshot`] of a world with the same configuration.
+    pub fn restore(&mut self, bytes: &[u8]) -> Result<(), String> {
+        let s: Snapshot =
+            serde_json::from_slice(bytes).map_err(|e| format!("restoring a snapshot: {e}"))?;
+        self.physics = s.physics;
+        self.h = s.handles;
+        self.time_s = s.time_s;
+        Ok(())
+    }
+
+    /// Executes a grasp: `gripper` is the gripper frame (x closing axis, z
+    /// approach, origin between the pads) in the world. Opens, approaches
+    /// from `approach_offset_m` back, closes with the bounded grip force,
+    /// lifts by `lift_m`, holds for `hold_s`; the grasp held if the object
+    /// rose with the gripper and stayed between the fingers.
+    pub fn execute_grasp(&mut self, gripper: &Isometry3<f64>) -> Result<GraspOutcome, String> {
+        let body = self.h.object.ok_or("no object in the world")?;
+        let start_z = self.physics.bodies[body].translation().z as f64;
+        let to_flange = self.design.gripper_in_flange().inverse();
+        let approach_dir = gripper.rotation * Vector3::z();
+        let pre = Isometry3::from_parts(
+            Translation3::from(
+                gripper.translation.vector - approach_dir * self.config.approach_offset_m,
+            ),
+            gripper.rotation,
+        );
+        let fail = |reason: String| {
+            Ok(GraspOutcome {
+                held: false,
+                lift_m: 0.0,
+                reason,
+            })
+        };
+        self.set_finger_opening(FINGER_TRAVEL_M);
+        for (what, pose) in [("pre-grasp", pre), ("approach", *gripper)] {
+            let path = match self.cartesian_path(&(pose * to_flange)) {
+                Ok(p) => p,
+                Err(e) => return fail(format!("{what} pose {e}")),
+            };
+            if let Err(e) = self.drive_path(&path, self.config.move_timeout_s) {
+                return fail(format!("{what} move {e}"));
+            }
+        }
+        // Close with the bounded force until the fingers stop.
+        self.set_finger_opening(0.0);
+        let mut pace = Pacer::new();
+        let mut still = 0;
+        let mut last = self.fingers();
+        for _ in 0..(1.5 / self.config.dt_s) as u64 {
+            self.step(&mut pace);
+            let now = self.fingers();
+            let moved = (now[0] - last[0]).abs() + (now[1] - last[1]).abs();
+            last = now;
+            still = if moved < 1e-6 { still + 1 } else { 0 };
+            if still > 20 {
+                break;
+            }
+        }
+        if last[0] + last[1] < 0.002 {
+            return fail("the fingers closed on nothing".to_string());
+        }
+        // Lift straight up in the world.
+        let lifted = Isometry3::from_parts(
+            Translation3::from(gripper.translation.vector + Vector3::z() * self.config.lift_m),
+            gripper.rotation,
+        );
+        let path = match self.cartesian_path(&(lifted * to_flange)) {
+            Ok(p) => p,
+            Err(e) => return fail(format!("lift pose {e}")),
+        };
+        // The lift may end short of its target under load; the outcome says.
+        let _ = self.drive_path(&path, self.config.move_timeout_s);
+        let hold_steps = (self.config.hold_s / self.config.dt_s) as u64;
+        for _ in 0..hold_steps {
+            self.step(&mut pace);
+        }
+        let rb = &self.physics.bodies[body];
+        let rise = rb.translation().z as f64 - start_z;
+        let centre = pose_from_glam(rb.position()) * Point3::from(Vector3::zeros());
+        // The object is held if it rose with the gripper and a part of it is
+        // between the pads (its distance from the pad line within the fingers' reach).
+        let g_now = self.flange_pose() * self.design.gripper_in_flange();
+        let local = g_now.inverse() * centre;
+        let fingers = self.fingers();
+        let between = fingers[0] + fingers[1] > 0.002;
+        let held = rise > 0.8 * self.config.lift_m && between && local.coords.norm() < 0.25;
+        Ok(GraspOutcome {
+            held,
+            lift_m: rise,
+            reason: if held {
+                "lifted and held".to_string()
+            } else if !between {
+                "the fingers closed: the object slipped out".to_string()
+            } else {
+                format!(
+                    "the object rose {:.0} mm of {:.0}",
+                    rise * 1e3,
+                    self.config.lift_m * 1e3
+                )
+            },
+        })
+    }
+}
+
+/// Paces steps to the wall clock in realtime mode; a no-op in lockstep.
+pub struct Pacer {
+    start: Instant,
+    steps: u64,
+    /// Steps that began later than their slot (realtime overruns).
+    pub overruns: u64,
+}
+
+impl Default for Pacer {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Pacer {
+    pub fn new() -> Self {
+        Self {
+            start: Instant::now(),
+            steps: 0,
+            overruns: 0,
+        }
+    }
+
+    fn wait(&mut self, clock: Clock, dt: f64) {
+        if clock == Clock::Realtime {
+            let slot = self.start + Duration::from_secs_f64(dt * self.steps as f64);
+            let now = Instant::now();
+            if slot > now {
+                std::thread::sleep(slot - now);
+            } else if now - slot > Duration::from_secs_f64(dt) {
+                self.overruns += 1;
+            }
+        }
+        self.steps += 1;
+    }
+}
+
+/// The object's rapier shape: a compound of its convex parts.
+fn object_shape(object: &ObjectModel) -> Result<SharedShape, String> {
+    let mut shapes = Vec::new();
+    let y_to_z = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2);
+    for part in &object.parts {
+        match part {
+            Part::Cuboid { half, pose } => {
+                shapes.push((
+                    pose_to_glam(&pose.cast()),
+                    SharedShape::cuboid(half.x, half.y, half.z),
+                ));
+            }
+            Part::Cylinder {
+                radius,
+                half_height,
+                pose,
+            } => {
+                // parry's cylinders run along y; ours along z.
+                let p = pose.cast::<f64>() * y_to_z;
+                shapes.push((
+                    pose_to_glam(&p),
+                    SharedShape::cylinder(*half_height, *radius),
+                ));
+            }
+            Part::Hull { points } => {
+                let pts: Vec<Vector> = points
+                    .iter()
+                    .map(vantage_world::convert::point_to_glam)
+                    .collect();
+                let hull = SharedShape::convex_hull(&pts).ok_or_else(|| {
+                    format!("object `{}`: its mesh has no convex hull", object.name)
+                })?;
+                shapes.push((Pose::IDENTITY, hull));
+            }
+        }
+    }
+    if shapes.is_empty() {
+        return Err(format!("object `{}` has no collision parts", object.name));
+    }
+    Ok(SharedShape::compound(shapes))
+}
