@@ -717,6 +717,18 @@ impl World {
         })
     }
 
+    /// A move's outcome as text (for reports and tests).
+    pub fn move_camera_report(&mut self, camera: &Isometry3<f64>) -> String {
+        match self.move_camera(camera, false) {
+            Ok(r) => format!(
+                "moved: {:.2} mm, {:.3} degrees off",
+                r.error_m * 1e3,
+                r.error_deg
+            ),
+            Err(e) => e.to_string(),
+        }
+    }
+
     /// Whether the camera can be placed at `camera` (inverse kinematics only).
     pub fn reachable(&self, camera: &Isometry3<f64>) -> bool {
         self.solve_ik(&self.flange_for_camera(camera)).is_ok()

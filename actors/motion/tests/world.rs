@@ -1,0 +1,208 @@
+//! The rapier world: kinematics, inverse kinematics, settling, snapshots, grasps.
+
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use vantage_motion::{MotionConfig, World};
+use vantage_schemas::Direction;
+use vantage_world::camera::Table;
+use vantage_world::objects::{library, ObjectModel, Part, PoseSampler, Split};
+use vantage_world::rng::Rng;
+use vantage_world::viewsphere::{View, Viewsphere, ViewsphereConfig};
+
+fn world() -> World {
+    World::new(MotionConfig::default(), Table::default()).unwrap()
+}
+
+fn sphere() -> Viewsphere {
+    Viewsphere::new(Point3::new(0.0, 0.0, 0.06), ViewsphereConfig::default())
+}
+
+#[test]
+fn forward_kinematics_matches_rapier() {
+    let mut w = world();
+    let mut rng = Rng::new(2);
+    for _ in 0..20 {
+        let q: [f64; 6] = std::array::from_fn(|i| {
+            let [lo, hi] = w.config.arm.limits_rad[i];
+            rng.range(lo, hi)
+        });
+        w.set_joints_kinematic(&q);
+        let a = w.flange_pose();
+        let b = w.flange_fk(&q);
+        assert!((a.translation.vector - b.translation.vector).norm() < 1e-5);
+        assert!(a.rotation.angle_to(&b.rotation) < 1e-5);
+    }
+}
+
+#[test]
+fn the_camera_reaches_viewsphere_poses_within_5_mm_and_2_degrees() {
+    // Episodes as the supervisor runs them: an initial view, then steps, each
+    // driven by the joint motors while physics steps.
+    let vs = sphere();
+    let mut rng = Rng::new(7);
+    let mut moves = 0;
+    for _ in 0..3 {
+        let mut w = world();
+        let mut view = vs.initial_view(&mut rng);
+        let target = vs.camera_pose(&view);
+        let r = w.move_camera(&target, false).unwrap();
+        assert!(r.error_m <= 0.005 && r.error_deg <= 2.0, "{r:?}");
+        for _ in 0..4 {
+            let d = Direction::ALL[rng.below(8)];
+            let out = vs
+                .move_or_replace(&view, d, &mut rng, |v| w.reachable(&vs.camera_pose(v)))
+                .unwrap();
+            view = out.view();
+            let target = vs.camera_pose(&view);
+            w.move_camera(&target, false).unwrap();
+            let reached = w.camera_pose();
+            let err_m = (reached.translation.vector - target.translation.vector).norm();
+            let err_deg = reached.rotation.angle_to(&target.rotation).to_degrees();
+            assert!(err_m <= 0.005 && err_deg <= 2.0, "{err_m} m, {err_deg} deg");
+            moves += 1;
+        }
+    }
+    assert_eq!(moves, 12);
+}
+
+#[test]
+fn most_of_the_workspace_band_is_reachable_and_unreachable_is_reported() {
+    let mut w = world();
+    let vs = sphere();
+    let mut rng = Rng::new(3);
+    let n = 400;
+    let mut ok = 0;
+    for _ in 0..n {
+        let v = View {
+            theta_rad: rng.range(-std::f64::consts::PI, std::f64::consts::PI),
+            // Uniform over the band's area, not its angles.
+            phi_rad: rng
+                .range(80f64.to_radians().cos(), 5f64.to_radians().cos())
+                .acos(),
+        };
+        ok += w.reachable(&vs.camera_pose(&v)) as usize;
+    }
+    let share = ok as f64 / n as f64;
+    eprintln!("reachable share of the viewsphere band: {share:.3} ({ok}/{n})");
+    assert!(share >= 0.95, "{share}");
+    // A camera 2 m away from the base is out of reach, and says so.
+    let far = Isometry3::translation(2.0, 0.0, 0.3);
+    let e = w.move_camera_report(&far);
+    assert!(e.contains("unreachable"), "{e}");
+}
+
+#[test]
+fn every_object_settles_in_every_sampled_pose() {
+    let sampler = PoseSampler::default();
+    let mut rng = Rng::new(5);
+    for object in library() {
+        let mut w = world();
+        for _ in 0..4 {
+            let pose = sampler.sample(&object, &mut rng).unwrap();
+            let settled = w
+                .spawn_object(&object, &pose.iso)
+                .unwrap_or_else(|e| panic!("{} {}: {e}", object.name, pose.rest_name));
+            let (lin, ang) = w.object_speed().unwrap();
+            assert!(lin < 2e-3 && ang < 2e-2, "{}: {lin} {ang}", object.name);
+            // It rests on the table, not in it and not above it.
+            let placed = object.mesh.transformed(&settled.cast::<f32>());
+            let (lo, _) = placed.aabb().unwrap();
+            assert!(
+                lo.z > -0.004 && lo.z < 0.006,
+                "{} {}: lowest point at {} m",
+                object.name,
+                pose.rest_name,
+                lo.z
+            );
+        }
+    }
+}
+
+#[test]
+fn snapshot_then_restore_gives_the_same_trajectory() {
+    let mut w = world();
+    let object = library().into_iter().find(|o| o.name == "drill").unwrap();
+    let mut rng = Rng::new(8);
+    let pose = PoseSampler::default().sample(&object, &mut rng).unwrap();
+    w.spawn_object(&object, &pose.iso).unwrap();
+    let snap = w.snapshot().unwrap();
+    // Move the arm and push physics on: a trajectory.
+    let target = sphere().camera_pose(&View {
+        theta_rad: 0.4,
+        phi_rad: 0.8,
+    });
+    w.move_camera(&target, false).unwrap();
+    w.run(100);
+    let (a_arm, a_obj, a_t) = (w.joints(), w.object_pose().unwrap(), w.time_s());
+    w.restore(&snap).unwrap();
+    w.move_camera(&target, false).unwrap();
+    w.run(100);
+    let (b_arm, b_obj, b_t) = (w.joints(), w.object_pose().unwrap(), w.time_s());
+    assert_eq!(a_t, b_t);
+    assert_eq!(a_arm, b_arm, "the arm followed another trajectory");
+    assert_eq!(a_obj, b_obj, "the object followed another trajectory");
+}
+
+fn top_down(x: f64, y: f64, z: f64, yaw: f64) -> Isometry3<f64> {
+    // Gripper frame: x closing, z approach (down), so a rotation of pi about x, then yaw.
+    Isometry3::from_parts(
+        Translation3::new(x, y, z),
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw)
+            * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI),
+    )
+}
+
+#[test]
+fn a_box_grasped_across_opposite_faces_is_lifted_and_held() {
+    let mut w = world();
+    let object = library()
+        .into_iter()
+        .find(|o| o.name == "test_square_prism")
+        .unwrap();
+    w.spawn_object(&object, &Isometry3::translation(0.0, 0.0, 0.002))
+        .unwrap();
+    // 60 x 60 x 120 mm: pads on the x faces, 17 mm below the top (the palm clears it).
+    let out = w.execute_grasp(&top_down(0.0, 0.0, 0.103, 0.0)).unwrap();
+    assert!(out.held, "{out:?}");
+    assert!(out.lift_m > 0.09, "{out:?}");
+}
+
+#[test]
+fn a_pinch_with_contact_normals_outside_the_friction_cone_drops_the_object() {
+    // A 40 mm rod lying on the table, pinched from above. With the gripper
+    // centre 3 mm above the rod's axis, the flat 40 mm pads reach past its
+    // equator and touch it there, normals along the closing axis: held. With
+    // the centre 36 mm above the axis, only the pads' lower edges reach the
+    // rod, 16 mm above its axis, where its normals are 53 degrees off the
+    // closing axis (antipodal quality 74, far below 150) and outside the
+    // 45-degree friction cone of pad on rod: an edge pair with poor normals.
+    let rod = ObjectModel {
+        name: "rod".into(),
+        split: Split::Test,
+        description: "rod".into(),
+        mesh: vantage_world::mesh::Mesh::cylinder(0.02, 0.15, 32),
+        parts: vec![Part::Cylinder {
+            radius: 0.02,
+            half_height: 0.075,
+            pose: Isometry3::translation(0.0, 0.0, 0.075),
+        }],
+        rests: vec![],
+        mass_kg: 0.15,
+    };
+    let lying = Isometry3::from_parts(
+        Translation3::new(0.0f32, 0.075, 0.0205),
+        UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f32::consts::FRAC_PI_2),
+    );
+    for (height, should_hold) in [(0.003, true), (0.036, false)] {
+        let mut w = world();
+        w.spawn_object(&rod, &lying).unwrap();
+        let axis_z = w.object_pose().unwrap().translation.z;
+        let out = w
+            .execute_grasp(&top_down(0.0, 0.0, axis_z + height, 0.0))
+            .unwrap();
+        eprintln!("gripper centre {height} m above the axis: {out:?}");
+        assert_eq!(
+            out.held, should_hold,
+            "gripper centre {height} m above the axis: {out:?}"
+        );
+    }
+}
