@@ -4,6 +4,7 @@
 mod bench_idle;
 mod bench_ipc;
 mod launch_cmd;
+mod world_cmd;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -42,6 +43,28 @@ enum Cmd {
         #[command(subcommand)]
         what: BenchCmd,
     },
+    /// List the built-in objects.
+    Objects {
+        #[arg(long)]
+        json: bool,
+    },
+    /// Render one depth view of a settled scene to a PLY or PCD file.
+    Render {
+        /// A built-in object (see `vantage objects`) or a mesh: path.obj@scale.
+        #[arg(long)]
+        object: String,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Output file, .ply or .pcd.
+        #[arg(long)]
+        out: PathBuf,
+        /// Points in the camera frame (organised, as the sensor sends them) or the world frame.
+        #[arg(long, default_value = "camera")]
+        frame: String,
+        /// Add the Kinect-like depth noise.
+        #[arg(long)]
+        noise: bool,
+    },
     /// Remove what killed runs left in shared memory (dead nodes, orphan services).
     Cleanup,
     /// Run one actor (used by the launcher).
@@ -75,6 +98,21 @@ enum BenchCmd {
         /// Write per-size HDR histograms (.hgrm) and a Chrome trace here.
         #[arg(long)]
         out: Option<PathBuf>,
+    },
+    /// Depth frames of every test object, 640x480, one core.
+    Render {
+        #[arg(long)]
+        json: bool,
+        /// Views rendered per object.
+        #[arg(long, default_value_t = 60)]
+        views: usize,
+    },
+    /// Physics speed of the full world against real time.
+    Physics {
+        #[arg(long)]
+        json: bool,
+        #[arg(long, default_value_t = 5.0)]
+        seconds: f64,
     },
     /// CPU use of an idle dataflow of seven actor processes.
     Idle {
@@ -114,8 +152,18 @@ fn main() -> ExitCode {
                 out,
             } => bench_ipc::run(json, iterations, out.as_deref()),
             BenchCmd::Idle { json, seconds } => bench_idle::run(json, seconds),
+            BenchCmd::Render { json, views } => world_cmd::bench_render(json, views),
+            BenchCmd::Physics { json, seconds } => world_cmd::bench_physics(json, seconds),
         },
         Cmd::Cleanup => launch_cmd::cleanup(),
+        Cmd::Objects { json } => world_cmd::list_objects(json),
+        Cmd::Render {
+            object,
+            seed,
+            out,
+            frame,
+            noise,
+        } => world_cmd::render(&object, seed, &out, &frame, noise),
         Cmd::Actor {
             kind,
             run,

@@ -336,10 +336,34 @@ impl Renderer {
                 s * ((q.0 - p.0) * (y - p.1) - (q.1 - p.1) * (x - p.0))
             };
             let tol = -1e-4 * area.abs();
+            let verts = [pa, pb, pc];
             for v in min_v..=max_v {
                 let y = v as f32 + 0.5;
+                // The row's span inside the triangle, from the edges that cross
+                // it: thin, long triangles (a cylinder's sides) then cost their
+                // area, not their bounding box.
+                let (mut lo, mut hi) = (f32::MAX, f32::MIN);
+                for k in 0..3 {
+                    let (p, q) = (verts[k], verts[(k + 1) % 3]);
+                    if (p.1 - y) * (q.1 - y) <= 0.0 {
+                        let x = if (q.1 - p.1).abs() < 1e-12 {
+                            lo = lo.min(p.0.min(q.0));
+                            p.0.max(q.0)
+                        } else {
+                            p.0 + (y - p.1) / (q.1 - p.1) * (q.0 - p.0)
+                        };
+                        lo = lo.min(x);
+                        hi = hi.max(x);
+                    }
+                }
+                if lo > hi {
+                    continue;
+                }
+                // One pixel of margin either side; the edge test decides.
+                let u0 = ((lo - 0.5).floor() as i32 - 1).max(min_u);
+                let u1 = ((hi - 0.5).ceil() as i32 + 1).min(max_u);
                 let row = (v * w) as usize;
-                for u in min_u..=max_u {
+                for u in u0..=u1 {
                     let x = u as f32 + 0.5;
                     if edge(pa, pb, x, y) < tol
                         || edge(pb, pc, x, y) < tol

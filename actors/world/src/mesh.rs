@@ -125,7 +125,7 @@ impl Mesh {
         }
         let e = self.extents();
         let largest = e.max();
-        if largest < MIN_EXTENT_M || largest > MAX_EXTENT_M {
+        if !(MIN_EXTENT_M..=MAX_EXTENT_M).contains(&largest) {
             return Err(err(format!(
                 "the mesh is {:.4} x {:.4} x {:.4} m; an object must be between {MIN_EXTENT_M} and {MAX_EXTENT_M} m across (check the scale, e.g. mug.obj@0.001 for millimetres)",
                 e.x, e.y, e.z
@@ -270,7 +270,7 @@ fn load_obj(data: &[u8]) -> Result<Mesh, String> {
         mesh.vertices.extend(
             m.positions
                 .chunks_exact(3)
-                .map(|c| Point3::new(c[0] as f32, c[1] as f32, c[2] as f32)),
+                .map(|c| Point3::new(c[0], c[1], c[2])),
         );
         mesh.triangles.extend(
             m.indices
