@@ -206,3 +206,25 @@ fn a_pinch_with_contact_normals_outside_the_friction_cone_drops_the_object() {
         );
     }
 }
+
+#[test]
+fn realtime_paces_steps_to_the_wall_clock_and_lockstep_does_not() {
+    let mut config = MotionConfig::default();
+    config.clock = vantage_motion::Clock::Realtime;
+    let mut w = World::new(config, Table::default()).unwrap();
+    let steps = (0.25 / config.dt_s).round() as u64;
+    let t = std::time::Instant::now();
+    w.run(steps);
+    let wall = t.elapsed().as_secs_f64();
+    assert!(
+        wall >= 0.24,
+        "{steps} realtime steps of {} s took {wall} s",
+        config.dt_s
+    );
+    let mut w = world();
+    let t = std::time::Instant::now();
+    w.run(steps);
+    // Lockstep runs the same simulated quarter second far faster than that.
+    assert!(t.elapsed().as_secs_f64() < wall);
+    assert!((w.time_s() - 0.25).abs() < 1e-9);
+}
