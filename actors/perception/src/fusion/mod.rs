@@ -1,0 +1,194 @@
+//! Fusion (METHOD.md section 5): world-frame stitching of depth frames, a
+//! voxel grid, the table plane by RANSAC, the object crop, and the unexplored
+//! region carved by every view.
+
+pub mod plane;
+pub mod unexplored;
+pub mod voxel_grid;
+
+pub use plane::Plane;
+
+use crate::P3;
+use nalgebra::{Isometry3, Point3, Vector3};
+use serde::{Deserialize, Serialize};
+use voxel_grid::VoxelGrid;
+
+/// Fusion settings; defaults are METHOD.md's.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FusionConfig {
+    pub voxel_size_m: f32,
+    /// RANSAC inlier band (half-width) of the table plane.
+    pub plane_band_m: f32,
+    pub plane_iterations: usize,
+    /// The table's normal is within this of world up.
+    pub plane_max_tilt_deg: f32,
+    /// Workspace crop: a box centred on `crop_centre_m` (x, y) on the table,
+    /// `crop_half_m` to each side and `crop_height_m` above the table.
+    pub crop_centre_m: [f32; 2],
+    pub crop_half_m: f32,
+    pub crop_height_m: f32,
+    /// Object points lie at least this far above the plane.
+    pub object_min_height_m: f32,
+    /// Size of the unexplored box (x, y, z), resting on the table.
+    pub unexplored_box_m: [f32; 3],
+}
+
+impl Default for FusionConfig {
+    fn default() -> Self {
+        Self {
+            voxel_size_m: 0.0075,
+            plane_band_m: 0.005,
+            plane_iterations: 100,
+            plane_max_tilt_deg: 20.0,
+            crop_centre_m: [0.0, 0.0],
+            crop_half_m: 0.3,
+            crop_height_m: 0.5,
+            object_min_height_m: 0.005,
+            unexplored_box_m: [0.25, 0.25, 0.25],
+        }
+    }
+}
+
+/// One depth frame as fusion reads it: an organised z-depth image (0 = no
+/// return), the pinhole intrinsics and the camera pose at capture.
+#[derive(Debug, Clone, Copy)]
+pub struct DepthView<'a> {
+    pub width: u32,
+    pub height: u32,
+    pub fx: f32,
+    pub fy: f32,
+    pub cx: f32,
+    pub cy: f32,
+    pub depth: &'a [f32],
+    /// Camera frame (x right, y down, z forward) into world.
+    pub camera_pose: Isometry3<f64>,
+    pub min_range_m: f32,
+    pub max_range_m: f32,
+}
+
+/// What fusion hands to grasp synthesis and the encoder.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FusionOutput {
+    pub object: Vec<P3>,
+    /// For each object point, the position of the camera that saw it last.
+    pub object_views: Vec<P3>,
+    pub table: Vec<P3>,
+    pub plane: Plane,
+    pub unexplored: Vec<P3>,
+    /// Centroid of the object points of the first view: the viewsphere's centre.
+    pub first_centroid: P3,
+    pub frames: usize,
+}
+
+/// An episode's fusion state.
+#[derive(Debug, Clone)]
+pub struct Fusion {
+    pub config: FusionConfig,
+    grid: VoxelGrid,
+    unexplored: Vec<P3>,
+    plane: Option<Plane>,
+    first_centroid: Option<P3>,
+    frames: usize,
+}
+
+impl Fusion {
+    pub fn new(config: FusionConfig) -> Self {
+        Self {
+            grid: VoxelGrid::new(config.voxel_size_m),
+            config,
+            unexplored: Vec::new(),
+            plane: None,
+            first_centroid: None,
+            frames: 0,
+        }
+    }
+
+    /// Validates a frame before use: sizes agree and depths are finite.
+    pub fn check(view: &DepthView) -> Result<(), String> {
+        let n = view.width as usize * view.height as usize;
+        if view.depth.len() != n {
+            return Err(format!(
+                "depth image has {} pixels, {}x{} needs {n}",
+                view.depth.len(),
+                view.width,
+                view.height
+            ));
+        }
+        if let Some(i) = view.depth.iter().position(|d| !d.is_finite() || *d < 0.0) {
+            return Err(format!("depth pixel {i} is {}: not a finite non-negative depth", view.depth[i]));
+        }
+        if !(view.fx > 0.0 && view.fy > 0.0 && view.fx.is_finite() && view.fy.is_finite()) {
+            return Err(format!("focal lengths fx {} fy {} must be positive", view.fx, view.fy));
+        }
+        Ok(())
+    }
+
+    /// Fuses one frame; returns the fused state after it.
+    pub fn add(&mut self, view: &DepthView) -> Result<FusionOutput, String> {
+        Self::check(view)?;
+        let pose = view.camera_pose.cast::<f32>();
+        let eye = Point3::from(pose.translation.vector);
+        let c = &self.config;
+        let (cx0, cy0) = (c.crop_centre_m[0], c.crop_centre_m[1]);
+        // Before a plane is known the crop's height limits are loose.
+        let (zlo, zhi) = match self.plane {
+            Some(p) => (-p.d - 0.05, -p.d + c.crop_height_m),
+            None => (-1.0, c.crop_height_m + 1.0),
+        };
+        let w = view.width as usize;
+        for v in 0..view.height as usize {
+            let ry = (v as f32 + 0.5 - view.cy) / view.fy;
+            let row = &view.depth[v * w..(v + 1) * w];
+            for (u, &z) in row.iter().enumerate() {
+                if z <= 0.0 {
+                    continue;
+                }
+                let rx = (u as f32 + 0.5 - view.cx) / view.fx;
+                let p = pose * Point3::new(rx * z, ry * z, z);
+                if (p.x - cx0).abs() > c.crop_half_m || (p.y - cy0).abs() > c.crop_half_m || p.z < zlo || p.z > zhi {
+                    continue;
+                }
+                self.grid.insert(&p, &eye);
+            }
+        }
+        self.frames += 1;
+        let cells = self.grid.centroids();
+        let points: Vec<P3> = cells.iter().map(|(p, _)| *p).collect();
+        let plane = plane::ransac(&points, c.plane_band_m, c.plane_iterations, &Vector3::z(), c.plane_max_tilt_deg, 7)
+            .ok_or("no table plane: too few points in the workspace")?;
+        self.plane = Some(plane);
+        let mut object = Vec::new();
+        let mut object_views = Vec::new();
+        let mut table = Vec::new();
+        for (p, view_pos) in &cells {
+            let h = plane.height(p);
+            if h.abs() <= c.plane_band_m {
+                table.push(*p);
+            } else if h > c.object_min_height_m && h <= c.crop_height_m {
+                object.push(*p);
+                object_views.push(*view_pos);
+            }
+        }
+        if self.first_centroid.is_none() {
+            if object.is_empty() {
+                return Err("the first view shows no object above the table".to_string());
+            }
+            let centroid = P3::from(object.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / object.len() as f32);
+            self.first_centroid = Some(centroid);
+            self.unexplored = unexplored::fill(&centroid, &plane, c.unexplored_box_m, c.voxel_size_m);
+        }
+        let inverse = pose.inverse();
+        let tol = c.voxel_size_m;
+        self.unexplored.retain(|p| !unexplored::seen(view, &inverse, p, tol));
+        Ok(FusionOutput {
+            object,
+            object_views,
+            table,
+            plane,
+            unexplored: self.unexplored.clone(),
+            first_centroid: self.first_centroid.unwrap_or_else(P3::origin),
+            frames: self.frames,
+        })
+    }
+}

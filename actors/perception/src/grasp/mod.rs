@@ -1,0 +1,252 @@
+//! Antipodal grasp synthesis (METHOD.md section 6): normals from the k nearest
+//! neighbours, candidate pairs within the gripper's width found through the
+//! kd-tree, the antipodal quality, contact patch and curvature checks, and the
+//! gripper's collision check over sampled approach directions.
+
+pub mod collision;
+pub mod normals;
+pub mod quality;
+
+pub use collision::{Collision, GripperModel, Obstacles};
+
+use crate::fusion::FusionOutput;
+use crate::kdtree::Index;
+use crate::P3;
+use nalgebra::{Isometry3, Matrix3, Rotation3, SymmetricEigen, Translation3, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+/// Grasp synthesis settings; defaults are METHOD.md's.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GraspConfig {
+    pub voxel_size_m: f32,
+    pub normal_neighbours: usize,
+    pub min_width_m: f32,
+    pub max_gripper_width_m: f32,
+    pub quality_threshold_deg: f32,
+    /// A contact needs this many object points within `patch_radius_m`...
+    pub patch_min_points: usize,
+    pub patch_radius_m: f32,
+    /// ...and a surface variation below this.
+    pub max_surface_variation: f32,
+    pub approach_samples: usize,
+    /// Fewer object points than this: no synthesis.
+    pub min_points: usize,
+    /// At most this many pairs go through the collision check, best first.
+    pub max_pairs_checked: usize,
+    pub gripper: GripperModel,
+}
+
+impl Default for GraspConfig {
+    fn default() -> Self {
+        Self {
+            voxel_size_m: 0.0075,
+            normal_neighbours: 10,
+            min_width_m: 0.005,
+            max_gripper_width_m: 0.080,
+            quality_threshold_deg: 150.0,
+            patch_min_points: 5,
+            patch_radius_m: 0.010,
+            max_surface_variation: 0.05,
+            approach_samples: 12,
+            min_points: 20,
+            max_pairs_checked: 400,
+            gripper: GripperModel::default(),
+        }
+    }
+}
+
+/// A good grasp.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Grasp {
+    pub quality_deg: f32,
+    pub contacts: [P3; 2],
+    /// Gripper frame into world: x closing axis, z approach, origin between the contacts.
+    pub pose: Isometry3<f32>,
+    pub width_m: f32,
+    /// Pairs at or above the threshold, and how many were collision-checked.
+    pub candidates: usize,
+    pub checked: usize,
+}
+
+/// Why there is no good grasp.
+#[derive(Debug, Clone, PartialEq)]
+pub enum GraspError {
+    TooFewPoints { points: usize, needed: usize },
+    NoPairAboveThreshold { best_quality_deg: f32, threshold_deg: f32 },
+    AllCollided { candidates: usize, checked: usize, best_quality_deg: f32 },
+}
+
+impl GraspError {
+    /// The best quality seen, for reports (0 when there were too few points).
+    pub fn best_quality(&self) -> f32 {
+        match self {
+            GraspError::TooFewPoints { .. } => 0.0,
+            GraspError::NoPairAboveThreshold { best_quality_deg, .. } | GraspError::AllCollided { best_quality_deg, .. } => *best_quality_deg,
+        }
+    }
+}
+
+impl fmt::Display for GraspError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            GraspError::TooFewPoints { points, needed } => {
+                write!(f, "too few points: {points} object points, at least {needed} needed")
+            }
+            GraspError::NoPairAboveThreshold {
+                best_quality_deg,
+                threshold_deg,
+            } => write!(f, "no pair above threshold: best quality {best_quality_deg:.1} < {threshold_deg:.0}"),
+            GraspError::AllCollided {
+                candidates,
+                checked,
+                ..
+            } => write!(f, "all collided: {checked} of {candidates} good pairs checked, every gripper pose collides"),
+        }
+    }
+}
+
+impl std::error::Error for GraspError {}
+
+/// The object's major axis: the principal direction of its points.
+fn major_axis(points: &[P3]) -> Vector3<f32> {
+    let c = points.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / points.len().max(1) as f32;
+    let mut cov = Matrix3::zeros();
+    for p in points {
+        let d = p.coords - c;
+        cov += d * d.transpose();
+    }
+    let eig = SymmetricEigen::new(cov);
+    eig.eigenvectors.column(eig.eigenvalues.imax()).into_owned()
+}
+
+/// Synthesises the best collision-free antipodal grasp on a fused cloud.
+pub fn synthesize(fused: &FusionOutput, config: &GraspConfig) -> Result<Grasp, GraspError> {
+    let pts = &fused.object;
+    if pts.len() < config.min_points {
+        return Err(GraspError::TooFewPoints {
+            points: pts.len(),
+            needed: config.min_points,
+        });
+    }
+    let index = Index::new(pts);
+    let (normals, variation) = normals::estimate(pts, &index, config.normal_neighbours, &fused.object_views);
+    // Contact checks: enough material around, and flat enough for a pad.
+    let contact_ok: Vec<bool> = (0..pts.len())
+        .map(|i| variation[i] < config.max_surface_variation && index.within(&pts[i], config.patch_radius_m).len() >= config.patch_min_points)
+        .collect();
+    // a_i + a_j <= 180 - threshold needs the normals at least that opposed.
+    let max_sum = (180.0 - config.quality_threshold_deg).max(0.0);
+    let opposed = -max_sum.to_radians().cos();
+    let mut best = 0.0f32;
+    let mut good: Vec<(f32, usize, usize)> = Vec::new();
+    for i in 0..pts.len() {
+        if !contact_ok[i] {
+            continue;
+        }
+        for j in index.within(&pts[i], config.max_gripper_width_m) {
+            if j <= i || !contact_ok[j] {
+                continue;
+            }
+            let w = (pts[j] - pts[i]).norm();
+            if w < config.min_width_m || w > config.max_gripper_width_m {
+                continue;
+            }
+            if normals[i].dot(&normals[j]) > opposed.max(-1.0) && max_sum < 180.0 {
+                // Cheap reject; still track the best quality for the report.
+                continue;
+            }
+            let q = quality::quality(&pts[i], &normals[i], &pts[j], &normals[j]);
+            best = best.max(q);
+            if q >= config.quality_threshold_deg {
+                good.push((q, i, j));
+            }
+        }
+    }
+    if good.is_empty() {
+        // The prefilter skipped pairs that cannot pass; report the best quality over all.
+        if best == 0.0 {
+            best = best_quality_over_all(pts, &normals, &index, &contact_ok, config);
+        }
+        return Err(GraspError::NoPairAboveThreshold {
+            best_quality_deg: best,
+            threshold_deg: config.quality_threshold_deg,
+        });
+    }
+    good.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+    let table_index = Index::new(&fused.table);
+    let unexplored_index = Index::new(&fused.unexplored);
+    let obstacles = Obstacles {
+        object: pts,
+        object_index: &index,
+        table: &fused.table,
+        table_index: &table_index,
+        unexplored: &fused.unexplored,
+        unexplored_index: &unexplored_index,
+        plane: &fused.plane,
+    };
+    let up = fused.plane.n();
+    let major = major_axis(pts);
+    let mut checked = 0;
+    for &(q, i, j) in good.iter().take(config.max_pairs_checked) {
+        checked += 1;
+        let (a, b) = (pts[i], pts[j]);
+        let width = (b - a).norm();
+        let x = (b - a) / width;
+        let mid = nalgebra::center(&a, &b);
+        // Two unit vectors perpendicular to the closing axis.
+        let helper = if x.z.abs() < 0.9 { Vector3::z() } else { Vector3::x() };
+        let e1 = x.cross(&helper).normalize();
+        let e2 = x.cross(&e1);
+        let mut choice: Option<(f32, f32, Isometry3<f32>)> = None;
+        for k in 0..config.approach_samples {
+            let t = k as f32 / config.approach_samples as f32 * std::f32::consts::TAU;
+            let z = e1 * t.cos() + e2 * t.sin();
+            if z.dot(&up) > 1e-3 {
+                continue; // from under the table
+            }
+            let y = z.cross(&x);
+            let rot = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z])));
+            let pose = Isometry3::from_parts(Translation3::from(mid.coords), rot);
+            if config.gripper.check(&pose, width, &obstacles).is_ok() {
+                // Most perpendicular to the major axis; then the most from above.
+                let key = (z.dot(&major).abs(), z.dot(&up));
+                if choice.is_none_or(|(m, u, _)| key.0 < m - 1e-4 || ((key.0 - m).abs() <= 1e-4 && key.1 < u)) {
+                    choice = Some((key.0, key.1, pose));
+                }
+            }
+        }
+        if let Some((_, _, pose)) = choice {
+            return Ok(Grasp {
+                quality_deg: q,
+                contacts: [a, b],
+                pose,
+                width_m: width,
+                candidates: good.len(),
+                checked,
+            });
+        }
+    }
+    Err(GraspError::AllCollided {
+        candidates: good.len(),
+        checked,
+        best_quality_deg: good[0].0,
+    })
+}
+
+/// The best quality over every pair in reach (for failure reports only).
+fn best_quality_over_all(pts: &[P3], normals: &[Vector3<f32>], index: &Index, ok: &[bool], config: &GraspConfig) -> f32 {
+    let mut best = 0.0f32;
+    for i in 0..pts.len() {
+        if !ok[i] {
+            continue;
+        }
+        for j in index.within(&pts[i], config.max_gripper_width_m) {
+            if j > i && ok[j] && (pts[j] - pts[i]).norm() >= config.min_width_m {
+                best = best.max(quality::quality(&pts[i], &normals[i], &pts[j], &normals[j]));
+            }
+        }
+    }
+    best
+}

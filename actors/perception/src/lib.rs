@@ -1,0 +1,21 @@
+//! The three cores between the camera and the policy (METHOD.md sections 5
+//! to 7): fusion with the unexplored region, antipodal grasp synthesis, and
+//! the Height Accumulated Features state. Pure libraries: plain data in,
+//! plain data out, so the in-process evaluator and the actor processes run
+//! the same code. Every parameter lives in one serde config per core, with
+//! METHOD.md's defaults.
+
+pub mod encoder;
+pub mod fusion;
+pub mod grasp;
+mod hash;
+mod kdtree;
+
+pub use encoder::{encode, HafConfig};
+pub use fusion::{Fusion, FusionConfig, FusionOutput, Plane};
+pub use grasp::{synthesize, Grasp, GraspConfig, GraspError};
+
+use nalgebra::Point3;
+
+/// A world-frame point, metres.
+pub type P3 = Point3<f32>;
