@@ -24,7 +24,14 @@ impl Default for HafConfig {
 
 /// Largest height above the table per cell of a `cells` x `cells` grid of
 /// side `side` centred on (cx, cy), divided by the side.
-fn grid(points: &[P3], fused: &FusionOutput, cx: f32, cy: f32, side: f32, cells: usize) -> Vec<f32> {
+fn grid(
+    points: &[P3],
+    fused: &FusionOutput,
+    cx: f32,
+    cy: f32,
+    side: f32,
+    cells: usize,
+) -> Vec<f32> {
     let mut out = vec![0.0f32; cells * cells];
     if side <= 0.0 {
         return out;
@@ -46,14 +53,24 @@ fn grid(points: &[P3], fused: &FusionOutput, cx: f32, cy: f32, side: f32, cells:
 /// The 52-number state: 25 object heights, 25 unexplored heights, then the
 /// camera's displacement on the viewsphere since the episode's start
 /// (delta theta wrapped into (-pi, pi], delta phi), radians.
-pub fn encode(fused: &FusionOutput, delta_theta_rad: f64, delta_phi_rad: f64, config: &HafConfig) -> Vec<f32> {
+pub fn encode(
+    fused: &FusionOutput,
+    delta_theta_rad: f64,
+    delta_phi_rad: f64,
+    config: &HafConfig,
+) -> Vec<f32> {
     let n = config.cells;
     let obj = &fused.object;
     let (cx, cy) = if obj.is_empty() {
         (fused.first_centroid.x, fused.first_centroid.y)
     } else {
-        let s = obj.iter().fold((0.0f64, 0.0f64), |a, p| (a.0 + p.x as f64, a.1 + p.y as f64));
-        ((s.0 / obj.len() as f64) as f32, (s.1 / obj.len() as f64) as f32)
+        let s = obj.iter().fold((0.0f64, 0.0f64), |a, p| {
+            (a.0 + p.x as f64, a.1 + p.y as f64)
+        });
+        (
+            (s.0 / obj.len() as f64) as f32,
+            (s.1 / obj.len() as f64) as f32,
+        )
     };
     // The smallest square centred on the centroid that covers the object cloud
     // (slightly enlarged so the farthest point falls inside its cell).
@@ -64,8 +81,16 @@ pub fn encode(fused: &FusionOutput, delta_theta_rad: f64, delta_phi_rad: f64, co
         * (1.0 + 1e-4);
     let side = 2.0 * half;
     let mut state = grid(obj, fused, cx, cy, side, n);
-    state.extend(grid(&fused.unexplored, fused, cx, cy, side * config.unexplored_scale, n));
-    let wrapped = (delta_theta_rad + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+    state.extend(grid(
+        &fused.unexplored,
+        fused,
+        cx,
+        cy,
+        side * config.unexplored_scale,
+        n,
+    ));
+    let wrapped = (delta_theta_rad + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+        - std::f64::consts::PI;
     state.push(wrapped as f32);
     state.push(delta_phi_rad as f32);
     state
@@ -82,7 +107,11 @@ mod tests {
         let (nx, ny) = ((sx / step) as i32, (sy / step) as i32);
         for i in 0..=nx {
             for j in 0..=ny {
-                pts.push(Point3::new(cx - sx / 2.0 + i as f32 * step, cy - sy / 2.0 + j as f32 * step, h));
+                pts.push(Point3::new(
+                    cx - sx / 2.0 + i as f32 * step,
+                    cy - sy / 2.0 + j as f32 * step,
+                    h,
+                ));
             }
         }
         pts
@@ -119,9 +148,19 @@ mod tests {
         let mut tall = box_cloud(0.2, -0.1, 0.1, 0.1, 0.05, 0.005);
         tall.retain(|p| p.x < 0.2 - 0.01);
         tall.extend(box_cloud(0.225, -0.1, 0.05, 0.1, 0.10, 0.005));
-        let s2 = encode(&fused(tall.clone(), vec![]), 0.0, 0.0, &HafConfig::default());
+        let s2 = encode(
+            &fused(tall.clone(), vec![]),
+            0.0,
+            0.0,
+            &HafConfig::default(),
+        );
         // The taller half's cells hold twice what the shorter half's do.
-        assert!(s2[4] > 0.0 && (s2[4] - 2.0 * s2[0]).abs() < 1e-3, "{} vs {}", s2[4], s2[0]);
+        assert!(
+            s2[4] > 0.0 && (s2[4] - 2.0 * s2[0]).abs() < 1e-3,
+            "{} vs {}",
+            s2[4],
+            s2[0]
+        );
         // Scaling the whole scene by 3 leaves the state unchanged.
         let scaled: Vec<P3> = tall.iter().map(|p| Point3::from(p.coords * 3.0)).collect();
         let s3 = encode(&fused(scaled, vec![]), 0.0, 0.0, &HafConfig::default());
@@ -133,7 +172,17 @@ mod tests {
     #[test]
     fn delta_theta_wraps() {
         let f = fused(box_cloud(0.0, 0.0, 0.05, 0.05, 0.02, 0.005), vec![]);
-        let s = encode(&f, 1.5 * std::f64::consts::TAU + 0.1, 0.0, &HafConfig::default());
-        assert!((s[50] as f64 - (0.1 - std::f64::consts::PI + std::f64::consts::PI)).abs() < 1e-4 || (s[50] as f64 + std::f64::consts::PI - 0.1).abs() < 1e-3, "{}", s[50]);
+        let s = encode(
+            &f,
+            1.5 * std::f64::consts::TAU + 0.1,
+            0.0,
+            &HafConfig::default(),
+        );
+        assert!(
+            (s[50] as f64 - (0.1 - std::f64::consts::PI + std::f64::consts::PI)).abs() < 1e-4
+                || (s[50] as f64 + std::f64::consts::PI - 0.1).abs() < 1e-3,
+            "{}",
+            s[50]
+        );
     }
 }

@@ -116,10 +116,16 @@ impl Fusion {
             ));
         }
         if let Some(i) = view.depth.iter().position(|d| !d.is_finite() || *d < 0.0) {
-            return Err(format!("depth pixel {i} is {}: not a finite non-negative depth", view.depth[i]));
+            return Err(format!(
+                "depth pixel {i} is {}: not a finite non-negative depth",
+                view.depth[i]
+            ));
         }
         if !(view.fx > 0.0 && view.fy > 0.0 && view.fx.is_finite() && view.fy.is_finite()) {
-            return Err(format!("focal lengths fx {} fy {} must be positive", view.fx, view.fy));
+            return Err(format!(
+                "focal lengths fx {} fy {} must be positive",
+                view.fx, view.fy
+            ));
         }
         Ok(())
     }
@@ -146,7 +152,11 @@ impl Fusion {
                 }
                 let rx = (u as f32 + 0.5 - view.cx) / view.fx;
                 let p = pose * Point3::new(rx * z, ry * z, z);
-                if (p.x - cx0).abs() > c.crop_half_m || (p.y - cy0).abs() > c.crop_half_m || p.z < zlo || p.z > zhi {
+                if (p.x - cx0).abs() > c.crop_half_m
+                    || (p.y - cy0).abs() > c.crop_half_m
+                    || p.z < zlo
+                    || p.z > zhi
+                {
                     continue;
                 }
                 self.grid.insert(&p, &eye);
@@ -155,8 +165,15 @@ impl Fusion {
         self.frames += 1;
         let cells = self.grid.centroids();
         let points: Vec<P3> = cells.iter().map(|(p, _)| *p).collect();
-        let plane = plane::ransac(&points, c.plane_band_m, c.plane_iterations, &Vector3::z(), c.plane_max_tilt_deg, 7)
-            .ok_or("no table plane: too few points in the workspace")?;
+        let plane = plane::ransac(
+            &points,
+            c.plane_band_m,
+            c.plane_iterations,
+            &Vector3::z(),
+            c.plane_max_tilt_deg,
+            7,
+        )
+        .ok_or("no table plane: too few points in the workspace")?;
         self.plane = Some(plane);
         let mut object = Vec::new();
         let mut object_views = Vec::new();
@@ -174,13 +191,17 @@ impl Fusion {
             if object.is_empty() {
                 return Err("the first view shows no object above the table".to_string());
             }
-            let centroid = P3::from(object.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / object.len() as f32);
+            let centroid = P3::from(
+                object.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / object.len() as f32,
+            );
             self.first_centroid = Some(centroid);
-            self.unexplored = unexplored::fill(&centroid, &plane, c.unexplored_box_m, c.voxel_size_m);
+            self.unexplored =
+                unexplored::fill(&centroid, &plane, c.unexplored_box_m, c.voxel_size_m);
         }
         let inverse = pose.inverse();
         let tol = c.voxel_size_m;
-        self.unexplored.retain(|p| !unexplored::seen(view, &inverse, p, tol));
+        self.unexplored
+            .retain(|p| !unexplored::seen(view, &inverse, p, tol));
         Ok(FusionOutput {
             object,
             object_views,

@@ -22,7 +22,11 @@ impl Plane {
     }
 
     pub fn angle_to_deg(&self, other: &Plane) -> f32 {
-        self.n().dot(&other.n()).clamp(-1.0, 1.0).acos().to_degrees()
+        self.n()
+            .dot(&other.n())
+            .clamp(-1.0, 1.0)
+            .acos()
+            .to_degrees()
     }
 }
 
@@ -31,7 +35,10 @@ struct Lcg(u64);
 
 impl Lcg {
     fn below(&mut self, n: usize) -> usize {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((self.0 >> 33) as usize) % n.max(1)
     }
 }
@@ -63,7 +70,14 @@ pub fn fit(points: &[P3]) -> Option<Plane> {
 /// RANSAC: the plane with the most points within `band` (half-width,
 /// metres), among planes through random point triples whose normal is within
 /// `max_tilt_deg` of `up`; then refined by least squares on its inliers.
-pub fn ransac(points: &[P3], band: f32, iterations: usize, up: &Vector3<f32>, max_tilt_deg: f32, seed: u64) -> Option<Plane> {
+pub fn ransac(
+    points: &[P3],
+    band: f32,
+    iterations: usize,
+    up: &Vector3<f32>,
+    max_tilt_deg: f32,
+    seed: u64,
+) -> Option<Plane> {
     if points.len() < 3 {
         return None;
     }
@@ -71,7 +85,11 @@ pub fn ransac(points: &[P3], band: f32, iterations: usize, up: &Vector3<f32>, ma
     let cos_tilt = max_tilt_deg.to_radians().cos();
     let mut best: Option<(usize, Plane)> = None;
     for _ in 0..iterations {
-        let (a, b, c) = (points[rng.below(points.len())], points[rng.below(points.len())], points[rng.below(points.len())]);
+        let (a, b, c) = (
+            points[rng.below(points.len())],
+            points[rng.below(points.len())],
+            points[rng.below(points.len())],
+        );
         let n = (b - a).cross(&(c - a));
         let len = n.norm();
         if len < 1e-9 {
@@ -88,13 +106,20 @@ pub fn ransac(points: &[P3], band: f32, iterations: usize, up: &Vector3<f32>, ma
             normal: n.into(),
             d: -n.dot(&a.coords),
         };
-        let inliers = points.iter().filter(|p| plane.height(p).abs() <= band).count();
+        let inliers = points
+            .iter()
+            .filter(|p| plane.height(p).abs() <= band)
+            .count();
         if best.is_none_or(|(k, _)| inliers > k) {
             best = Some((inliers, plane));
         }
     }
     let (_, plane) = best?;
-    let inliers: Vec<P3> = points.iter().filter(|p| plane.height(p).abs() <= band).copied().collect();
+    let inliers: Vec<P3> = points
+        .iter()
+        .filter(|p| plane.height(p).abs() <= band)
+        .copied()
+        .collect();
     let refined = fit(&inliers)?;
     Some(refined)
 }

@@ -9,7 +9,12 @@ use crate::P3;
 /// inside the image, lie within the camera's range, and the measured depth at
 /// its pixel must reach at least its own depth minus `tolerance` (the ray got
 /// to it or past it). A pixel without a return counts as a ray that went past.
-pub fn seen(view: &DepthView, inverse_pose: &nalgebra::Isometry3<f32>, p: &P3, tolerance: f32) -> bool {
+pub fn seen(
+    view: &DepthView,
+    inverse_pose: &nalgebra::Isometry3<f32>,
+    p: &P3,
+    tolerance: f32,
+) -> bool {
     let c = inverse_pose * p;
     if c.z < view.min_range_m || c.z > view.max_range_m {
         return false;
@@ -35,7 +40,11 @@ pub fn fill(centre: &P3, plane: &Plane, size: [f32; 3], spacing: f32) -> Vec<P3>
         for j in 0..ny {
             let y = centre.y - size[1] / 2.0 + (j as f32 + 0.5) * spacing;
             // Table height under (x, y) from the plane equation.
-            let z0 = if n.z.abs() > 1e-6 { -(plane.d + n.x * x + n.y * y) / n.z } else { 0.0 };
+            let z0 = if n.z.abs() > 1e-6 {
+                -(plane.d + n.x * x + n.y * y) / n.z
+            } else {
+                0.0
+            };
             for k in 0..nz {
                 out.push(P3::new(x, y, z0 + (k as f32 + 0.5) * spacing));
             }
@@ -69,11 +78,26 @@ mod tests {
         };
         let inv = Isometry3::<f32>::identity();
         let tol = 0.0075;
-        assert!(seen(&view, &inv, &Point3::new(0.0, 0.0, 0.5), tol), "in front of the wall: free");
-        assert!(seen(&view, &inv, &Point3::new(0.0, 0.0, 1.005), tol), "on the wall: seen");
-        assert!(!seen(&view, &inv, &Point3::new(0.0, 0.0, 1.2), tol), "behind the wall: hidden");
-        assert!(!seen(&view, &inv, &Point3::new(5.0, 0.0, 0.5), tol), "outside the frustum");
-        assert!(!seen(&view, &inv, &Point3::new(0.0, 0.0, 0.1), tol), "closer than the minimum range");
+        assert!(
+            seen(&view, &inv, &Point3::new(0.0, 0.0, 0.5), tol),
+            "in front of the wall: free"
+        );
+        assert!(
+            seen(&view, &inv, &Point3::new(0.0, 0.0, 1.005), tol),
+            "on the wall: seen"
+        );
+        assert!(
+            !seen(&view, &inv, &Point3::new(0.0, 0.0, 1.2), tol),
+            "behind the wall: hidden"
+        );
+        assert!(
+            !seen(&view, &inv, &Point3::new(5.0, 0.0, 0.5), tol),
+            "outside the frustum"
+        );
+        assert!(
+            !seen(&view, &inv, &Point3::new(0.0, 0.0, 0.1), tol),
+            "closer than the minimum range"
+        );
         let _ = Vector3::<f32>::zeros();
     }
 

@@ -30,7 +30,11 @@ impl VoxelGrid {
 
     pub fn key(&self, p: &P3) -> u64 {
         let inv = 1.0 / self.size;
-        voxel_key((p.x * inv).floor() as i32, (p.y * inv).floor() as i32, (p.z * inv).floor() as i32)
+        voxel_key(
+            (p.x * inv).floor() as i32,
+            (p.y * inv).floor() as i32,
+            (p.z * inv).floor() as i32,
+        )
     }
 
     pub fn insert(&mut self, p: &P3, view: &P3) {
@@ -61,7 +65,11 @@ impl VoxelGrid {
             .map(|c| {
                 let n = c.count as f64;
                 (
-                    P3::new((c.sum[0] / n) as f32, (c.sum[1] / n) as f32, (c.sum[2] / n) as f32),
+                    P3::new(
+                        (c.sum[0] / n) as f32,
+                        (c.sum[1] / n) as f32,
+                        (c.sum[2] / n) as f32,
+                    ),
                     P3::new(c.view[0], c.view[1], c.view[2]),
                 )
             })
@@ -85,13 +93,27 @@ mod tests {
 
     #[test]
     fn points_in_one_voxel_become_one_point_at_their_centroid() {
-        let pts = [P3::new(0.001, 0.002, 0.003), P3::new(0.006, 0.001, 0.007), P3::new(0.002, 0.006, 0.002)];
+        let pts = [
+            P3::new(0.001, 0.002, 0.003),
+            P3::new(0.006, 0.001, 0.007),
+            P3::new(0.002, 0.006, 0.002),
+        ];
         let out = downsample(&pts, 0.0075);
         assert_eq!(out.len(), 1);
         let c = out[0];
-        assert!((c.x - 0.003).abs() < 1e-6 && (c.y - 0.003).abs() < 1e-6 && (c.z - 0.004).abs() < 1e-6, "{c:?}");
+        assert!(
+            (c.x - 0.003).abs() < 1e-6 && (c.y - 0.003).abs() < 1e-6 && (c.z - 0.004).abs() < 1e-6,
+            "{c:?}"
+        );
         // Two voxels apart: two points.
-        let out = downsample(&[P3::new(0.001, 0.0, 0.0), P3::new(0.009, 0.0, 0.0), P3::new(-0.001, 0.0, 0.0)], 0.0075);
+        let out = downsample(
+            &[
+                P3::new(0.001, 0.0, 0.0),
+                P3::new(0.009, 0.0, 0.0),
+                P3::new(-0.001, 0.0, 0.0),
+            ],
+            0.0075,
+        );
         assert_eq!(out.len(), 3);
     }
 }

@@ -79,7 +79,11 @@ impl GripperModel {
     fn boxes(&self, width: f32) -> [GBox; 3] {
         let t = self.finger_thickness_m;
         let off = width / 2.0 + self.pad_clearance_m + t / 2.0;
-        let finger_h = Vector3::new(t / 2.0, self.finger_width_m / 2.0, self.finger_depth_m / 2.0);
+        let finger_h = Vector3::new(
+            t / 2.0,
+            self.finger_width_m / 2.0,
+            self.finger_depth_m / 2.0,
+        );
         let palm_h = Vector3::from(self.palm_m) / 2.0;
         [
             GBox {
@@ -107,11 +111,18 @@ impl GripperModel {
 
     /// Checks the gripper at `pose` (gripper frame into world; x closing,
     /// z approach, origin between the contacts) opened to `width`.
-    pub fn check(&self, pose: &Isometry3<f32>, width: f32, obstacles: &Obstacles) -> Result<(), Collision> {
+    pub fn check(
+        &self,
+        pose: &Isometry3<f32>,
+        width: f32,
+        obstacles: &Obstacles,
+    ) -> Result<(), Collision> {
         let boxes = self.boxes(width);
         // Plane penetration first: cheapest and most common (approaches from below).
         for b in &boxes {
-            if b.corners().any(|c| obstacles.plane.height(&(pose * c)) < self.table_margin_m) {
+            if b.corners()
+                .any(|c| obstacles.plane.height(&(pose * c)) < self.table_margin_m)
+            {
                 return Err(Collision::Plane);
             }
         }
@@ -121,7 +132,11 @@ impl GripperModel {
         // Between the pads lies what is being grasped: not a collision.
         let closing = GBox {
             c: Vector3::zeros(),
-            h: Vector3::new(width / 2.0 + self.pad_clearance_m, self.finger_width_m / 2.0, self.finger_depth_m / 2.0),
+            h: Vector3::new(
+                width / 2.0 + self.pad_clearance_m,
+                self.finger_width_m / 2.0,
+                self.finger_depth_m / 2.0,
+            ),
         };
         let hit = |cloud: &[P3], index: &Index, skip_closing: bool| {
             index.within(&centre, reach).into_iter().any(|i| {
@@ -139,5 +154,101 @@ impl GripperModel {
             return Err(Collision::Unexplored);
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Translation3, UnitQuaternion};
+
+    fn plane() -> Plane {
+        Plane {
+            normal: [0.0, 0.0, 1.0],
+            d: 0.0,
+        }
+    }
+
+    fn check(
+        pose: &Isometry3<f32>,
+        width: f32,
+        object: &[P3],
+        unexplored: &[P3],
+    ) -> Result<(), Collision> {
+        let (oi, ti, ui) = (Index::new(object), Index::new(&[]), Index::new(unexplored));
+        let p = plane();
+        let obstacles = Obstacles {
+            object,
+            object_index: &oi,
+            table: &[],
+            table_index: &ti,
+            unexplored,
+            unexplored_index: &ui,
+            plane: &p,
+        };
+        GripperModel::default().check(pose, width, &obstacles)
+    }
+
+    /// Top-down gripper at height `z`: x closing, z approach pointing down.
+    fn top_down(z: f32) -> Isometry3<f32> {
+        Isometry3::from_parts(
+            Translation3::new(0.0, 0.0, z),
+            UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f32::consts::PI),
+        )
+    }
+
+    #[test]
+    fn an_unexplored_point_where_a_finger_goes_invalidates_the_pose() {
+        let pose = top_down(0.08);
+        let contacts = [Point3::new(-0.02, 0.0, 0.08), Point3::new(0.02, 0.0, 0.08)];
+        assert_eq!(check(&pose, 0.04, &contacts, &[]), Ok(()));
+        // The +x finger's pad sits just outside x = 0.022, 10 mm thick.
+        let in_finger = Point3::new(0.027, 0.0, 0.08);
+        assert_eq!(
+            check(&pose, 0.04, &contacts, &[in_finger]),
+            Err(Collision::Unexplored)
+        );
+        // Between the pads is no box of the gripper: METHOD.md only forbids
+        // unexplored points inside the palm and the fingers.
+        assert_eq!(
+            check(&pose, 0.04, &contacts, &[Point3::new(0.0, 0.0, 0.08)]),
+            Ok(())
+        );
+        // Inside the palm, behind the fingers: blocked.
+        assert_eq!(
+            check(
+                &pose,
+                0.04,
+                &contacts,
+                &[Point3::new(0.0, 0.0, 0.08 + 0.03)]
+            ),
+            Err(Collision::Unexplored)
+        );
+        // An object point between the pads is what is grasped: no collision;
+        // one inside a finger is.
+        assert_eq!(
+            check(&pose, 0.04, &[Point3::new(0.0, 0.0, 0.08)], &[]),
+            Ok(())
+        );
+        assert_eq!(
+            check(&pose, 0.04, &[in_finger], &[]),
+            Err(Collision::Object)
+        );
+    }
+
+    #[test]
+    fn the_table_blocks_approaches_from_below_and_too_low() {
+        // Approach from below: the palm is under the contacts, below the table.
+        let from_below = Isometry3::from_parts(
+            Translation3::new(0.0, 0.0, 0.02),
+            UnitQuaternion::identity(),
+        );
+        assert_eq!(check(&from_below, 0.04, &[], &[]), Err(Collision::Plane));
+        // From above but so low the finger tips reach into the 5 mm margin.
+        assert_eq!(
+            check(&top_down(0.022), 0.04, &[], &[]),
+            Err(Collision::Plane)
+        );
+        assert_eq!(check(&top_down(0.03), 0.04, &[], &[]), Ok(()));
     }
 }

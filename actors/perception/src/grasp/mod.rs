@@ -12,7 +12,9 @@ pub use collision::{Collision, GripperModel, Obstacles};
 use crate::fusion::FusionOutput;
 use crate::kdtree::Index;
 use crate::P3;
-use nalgebra::{Isometry3, Matrix3, Rotation3, SymmetricEigen, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{
+    Isometry3, Matrix3, Rotation3, SymmetricEigen, Translation3, UnitQuaternion, Vector3,
+};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
@@ -73,9 +75,19 @@ pub struct Grasp {
 /// Why there is no good grasp.
 #[derive(Debug, Clone, PartialEq)]
 pub enum GraspError {
-    TooFewPoints { points: usize, needed: usize },
-    NoPairAboveThreshold { best_quality_deg: f32, threshold_deg: f32 },
-    AllCollided { candidates: usize, checked: usize, best_quality_deg: f32 },
+    TooFewPoints {
+        points: usize,
+        needed: usize,
+    },
+    NoPairAboveThreshold {
+        best_quality_deg: f32,
+        threshold_deg: f32,
+    },
+    AllCollided {
+        candidates: usize,
+        checked: usize,
+        best_quality_deg: f32,
+    },
 }
 
 impl GraspError {
@@ -83,7 +95,12 @@ impl GraspError {
     pub fn best_quality(&self) -> f32 {
         match self {
             GraspError::TooFewPoints { .. } => 0.0,
-            GraspError::NoPairAboveThreshold { best_quality_deg, .. } | GraspError::AllCollided { best_quality_deg, .. } => *best_quality_deg,
+            GraspError::NoPairAboveThreshold {
+                best_quality_deg, ..
+            }
+            | GraspError::AllCollided {
+                best_quality_deg, ..
+            } => *best_quality_deg,
         }
     }
 }
@@ -131,10 +148,14 @@ pub fn synthesize(fused: &FusionOutput, config: &GraspConfig) -> Result<Grasp, G
         });
     }
     let index = Index::new(pts);
-    let (normals, variation) = normals::estimate(pts, &index, config.normal_neighbours, &fused.object_views);
+    let (normals, variation) =
+        normals::estimate(pts, &index, config.normal_neighbours, &fused.object_views);
     // Contact checks: enough material around, and flat enough for a pad.
     let contact_ok: Vec<bool> = (0..pts.len())
-        .map(|i| variation[i] < config.max_surface_variation && index.within(&pts[i], config.patch_radius_m).len() >= config.patch_min_points)
+        .map(|i| {
+            variation[i] < config.max_surface_variation
+                && index.within(&pts[i], config.patch_radius_m).len() >= config.patch_min_points
+        })
         .collect();
     // a_i + a_j <= 180 - threshold needs the normals at least that opposed.
     let max_sum = (180.0 - config.quality_threshold_deg).max(0.0);
@@ -196,7 +217,11 @@ pub fn synthesize(fused: &FusionOutput, config: &GraspConfig) -> Result<Grasp, G
         let x = (b - a) / width;
         let mid = nalgebra::center(&a, &b);
         // Two unit vectors perpendicular to the closing axis.
-        let helper = if x.z.abs() < 0.9 { Vector3::z() } else { Vector3::x() };
+        let helper = if x.z.abs() < 0.9 {
+            Vector3::z()
+        } else {
+            Vector3::x()
+        };
         let e1 = x.cross(&helper).normalize();
         let e2 = x.cross(&e1);
         let mut choice: Option<(f32, f32, Isometry3<f32>)> = None;
@@ -207,12 +232,16 @@ pub fn synthesize(fused: &FusionOutput, config: &GraspConfig) -> Result<Grasp, G
                 continue; // from under the table
             }
             let y = z.cross(&x);
-            let rot = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z])));
+            let rot = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(
+                Matrix3::from_columns(&[x, y, z]),
+            ));
             let pose = Isometry3::from_parts(Translation3::from(mid.coords), rot);
             if config.gripper.check(&pose, width, &obstacles).is_ok() {
                 // Most perpendicular to the major axis; then the most from above.
                 let key = (z.dot(&major).abs(), z.dot(&up));
-                if choice.is_none_or(|(m, u, _)| key.0 < m - 1e-4 || ((key.0 - m).abs() <= 1e-4 && key.1 < u)) {
+                if choice.is_none_or(|(m, u, _)| {
+                    key.0 < m - 1e-4 || ((key.0 - m).abs() <= 1e-4 && key.1 < u)
+                }) {
                     choice = Some((key.0, key.1, pose));
                 }
             }
@@ -236,7 +265,13 @@ pub fn synthesize(fused: &FusionOutput, config: &GraspConfig) -> Result<Grasp, G
 }
 
 /// The best quality over every pair in reach (for failure reports only).
-fn best_quality_over_all(pts: &[P3], normals: &[Vector3<f32>], index: &Index, ok: &[bool], config: &GraspConfig) -> f32 {
+fn best_quality_over_all(
+    pts: &[P3],
+    normals: &[Vector3<f32>],
+    index: &Index,
+    ok: &[bool],
+    config: &GraspConfig,
+) -> f32 {
     let mut best = 0.0f32;
     for i in 0..pts.len() {
         if !ok[i] {

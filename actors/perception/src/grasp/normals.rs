@@ -7,12 +7,20 @@ use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 /// Normal (unit, oriented toward `toward[i]`) and surface variation
 /// lambda_min / (sum of eigenvalues) of each point, by principal component
 /// analysis of its `k` nearest neighbours.
-pub fn estimate(points: &[P3], index: &Index, k: usize, toward: &[P3]) -> (Vec<Vector3<f32>>, Vec<f32>) {
+pub fn estimate(
+    points: &[P3],
+    index: &Index,
+    k: usize,
+    toward: &[P3],
+) -> (Vec<Vector3<f32>>, Vec<f32>) {
     let mut normals = Vec::with_capacity(points.len());
     let mut variation = Vec::with_capacity(points.len());
     for (i, p) in points.iter().enumerate() {
         let nb = index.nearest(p, k);
-        let c = nb.iter().fold(Vector3::zeros(), |a, &j| a + points[j].coords) / nb.len().max(1) as f32;
+        let c = nb
+            .iter()
+            .fold(Vector3::zeros(), |a, &j| a + points[j].coords)
+            / nb.len().max(1) as f32;
         let mut cov = Matrix3::zeros();
         for &j in &nb {
             let d = points[j].coords - c;
@@ -26,7 +34,11 @@ pub fn estimate(points: &[P3], index: &Index, k: usize, toward: &[P3]) -> (Vec<V
         }
         let sum = eig.eigenvalues.sum();
         normals.push(n);
-        variation.push(if sum > 0.0 { eig.eigenvalues[m].max(0.0) / sum } else { 0.0 });
+        variation.push(if sum > 0.0 {
+            eig.eigenvalues[m].max(0.0) / sum
+        } else {
+            0.0
+        });
     }
     (normals, variation)
 }
@@ -74,7 +86,11 @@ mod tests {
         let eyes: Vec<P3> = pts.iter().map(|p| P3::from(p.coords * 10.0)).collect();
         let (n, _) = estimate(&pts, &idx, 10, &eyes);
         for (p, v) in pts.iter().zip(&n) {
-            let angle = v.dot(&p.coords.normalize()).clamp(-1.0, 1.0).acos().to_degrees();
+            let angle = v
+                .dot(&p.coords.normalize())
+                .clamp(-1.0, 1.0)
+                .acos()
+                .to_degrees();
             assert!(angle < 5.0, "{angle}");
         }
     }

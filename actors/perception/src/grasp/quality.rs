@@ -25,13 +25,29 @@ mod tests {
     #[test]
     fn opposite_faces_are_perfect_and_one_face_is_zero() {
         // Opposite faces of a 5 cm box: normals point outward, away from each other.
-        let (a, b) = (Point3::new(-0.025, 0.0, 0.02), Point3::new(0.025, 0.0, 0.02));
-        let q = quality(&a, &Vector3::new(-1.0, 0.0, 0.0), &b, &Vector3::new(1.0, 0.0, 0.0));
+        let (a, b) = (
+            Point3::new(-0.025, 0.0, 0.02),
+            Point3::new(0.025, 0.0, 0.02),
+        );
+        let q = quality(
+            &a,
+            &Vector3::new(-1.0, 0.0, 0.0),
+            &b,
+            &Vector3::new(1.0, 0.0, 0.0),
+        );
         assert!(q > 170.0, "{q}");
         // Two points on one face: normals both up, perpendicular to d -> 180 - 180 = 0.
         let (c, d) = (Point3::new(0.0, 0.0, 0.05), Point3::new(0.02, 0.0, 0.05));
         assert_eq!(quality(&c, &Vector3::z(), &d, &Vector3::z()), 0.0);
         // Normals pointing inward (squeezing toward each other from inside) are the worst.
-        assert_eq!(quality(&a, &Vector3::new(1.0, 0.0, 0.0), &b, &Vector3::new(-1.0, 0.0, 0.0)), 0.0);
+        assert_eq!(
+            quality(
+                &a,
+                &Vector3::new(1.0, 0.0, 0.0),
+                &b,
+                &Vector3::new(-1.0, 0.0, 0.0)
+            ),
+            0.0
+        );
     }
 }

@@ -1,0 +1,192 @@
+//! Perception on clouds from the simulated world: settled objects, the depth camera.
+
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use vantage_motion::{MotionConfig, World};
+use vantage_perception::fusion::DepthView;
+use vantage_perception::{synthesize, Fusion, FusionConfig, GraspConfig, GraspError};
+use vantage_world::camera::{CameraConfig, DepthFrame, Renderer, Scene, Table};
+use vantage_world::objects::library;
+use vantage_world::rng::Rng;
+use vantage_world::viewsphere::{View, Viewsphere, ViewsphereConfig};
+
+fn view<'a>(frame: &'a DepthFrame, r: &Renderer) -> DepthView<'a> {
+    let i = r.intrinsics();
+    DepthView {
+        width: frame.width,
+        height: frame.height,
+        fx: i.fx,
+        fy: i.fy,
+        cx: i.cx,
+        cy: i.cy,
+        depth: &frame.depth_m,
+        camera_pose: frame.camera_pose,
+        min_range_m: r.config.min_range_m,
+        max_range_m: r.config.max_range_m,
+    }
+}
+
+/// A settled object and its scene.
+fn settled(name: &str, pose: Isometry3<f32>) -> Scene {
+    let object = library().into_iter().find(|o| o.name == name).unwrap();
+    let mut world = World::new(MotionConfig::default(), Table::default()).unwrap();
+    let rest = world.spawn_object(&object, &pose).unwrap();
+    Scene::new(
+        Table::default(),
+        object.mesh.transformed(&rest.cast::<f32>()),
+    )
+    .unwrap()
+}
+
+#[test]
+fn a_noisy_table_gives_the_plane_within_1_mm_and_half_a_degree_and_keeps_the_object() {
+    let mut scene = settled("test_square_prism", Isometry3::translation(0.0, 0.0, 0.002));
+    let sphere = Viewsphere::new(Point3::new(0.0, 0.0, 0.06), ViewsphereConfig::default());
+    let pose = sphere.camera_pose(&View {
+        theta_rad: 0.5,
+        phi_rad: 50f64.to_radians(),
+    });
+    let mut cfg = CameraConfig::default();
+    cfg.noise.enabled = true;
+    let mut noisy = Renderer::new(cfg).unwrap();
+    let frame = noisy.render(&mut scene, &pose, &mut Rng::new(1)).unwrap();
+    let mut fusion = Fusion::new(FusionConfig::default());
+    let out = fusion.add(&view(&frame, &noisy)).unwrap();
+    let truth = vantage_perception::Plane {
+        normal: [0.0, 0.0, 1.0],
+        d: 0.0,
+    };
+    assert!(out.plane.d.abs() < 0.001, "plane offset {} m", out.plane.d);
+    assert!(
+        out.plane.angle_to_deg(&truth) < 0.5,
+        "plane tilt {} deg",
+        out.plane.angle_to_deg(&truth)
+    );
+
+    // Without noise: every voxel of the object's surface above the band is kept as object.
+    let mut clean = Renderer::new(CameraConfig::default()).unwrap();
+    let frame = clean.render(&mut scene, &pose, &mut Rng::new(1)).unwrap();
+    let mut fusion = Fusion::new(FusionConfig::default());
+    let out = fusion.add(&view(&frame, &clean)).unwrap();
+    let world_pts = frame.world_points(&clean.intrinsics());
+    let on_object: Vec<&Point3<f32>> = world_pts
+        .iter()
+        .filter(|p| p.z > 0.0075 + 0.005 && p.x.abs() < 0.04 && p.y.abs() < 0.04)
+        .collect();
+    assert!(on_object.len() > 5000);
+    let size = 0.0075f32;
+    let key = |p: &Point3<f32>| {
+        (
+            (p.x / size).floor() as i32,
+            (p.y / size).floor() as i32,
+            (p.z / size).floor() as i32,
+        )
+    };
+    let kept: std::collections::HashSet<_> = out.object.iter().map(key).collect();
+    let missing = on_object.iter().filter(|p| !kept.contains(&key(p))).count();
+    assert_eq!(
+        missing, 0,
+        "{missing} object points were dropped with the table"
+    );
+    assert!(out.table.len() > 1000);
+    assert!(out.table.iter().all(|p| p.z.abs() < 0.006));
+}
+
+#[test]
+fn a_lying_prism_seen_from_one_side_has_no_grasp_and_from_both_sides_has_one() {
+    // 50 x 50 x 150 mm, lying along y: its long faces look to +x and -x.
+    let lying = Isometry3::from_parts(
+        Translation3::new(0.0, 0.075, 0.027),
+        UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f32::consts::FRAC_PI_2),
+    );
+    let mut scene = settled("square_prism", lying);
+    let mut renderer = Renderer::new(CameraConfig::default()).unwrap();
+    let mut fusion = Fusion::new(FusionConfig::default());
+    let config = GraspConfig::default();
+    // First view from the +x side: the top and one long face.
+    let guess = Viewsphere::new(Point3::new(0.0, 0.0, 0.03), ViewsphereConfig::default());
+    let first = guess.camera_pose(&View {
+        theta_rad: 0.0,
+        phi_rad: 55f64.to_radians(),
+    });
+    let frame = renderer
+        .render(&mut scene, &first, &mut Rng::new(0))
+        .unwrap();
+    let out = fusion.add(&view(&frame, &renderer)).unwrap();
+    match synthesize(&out, &config) {
+        Err(GraspError::NoPairAboveThreshold {
+            best_quality_deg, ..
+        }) => {
+            eprintln!("one side: no pair above threshold (best {best_quality_deg:.1})");
+        }
+        other => panic!("one side must give no good pair, got {other:?}"),
+    }
+    // The viewsphere is centred on the first view's centroid; go round to the -x side.
+    let sphere = Viewsphere::new(
+        out.first_centroid.cast::<f64>(),
+        ViewsphereConfig::default(),
+    );
+    let second = sphere.camera_pose(&View {
+        theta_rad: std::f64::consts::PI,
+        phi_rad: 55f64.to_radians(),
+    });
+    let frame = renderer
+        .render(&mut scene, &second, &mut Rng::new(0))
+        .unwrap();
+    let out = fusion.add(&view(&frame, &renderer)).unwrap();
+    let grasp =
+        synthesize(&out, &config).unwrap_or_else(|e| panic!("both sides must give a grasp: {e}"));
+    eprintln!(
+        "both sides: quality {:.1}, width {:.1} mm, {} candidates, {} checked",
+        grasp.quality_deg,
+        grasp.width_m * 1e3,
+        grasp.candidates,
+        grasp.checked
+    );
+    assert!(grasp.quality_deg >= 150.0);
+    // Across the long faces, 50 mm apart.
+    let axis = grasp.pose.rotation * Vector3::x();
+    assert!(axis.x.abs() > 0.95, "closing axis {axis:?}");
+    assert!((grasp.width_m - 0.05).abs() < 0.01, "{}", grasp.width_m);
+    // The unexplored region shrank with the second view.
+    assert!(out.frames == 2 && !out.unexplored.is_empty());
+}
+
+#[test]
+fn a_pair_wider_than_the_gripper_is_never_a_candidate() {
+    // Two parallel walls 90 mm apart: perfect antipodal normals, too wide.
+    let mut object = Vec::new();
+    let mut views = Vec::new();
+    for i in 0..15 {
+        for j in 0..15 {
+            let (y, z) = (i as f32 * 0.005 - 0.035, 0.02 + j as f32 * 0.005);
+            object.push(Point3::new(-0.045, y, z));
+            views.push(Point3::new(-1.0, y, z));
+            object.push(Point3::new(0.045, y, z));
+            views.push(Point3::new(1.0, y, z));
+        }
+    }
+    let fused = vantage_perception::FusionOutput {
+        object,
+        object_views: views,
+        table: vec![],
+        plane: vantage_perception::Plane {
+            normal: [0.0, 0.0, 1.0],
+            d: 0.0,
+        },
+        unexplored: vec![],
+        first_centroid: Point3::origin(),
+        frames: 1,
+    };
+    let e = synthesize(&fused, &GraspConfig::default()).unwrap_err();
+    assert!(matches!(e, GraspError::NoPairAboveThreshold { .. }), "{e}");
+    // 70 mm apart, the same walls give a grasp.
+    let mut near = fused.clone();
+    for p in near.object.iter_mut() {
+        p.x *= 70.0 / 90.0;
+    }
+    let g = synthesize(&near, &GraspConfig::default()).unwrap();
+    assert!(
+        (g.width_m - 0.07).abs() < 1e-3 && g.quality_deg > 170.0,
+        "{g:?}"
+    );
+}
