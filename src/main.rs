@@ -4,6 +4,7 @@
 mod bench_idle;
 mod bench_ipc;
 mod launch_cmd;
+mod perception_cmd;
 mod world_cmd;
 
 use clap::{Parser, Subcommand};
@@ -107,6 +108,21 @@ enum BenchCmd {
         #[arg(long, default_value_t = 60)]
         views: usize,
     },
+    /// Fusing one depth frame into an episode's cloud, on simulated episodes.
+    Fusion {
+        #[arg(long)]
+        json: bool,
+        /// Episodes per test object.
+        #[arg(long, default_value_t = 8)]
+        episodes: usize,
+    },
+    /// Grasp synthesis on the fused clouds of simulated episodes.
+    Grasp {
+        #[arg(long)]
+        json: bool,
+        #[arg(long, default_value_t = 8)]
+        episodes: usize,
+    },
     /// Physics speed of the full world against real time.
     Physics {
         #[arg(long)]
@@ -153,6 +169,8 @@ fn main() -> ExitCode {
             } => bench_ipc::run(json, iterations, out.as_deref()),
             BenchCmd::Idle { json, seconds } => bench_idle::run(json, seconds),
             BenchCmd::Render { json, views } => world_cmd::bench_render(json, views),
+            BenchCmd::Fusion { json, episodes } => perception_cmd::bench("fusion", json, episodes),
+            BenchCmd::Grasp { json, episodes } => perception_cmd::bench("grasp", json, episodes),
             BenchCmd::Physics { json, seconds } => world_cmd::bench_physics(json, seconds),
         },
         Cmd::Cleanup => launch_cmd::cleanup(),

@@ -11,7 +11,7 @@ pub use plane::Plane;
 use crate::P3;
 use nalgebra::{Isometry3, Point3, Vector3};
 use serde::{Deserialize, Serialize};
-use voxel_grid::VoxelGrid;
+use voxel_grid::DenseVoxelGrid;
 
 /// Fusion settings; defaults are METHOD.md's.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -42,8 +42,8 @@ impl Default for FusionConfig {
             plane_iterations: 100,
             plane_max_tilt_deg: 20.0,
             crop_centre_m: [0.0, 0.0],
-            crop_half_m: 0.3,
-            crop_height_m: 0.5,
+            crop_half_m: 0.2,
+            crop_height_m: 0.4,
             object_min_height_m: 0.005,
             unexplored_box_m: [0.25, 0.25, 0.25],
         }
@@ -85,7 +85,7 @@ pub struct FusionOutput {
 #[derive(Debug, Clone)]
 pub struct Fusion {
     pub config: FusionConfig,
-    grid: VoxelGrid,
+    grid: DenseVoxelGrid,
     unexplored: Vec<P3>,
     plane: Option<Plane>,
     first_centroid: Option<P3>,
@@ -94,8 +94,18 @@ pub struct Fusion {
 
 impl Fusion {
     pub fn new(config: FusionConfig) -> Self {
+        let (cx, cy, h) = (
+            config.crop_centre_m[0],
+            config.crop_centre_m[1],
+            config.crop_half_m,
+        );
         Self {
-            grid: VoxelGrid::new(config.voxel_size_m),
+            // The crop box: the table may sit a little off z = 0, so reach below it.
+            grid: DenseVoxelGrid::new(
+                [cx - h, cy - h, -0.1],
+                [cx + h, cy + h, config.crop_height_m + 0.1],
+                config.voxel_size_m,
+            ),
             config,
             unexplored: Vec::new(),
             plane: None,
@@ -136,30 +146,40 @@ impl Fusion {
         let pose = view.camera_pose.cast::<f32>();
         let eye = Point3::from(pose.translation.vector);
         let c = &self.config;
-        let (cx0, cy0) = (c.crop_centre_m[0], c.crop_centre_m[1]);
-        // Before a plane is known the crop's height limits are loose.
+        // Once the table is known, only what lies above it (and a little
+        // below, for the plane fit) is kept.
         let (zlo, zhi) = match self.plane {
             Some(p) => (-p.d - 0.05, -p.d + c.crop_height_m),
-            None => (-1.0, c.crop_height_m + 1.0),
+            None => (f32::MIN, f32::MAX),
         };
+        self.grid.begin_frame(&eye);
+        // p = z * R (rx, ry, 1) + t: per row R (0, ry, 1) is fixed, so a
+        // pixel costs six multiply-adds.
+        let r = pose.rotation.to_rotation_matrix().into_inner();
+        let (c0, c1, c2) = (
+            r.column(0).into_owned(),
+            r.column(1).into_owned(),
+            r.column(2).into_owned(),
+        );
+        let t = pose.translation.vector;
         let w = view.width as usize;
+        let rx: Vec<f32> = (0..w)
+            .map(|u| (u as f32 + 0.5 - view.cx) / view.fx)
+            .collect();
         for v in 0..view.height as usize {
             let ry = (v as f32 + 0.5 - view.cy) / view.fy;
+            let row_dir = c1 * ry + c2;
             let row = &view.depth[v * w..(v + 1) * w];
             for (u, &z) in row.iter().enumerate() {
                 if z <= 0.0 {
                     continue;
                 }
-                let rx = (u as f32 + 0.5 - view.cx) / view.fx;
-                let p = pose * Point3::new(rx * z, ry * z, z);
-                if (p.x - cx0).abs() > c.crop_half_m
-                    || (p.y - cy0).abs() > c.crop_half_m
-                    || p.z < zlo
-                    || p.z > zhi
-                {
+                let p = Point3::from((c0 * rx[u] + row_dir) * z + t);
+                if p.z < zlo || p.z > zhi {
                     continue;
                 }
-                self.grid.insert(&p, &eye);
+                // The grid is the workspace crop: it ignores what falls outside.
+                self.grid.insert(&p);
             }
         }
         self.frames += 1;

@@ -83,6 +83,10 @@ pub fn ransac(
     }
     let mut rng = Lcg(seed ^ 0x9e37_79b9);
     let cos_tilt = max_tilt_deg.to_radians().cos();
+    // Hypotheses are scored on an even subsample of at most 1500 points;
+    // the winner is then refined on all of its inliers.
+    let stride = points.len().div_ceil(1500).max(1);
+    let sample: Vec<P3> = points.iter().step_by(stride).copied().collect();
     let mut best: Option<(usize, Plane)> = None;
     for _ in 0..iterations {
         let (a, b, c) = (
@@ -106,7 +110,7 @@ pub fn ransac(
             normal: n.into(),
             d: -n.dot(&a.coords),
         };
-        let inliers = points
+        let inliers = sample
             .iter()
             .filter(|p| plane.height(p).abs() <= band)
             .count();

@@ -1,0 +1,114 @@
+//! `vantage bench fusion|grasp`: the perception cores on clouds from the simulated world.
+
+use nalgebra::Point3;
+use std::time::Instant;
+use vantage_motion::{MotionConfig, World};
+use vantage_perception::fusion::DepthView;
+use vantage_perception::{synthesize, Fusion, FusionConfig, GraspConfig};
+use vantage_runtime::latency::LatencyRecorder;
+use vantage_schemas::Direction;
+use vantage_world::camera::{CameraConfig, Renderer, Scene, Table};
+use vantage_world::objects::{self, PoseSampler, Split};
+use vantage_world::rng::Rng;
+use vantage_world::viewsphere::{Viewsphere, ViewsphereConfig};
+
+/// Episodes of an initial view and four random steps on every test object;
+/// times every fusion of a frame and every grasp synthesis on the result.
+pub fn bench(which: &str, json: bool, episodes: usize) -> Result<(), String> {
+    let mut fuse_rec = LatencyRecorder::new();
+    let mut grasp_rec = LatencyRecorder::new();
+    let mut renderer = Renderer::new(CameraConfig::default())?;
+    let intr = renderer.intrinsics();
+    let (mut object_pts, mut unexplored_pts, mut found, mut calls) =
+        (0usize, 0usize, 0usize, 0usize);
+    for object in objects::library()
+        .into_iter()
+        .filter(|o| o.split == Split::Test)
+    {
+        for e in 0..episodes {
+            let seed = 1000 + e as u64;
+            let mut rng = Rng::stream(seed, 1);
+            let pose = PoseSampler::default().sample(&object, &mut rng)?;
+            let mut world = World::new(MotionConfig::default(), Table::default())?;
+            let rest = world.spawn_object(&object, &pose.iso)?;
+            let mut scene = Scene::new(
+                Table::default(),
+                object.mesh.transformed(&rest.cast::<f32>()),
+            )?;
+            // The first view looks at where objects are placed; later ones at
+            // the first view's centroid, as the supervisor does.
+            let mut sphere =
+                Viewsphere::new(Point3::new(0.0, 0.0, 0.05), ViewsphereConfig::default());
+            let mut view = sphere.initial_view(&mut rng);
+            let mut fusion = Fusion::new(FusionConfig::default());
+            for step in 0..5 {
+                let camera = sphere.camera_pose(&view);
+                let frame = renderer.render(&mut scene, &camera, &mut rng)?;
+                let dv = DepthView {
+                    width: frame.width,
+                    height: frame.height,
+                    fx: intr.fx,
+                    fy: intr.fy,
+                    cx: intr.cx,
+                    cy: intr.cy,
+                    depth: &frame.depth_m,
+                    camera_pose: frame.camera_pose,
+                    min_range_m: renderer.config.min_range_m,
+                    max_range_m: renderer.config.max_range_m,
+                };
+                let t = Instant::now();
+                let fused = fusion.add(&dv)?;
+                fuse_rec.record("fusion", t.elapsed().as_nanos() as u64);
+                let t = Instant::now();
+                let g = synthesize(&fused, &GraspConfig::default());
+                grasp_rec.record("grasp", t.elapsed().as_nanos() as u64);
+                calls += 1;
+                found += g.is_ok() as usize;
+                object_pts += fused.object.len();
+                unexplored_pts += fused.unexplored.len();
+                if step == 0 {
+                    sphere = Viewsphere::new(
+                        fused.first_centroid.cast::<f64>(),
+                        ViewsphereConfig::default(),
+                    );
+                }
+                let d = Direction::ALL[rng.below(8)];
+                view = sphere
+                    .move_or_replace(&view, d, &mut rng, |_| true)
+                    .ok_or("no valid move")?
+                    .view();
+            }
+        }
+    }
+    let (rec, name) = match which {
+        "fusion" => (&fuse_rec, "fusion"),
+        _ => (&grasp_rec, "grasp"),
+    };
+    let s = rec.summary(name).ok_or("nothing measured")?;
+    let f = fuse_rec.summary("fusion").ok_or("nothing measured")?;
+    let g = grasp_rec.summary("grasp").ok_or("nothing measured")?;
+    eprintln!(
+        "{calls} frames of 640x480 over 5 test objects x {episodes} episodes x 5 views, one core:\n  fusion of one frame: p50 {:.2} ms, p99 {:.2} ms, max {:.2} ms\n  grasp synthesis:     p50 {:.2} ms, p99 {:.2} ms, max {:.2} ms ({found} of {calls} found a good grasp)\n  mean fused object cloud {} points, unexplored {} points",
+        f.p50,
+        f.p99,
+        f.max,
+        g.p50,
+        g.p99,
+        g.max,
+        object_pts / calls.max(1),
+        unexplored_pts / calls.max(1)
+    );
+    if json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "p50_ms": s.p50, "p99_ms": s.p99, "max_ms": s.max, "samples": s.count,
+                "width": 640, "height": 480,
+                "mean_object_points": object_pts / calls.max(1),
+                "mean_unexplored_points": unexplored_pts / calls.max(1),
+                "grasps_found": found,
+            })
+        );
+    }
+    Ok(())
+}
