@@ -109,6 +109,24 @@ impl GripperModel {
             .fold(0.0, f32::max)
     }
 
+    /// The obstacle points within the gripper's reach of `centre`: gathered
+    /// once per contact pair and shared by all its approach directions.
+    pub fn nearby(&self, centre: &P3, width: f32, obstacles: &Obstacles) -> Nearby {
+        let reach = self.reach(width);
+        let gather = |cloud: &[P3], index: &Index| {
+            index
+                .within(centre, reach)
+                .into_iter()
+                .map(|i| cloud[i])
+                .collect()
+        };
+        Nearby {
+            object: gather(obstacles.object, obstacles.object_index),
+            table: gather(obstacles.table, obstacles.table_index),
+            unexplored: gather(obstacles.unexplored, obstacles.unexplored_index),
+        }
+    }
+
     /// Checks the gripper at `pose` (gripper frame into world; x closing,
     /// z approach, origin between the contacts) opened to `width`.
     pub fn check(
@@ -117,18 +135,30 @@ impl GripperModel {
         width: f32,
         obstacles: &Obstacles,
     ) -> Result<(), Collision> {
+        let centre = Point3::from(pose.translation.vector);
+        let nearby = self.nearby(&centre, width, obstacles);
+        self.check_nearby(pose, width, obstacles.plane, &nearby)
+    }
+
+    /// [`GripperModel::check`] against points already gathered by [`GripperModel::nearby`]
+    /// around the same centre.
+    pub fn check_nearby(
+        &self,
+        pose: &Isometry3<f32>,
+        width: f32,
+        plane: &Plane,
+        nearby: &Nearby,
+    ) -> Result<(), Collision> {
         let boxes = self.boxes(width);
         // Plane penetration first: cheapest and most common (approaches from below).
         for b in &boxes {
             if b.corners()
-                .any(|c| obstacles.plane.height(&(pose * c)) < self.table_margin_m)
+                .any(|c| plane.height(&(pose * c)) < self.table_margin_m)
             {
                 return Err(Collision::Plane);
             }
         }
         let inv = pose.inverse();
-        let centre = Point3::from(pose.translation.vector);
-        let reach = self.reach(width);
         // Between the pads lies what is being grasped: not a collision.
         let closing = GBox {
             c: Vector3::zeros(),
@@ -138,23 +168,32 @@ impl GripperModel {
                 self.finger_depth_m / 2.0,
             ),
         };
-        let hit = |cloud: &[P3], index: &Index, skip_closing: bool| {
-            index.within(&centre, reach).into_iter().any(|i| {
-                let p = inv * cloud[i];
+        let hit = |cloud: &[P3], skip_closing: bool| {
+            cloud.iter().any(|q| {
+                let p = inv * q;
                 !(skip_closing && closing.contains(&p)) && boxes.iter().any(|b| b.contains(&p))
             })
         };
-        if hit(obstacles.table, obstacles.table_index, false) {
-            return Err(Collision::Table);
-        }
-        if hit(obstacles.object, obstacles.object_index, true) {
+        // Most poses that pass the plane test fail on the object itself, so
+        // it goes first; table points mostly duplicate the plane test.
+        if hit(&nearby.object, true) {
             return Err(Collision::Object);
         }
-        if hit(obstacles.unexplored, obstacles.unexplored_index, false) {
+        if hit(&nearby.unexplored, false) {
             return Err(Collision::Unexplored);
+        }
+        if hit(&nearby.table, false) {
+            return Err(Collision::Table);
         }
         Ok(())
     }
+}
+
+/// Obstacle points near one grasp centre.
+pub struct Nearby {
+    pub object: Vec<P3>,
+    pub table: Vec<P3>,
+    pub unexplored: Vec<P3>,
 }
 
 #[cfg(test)]

@@ -157,9 +157,11 @@ pub fn synthesize(fused: &FusionOutput, config: &GraspConfig) -> Result<Grasp, G
                 && index.within(&pts[i], config.patch_radius_m).len() >= config.patch_min_points
         })
         .collect();
-    // a_i + a_j <= 180 - threshold needs the normals at least that opposed.
-    let max_sum = (180.0 - config.quality_threshold_deg).max(0.0);
-    let opposed = -max_sum.to_radians().cos();
+    // a_i + a_j is at least the angle between n_i and -n_j, so a pair can
+    // only reach quality q if n_i . n_j <= -cos(180 - q). Pairs that can beat
+    // neither the threshold nor the best quality so far are skipped before
+    // the two arc cosines; the best quality is still exact (labelling uses it).
+    let threshold = config.quality_threshold_deg;
     let mut best = 0.0f32;
     let mut good: Vec<(f32, usize, usize)> = Vec::new();
     for i in 0..pts.len() {
@@ -174,25 +176,21 @@ pub fn synthesize(fused: &FusionOutput, config: &GraspConfig) -> Result<Grasp, G
             if w < config.min_width_m || w > config.max_gripper_width_m {
                 continue;
             }
-            if normals[i].dot(&normals[j]) > opposed.max(-1.0) && max_sum < 180.0 {
-                // Cheap reject; still track the best quality for the report.
+            let needed = best.min(threshold);
+            if normals[i].dot(&normals[j]) > -(180.0 - needed).to_radians().cos() {
                 continue;
             }
             let q = quality::quality(&pts[i], &normals[i], &pts[j], &normals[j]);
             best = best.max(q);
-            if q >= config.quality_threshold_deg {
+            if q >= threshold {
                 good.push((q, i, j));
             }
         }
     }
     if good.is_empty() {
-        // The prefilter skipped pairs that cannot pass; report the best quality over all.
-        if best == 0.0 {
-            best = best_quality_over_all(pts, &normals, &index, &contact_ok, config);
-        }
         return Err(GraspError::NoPairAboveThreshold {
             best_quality_deg: best,
-            threshold_deg: config.quality_threshold_deg,
+            threshold_deg: threshold,
         });
     }
     good.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
@@ -224,6 +222,7 @@ pub fn synthesize(fused: &FusionOutput, config: &GraspConfig) -> Result<Grasp, G
         };
         let e1 = x.cross(&helper).normalize();
         let e2 = x.cross(&e1);
+        let nearby = config.gripper.nearby(&mid, width, &obstacles);
         let mut choice: Option<(f32, f32, Isometry3<f32>)> = None;
         for k in 0..config.approach_samples {
             let t = k as f32 / config.approach_samples as f32 * std::f32::consts::TAU;
@@ -236,7 +235,11 @@ pub fn synthesize(fused: &FusionOutput, config: &GraspConfig) -> Result<Grasp, G
                 Matrix3::from_columns(&[x, y, z]),
             ));
             let pose = Isometry3::from_parts(Translation3::from(mid.coords), rot);
-            if config.gripper.check(&pose, width, &obstacles).is_ok() {
+            if config
+                .gripper
+                .check_nearby(&pose, width, &fused.plane, &nearby)
+                .is_ok()
+            {
                 // Most perpendicular to the major axis; then the most from above.
                 let key = (z.dot(&major).abs(), z.dot(&up));
                 if choice.is_none_or(|(m, u, _)| {
@@ -262,26 +265,4 @@ pub fn synthesize(fused: &FusionOutput, config: &GraspConfig) -> Result<Grasp, G
         checked,
         best_quality_deg: good[0].0,
     })
-}
-
-/// The best quality over every pair in reach (for failure reports only).
-fn best_quality_over_all(
-    pts: &[P3],
-    normals: &[Vector3<f32>],
-    index: &Index,
-    ok: &[bool],
-    config: &GraspConfig,
-) -> f32 {
-    let mut best = 0.0f32;
-    for i in 0..pts.len() {
-        if !ok[i] {
-            continue;
-        }
-        for j in index.within(&pts[i], config.max_gripper_width_m) {
-            if j > i && ok[j] && (pts[j] - pts[i]).norm() >= config.min_width_m {
-                best = best.max(quality::quality(&pts[i], &normals[i], &pts[j], &normals[j]));
-            }
-        }
-    }
-    best
 }
