@@ -324,14 +324,6 @@ impl World {
         self.time_s
     }
 
-    fn flange_link(&self) -> usize {
-        self.physics
-            .multibody_joints
-            .get(self.h.joints[5])
-            .map(|(_, id)| id)
-            .unwrap_or(0)
-    }
-
     fn link_ids(&self) -> [usize; 6] {
         let mut ids = [0; 6];
         for (i, j) in self.h.joints.iter().enumerate() {
@@ -508,8 +500,6 @@ impl World {
     pub fn set_joints_kinematic(&mut self, q: &[f64; 6]) {
         let current = self.joints();
         let ids = self.link_ids();
-        let flange = self.flange_link();
-        let _ = flange;
         if let Some((mb, _)) = self.physics.multibody_joints.get_mut(self.h.joints[0]) {
             let mut disp = vec![0.0f32; mb.ndofs()];
             for i in 0..6 {
