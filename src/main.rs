@@ -3,6 +3,7 @@
 
 mod bench_idle;
 mod bench_ipc;
+mod eval_cmd;
 mod launch_cmd;
 mod perception_cmd;
 mod world_cmd;
@@ -43,6 +44,29 @@ enum Cmd {
     Bench {
         #[command(subcommand)]
         what: BenchCmd,
+    },
+    /// Evaluate methods on the paper's protocol (hard cases only), in process.
+    Eval {
+        /// Objects: built-in names or mesh files with a scale (default: the test objects).
+        #[arg(long)]
+        objects: Option<String>,
+        #[arg(long, default_value_t = 200)]
+        trials: usize,
+        /// Methods, comma-separated: random, heuristic (policy, infogain and oracle: not yet).
+        #[arg(long, default_value = "random,heuristic")]
+        methods: String,
+        #[arg(long, default_value_t = 5)]
+        max_steps: usize,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Folder for results.json, episodes.jsonl and results.csv.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+        /// Worker threads (default: every core). Results do not depend on it.
+        #[arg(long)]
+        threads: Option<usize>,
     },
     /// List the built-in objects.
     Objects {
@@ -175,6 +199,25 @@ fn main() -> ExitCode {
         },
         Cmd::Cleanup => launch_cmd::cleanup(),
         Cmd::Objects { json } => world_cmd::list_objects(json),
+        Cmd::Eval {
+            objects,
+            trials,
+            methods,
+            max_steps,
+            seed,
+            out,
+            json,
+            threads,
+        } => eval_cmd::run(eval_cmd::EvalArgs {
+            objects: objects.as_deref(),
+            trials,
+            methods: &methods,
+            max_steps,
+            seed,
+            out: out.as_deref(),
+            json,
+            threads,
+        }),
         Cmd::Render {
             object,
             seed,

@@ -97,6 +97,7 @@ impl Method for HeuristicMethod {
 /// One episode's record.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Episode {
+    pub method: String,
     pub object: String,
     pub seed: u64,
     pub rest: String,
@@ -173,6 +174,7 @@ pub fn run_episode(
     let mut view = start;
     let mut fusion = Fusion::new(config.fusion);
     let mut episode = Episode {
+        method: method.name().to_string(),
         object: trial.object.name.clone(),
         seed: trial.seed,
         rest: trial.rest.to_string(),
@@ -247,6 +249,32 @@ mod tests {
     }
 
     #[test]
+    fn evaluation_is_the_same_on_one_thread_and_on_two() {
+        let config = EngineConfig::new();
+        let objects = [object("rectangular_prism"), object("glass")];
+        let methods = vec!["random".to_string(), "heuristic".to_string()];
+        let a = evaluate(&objects, &methods, 3, 7, 1, &config).unwrap();
+        let b = evaluate(&objects, &methods, 3, 7, 2, &config).unwrap();
+        assert_eq!(a.len(), 2 * 3 * 2);
+        assert_eq!(a, b);
+        // Every method saw the same trials: same poses and initial views.
+        for pair in a.chunks(2) {
+            assert_eq!(pair[0].initial_view, pair[1].initial_view);
+            assert_eq!(pair[0].rest, pair[1].rest);
+            assert_eq!(pair[0].hard, pair[1].hard);
+        }
+        let hard: Vec<&Episode> = a.iter().filter(|e| e.method == "random").collect();
+        let s = summarize(&hard, config.max_steps);
+        assert_eq!(s.success_at.len(), 5);
+        assert!(
+            s.success_at.windows(2).all(|w| w[0] <= w[1]),
+            "cumulative: {:?}",
+            s.success_at
+        );
+        assert!(method("oracle").is_err());
+    }
+
+    #[test]
     fn an_episode_is_deterministic_for_its_seed() {
         let config = EngineConfig::new();
         let run = || {
@@ -290,4 +318,134 @@ mod tests {
         }
         eprintln!("{hard} of 6 initial views were hard");
     }
+}
+
+/// Builds a method by name.
+pub fn method(name: &str) -> Result<Box<dyn Method + Send>, String> {
+    match name {
+        "random" => Ok(Box::new(RandomMethod)),
+        "heuristic" => Ok(Box::new(HeuristicMethod)),
+        other => Err(format!(
+            "unknown method `{other}`: available now are random and heuristic (policy, infogain and oracle are not implemented yet)"
+        )),
+    }
+}
+
+/// Per object and method: the protocol's figures over the hard trials.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Summary {
+    pub hard_trials: usize,
+    /// Cumulative share of hard trials that succeeded within k moves, k = 1..=max_steps.
+    pub success_at: Vec<f64>,
+    /// Mean moves of the hard trials that succeeded.
+    pub mean_steps: f64,
+}
+
+/// Summarises episodes (only hard ones count, as in the paper).
+pub fn summarize(episodes: &[&Episode], max_steps: usize) -> Summary {
+    let hard: Vec<&&Episode> = episodes.iter().filter(|e| e.hard).collect();
+    let n = hard.len();
+    let success_at = (1..=max_steps)
+        .map(|k| {
+            if n == 0 {
+                0.0
+            } else {
+                hard.iter()
+                    .filter(|e| e.success_after.is_some_and(|s| s <= k))
+                    .count() as f64
+                    / n as f64
+            }
+        })
+        .collect();
+    let done: Vec<usize> = hard.iter().filter_map(|e| e.success_after).collect();
+    Summary {
+        hard_trials: n,
+        success_at,
+        mean_steps: if done.is_empty() {
+            0.0
+        } else {
+            done.iter().sum::<usize>() as f64 / done.len() as f64
+        },
+    }
+}
+
+/// Runs `trials` episodes of every method on every object, the same trials
+/// (object pose and initial view from the trial's seed) for every method, on
+/// `threads` threads. Results do not depend on the thread count.
+pub fn evaluate(
+    objects: &[ObjectModel],
+    methods: &[String],
+    trials: usize,
+    seed: u64,
+    threads: usize,
+    config: &EngineConfig,
+) -> Result<Vec<Episode>, String> {
+    for m in methods {
+        method(m)?;
+    }
+    // One job per (object, trial): settle once, run every method on the same scene.
+    let jobs: Vec<(usize, u64)> = (0..objects.len())
+        .flat_map(|o| {
+            (0..trials).map(move |t| {
+                (
+                    o,
+                    seed.wrapping_mul(1_000_003)
+                        .wrapping_add(o as u64 * 100_000 + t as u64),
+                )
+            })
+        })
+        .collect();
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let results = std::sync::Mutex::new(vec![Vec::new(); jobs.len()]);
+    let error = std::sync::Mutex::new(None::<String>);
+    std::thread::scope(|scope| {
+        for _ in 0..threads.max(1) {
+            scope.spawn(|| loop {
+                let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                if k >= jobs.len() {
+                    break;
+                }
+                let (o, trial_seed) = jobs[k];
+                let run = || -> Result<Vec<Episode>, String> {
+                    let mut trial = Trial::new(&objects[o], trial_seed, config)?;
+                    methods
+                        .iter()
+                        .map(|m| {
+                            let mut method = method(m)?;
+                            let mut e = run_episode(&mut trial, method.as_mut(), config)?;
+                            e.object = objects[o].name.clone();
+                            Ok(e)
+                        })
+                        .collect()
+                };
+                match run() {
+                    Ok(eps) => {
+                        if let Ok(mut r) = results.lock() {
+                            r[k] = eps;
+                        }
+                    }
+                    Err(e) => {
+                        if let Ok(mut slot) = error.lock() {
+                            slot.get_or_insert(format!(
+                                "object `{}`, seed {trial_seed}: {e}",
+                                objects[o].name
+                            ));
+                        }
+                    }
+                }
+            });
+        }
+    });
+    if let Some(e) = error
+        .into_inner()
+        .map_err(|_| "a worker panicked".to_string())?
+    {
+        return Err(e);
+    }
+    Ok(results
+        .into_inner()
+        .map_err(|_| "a worker panicked".to_string())?
+        .into_iter()
+        .flatten()
+        .collect())
 }

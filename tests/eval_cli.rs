@@ -1,0 +1,71 @@
+//! `vantage eval` as a user runs it: the JSON contract of ARCHITECTURE.md.
+
+mod common;
+
+use std::process::Command;
+
+#[test]
+fn eval_on_two_objects_and_five_trials_has_the_contract_fields() {
+    let dir = common::temp_dir("eval");
+    let out = Command::new(common::EXE)
+        .args([
+            "eval",
+            "--objects",
+            "drill,glass",
+            "--trials",
+            "5",
+            "--methods",
+            "random,heuristic",
+            "--seed",
+            "3",
+            "--json",
+            "--out",
+        ])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for m in ["random", "heuristic"] {
+        for o in ["drill", "glass"] {
+            let s = &v["methods"][m]["objects"][o];
+            assert!(s["hard_trials"].as_u64().unwrap() <= 5, "{s}");
+            let at = s["success_at"].as_array().unwrap();
+            assert_eq!(at.len(), 5);
+            assert!(at
+                .iter()
+                .all(|x| (0.0..=1.0).contains(&x.as_f64().unwrap())));
+            assert!(s["mean_steps"].as_f64().is_some());
+        }
+        assert_eq!(
+            v["methods"][m]["overall"]["success_at"]
+                .as_array()
+                .unwrap()
+                .len(),
+            5
+        );
+    }
+    for o in ["drill", "glass"] {
+        let r = v["hard_case_rate"][o].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&r));
+    }
+    assert!(v["elapsed_s"].as_f64().unwrap() > 0.0);
+    for f in ["results.json", "episodes.jsonl", "results.csv"] {
+        assert!(dir.join(f).exists(), "{f} missing");
+    }
+    let lines = std::fs::read_to_string(dir.join("episodes.jsonl")).unwrap();
+    assert_eq!(lines.lines().count(), 2 * 5 * 2);
+
+    // Unknown methods and objects are refused with a clear message.
+    let bad = Command::new(common::EXE)
+        .args(["eval", "--methods", "oracel", "--trials", "1"])
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("unknown method `oracel`"));
+    std::fs::remove_dir_all(dir).ok();
+}
