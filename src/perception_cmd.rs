@@ -3,7 +3,6 @@
 use nalgebra::Point3;
 use std::time::Instant;
 use vantage_motion::{MotionConfig, World};
-use vantage_perception::fusion::DepthView;
 use vantage_perception::{synthesize, Fusion, FusionConfig, GraspConfig};
 use vantage_runtime::latency::LatencyRecorder;
 use vantage_schemas::Direction;
@@ -18,7 +17,6 @@ pub fn bench(which: &str, json: bool, episodes: usize) -> Result<(), String> {
     let mut fuse_rec = LatencyRecorder::new();
     let mut grasp_rec = LatencyRecorder::new();
     let mut renderer = Renderer::new(CameraConfig::default())?;
-    let intr = renderer.intrinsics();
     let (mut object_pts, mut unexplored_pts, mut found, mut calls) =
         (0usize, 0usize, 0usize, 0usize);
     for object in objects::library()
@@ -44,18 +42,7 @@ pub fn bench(which: &str, json: bool, episodes: usize) -> Result<(), String> {
             for step in 0..5 {
                 let camera = sphere.camera_pose(&view);
                 let frame = renderer.render(&mut scene, &camera, &mut rng)?;
-                let dv = DepthView {
-                    width: frame.width,
-                    height: frame.height,
-                    fx: intr.fx,
-                    fy: intr.fy,
-                    cx: intr.cx,
-                    cy: intr.cy,
-                    depth: &frame.depth_m,
-                    camera_pose: frame.camera_pose,
-                    min_range_m: renderer.config.min_range_m,
-                    max_range_m: renderer.config.max_range_m,
-                };
+                let dv = vantage_engine::depth_view(&frame, &renderer);
                 let t = Instant::now();
                 let fused = fusion.add(&dv)?;
                 fuse_rec.record("fusion", t.elapsed().as_nanos() as u64);

@@ -141,7 +141,8 @@ impl Trial {
     }
 }
 
-fn depth_view<'a>(frame: &'a DepthFrame, r: &Renderer) -> DepthView<'a> {
+/// A rendered frame as fusion reads it.
+pub fn depth_view<'a>(frame: &'a DepthFrame, r: &Renderer) -> DepthView<'a> {
     let i = r.intrinsics();
     DepthView {
         width: frame.width,
