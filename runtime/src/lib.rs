@@ -3,7 +3,7 @@
 //! TOML descriptor, and latency stamping with HDR histograms and Chrome traces.
 //!
 //! It knows nothing of grasping: actors reach it only through [`port`],
-//! [`event_loop`] and the [`actor_main`] readiness handshake.
+//! [`event_loop`] and the [`announce_ready`] readiness handshake.
 
 pub mod descriptor;
 pub mod event_loop;

@@ -178,11 +178,14 @@ mod tests {
             0.0,
             &HafConfig::default(),
         );
+        // 3 pi + 0.1 is the same azimuth as -pi + 0.1.
         assert!(
-            (s[50] as f64 - (0.1 - std::f64::consts::PI + std::f64::consts::PI)).abs() < 1e-4
-                || (s[50] as f64 + std::f64::consts::PI - 0.1).abs() < 1e-3,
+            (s[50] as f64 - (0.1 - std::f64::consts::PI)).abs() < 1e-5,
             "{}",
             s[50]
         );
+        // A small negative change stays as it is.
+        let s = encode(&f, -0.3, 0.2, &HafConfig::default());
+        assert!((s[50] + 0.3).abs() < 1e-6 && (s[51] - 0.2).abs() < 1e-6);
     }
 }
