@@ -4,8 +4,8 @@ use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::Path;
 use std::time::Instant;
-use vantage_engine::{evaluate, summarize, EngineConfig, Episode};
-use vantage_world::objects::{self, Split};
+use vantage_engine::{evaluate, summarize, EngineConfig, Episode, EvalOptions, MethodSet};
+use vantage_world::objects::{self, ObjectModel, Split};
 
 pub struct EvalArgs<'a> {
     pub objects: Option<&'a str>,
@@ -16,19 +16,46 @@ pub struct EvalArgs<'a> {
     pub out: Option<&'a Path>,
     pub json: bool,
     pub threads: Option<usize>,
+    pub policy: &'a Path,
+    pub execute: bool,
+    pub oracle_depth: usize,
 }
 
-pub fn run(args: EvalArgs) -> Result<(), String> {
-    let objects = match args.objects {
+/// Objects from a LIST (built-in names or mesh@scale), or the given split.
+pub fn objects_or(list: Option<&str>, split: Split) -> Result<Vec<ObjectModel>, String> {
+    match list {
         Some(list) => list
             .split(',')
             .map(|s| objects::resolve(s.trim()))
-            .collect::<Result<Vec<_>, _>>()?,
-        None => objects::library()
-            .into_iter()
-            .filter(|o| o.split == Split::Test)
             .collect(),
-    };
+        None => Ok(objects::library()
+            .into_iter()
+            .filter(|o| o.split == split)
+            .collect()),
+    }
+}
+
+pub fn threads(requested: Option<usize>) -> usize {
+    requested.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    })
+}
+
+/// A progress bar on stderr with rate and time left (hidden when stderr is not a terminal).
+pub fn progress_bar(len: usize, what: &str) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(len as u64);
+    if let Ok(style) = indicatif::ProgressStyle::with_template(&format!(
+        "{what} {{bar:30}} {{pos}}/{{len}} {{per_sec}} {{elapsed}} elapsed, {{eta}} left"
+    )) {
+        bar.set_style(style);
+    }
+    bar
+}
+
+pub fn run(args: EvalArgs) -> Result<(), String> {
+    let objects = objects_or(args.objects, Split::Test)?;
     let methods: Vec<String> = args
         .methods
         .split(',')
@@ -38,14 +65,24 @@ pub fn run(args: EvalArgs) -> Result<(), String> {
     if args.max_steps == 0 || args.max_steps > 20 {
         return Err(format!("--max-steps {}: use 1 to 20", args.max_steps));
     }
+    if args.trials == 0 {
+        return Err("--trials 0: use at least 1".into());
+    }
     config.max_steps = args.max_steps;
-    let threads = args.threads.unwrap_or_else(|| {
-        std::thread::available_parallelism()
-            .map(|n| n.get())
-            .unwrap_or(1)
-    });
+    let set = MethodSet::new(&methods, Some(args.policy), args.oracle_depth)?;
+    let threads = threads(args.threads);
     let started = Instant::now();
-    let episodes = evaluate(&objects, &methods, args.trials, args.seed, threads, &config)?;
+    let bar = progress_bar(objects.len() * args.trials, "trials");
+    let opts = EvalOptions {
+        trials: args.trials,
+        seed: args.seed,
+        threads,
+        execute: args.execute,
+    };
+    let episodes = evaluate(&objects, &set, opts, &config, &|n| {
+        bar.set_position(n as u64)
+    })?;
+    bar.finish_and_clear();
     let elapsed = started.elapsed().as_secs_f64();
 
     let mut doc_methods = serde_json::Map::new();
@@ -67,7 +104,7 @@ pub fn run(args: EvalArgs) -> Result<(), String> {
         let overall = summarize(&mine, config.max_steps);
         doc_methods.insert(
             m.clone(),
-            serde_json::json!({"objects": per_object, "overall": {"success_at": overall.success_at, "hard_trials": overall.hard_trials, "mean_steps": overall.mean_steps}}),
+            serde_json::json!({"objects": per_object, "overall": overall}),
         );
     }
     let mut hard_rate = BTreeMap::new();
@@ -88,6 +125,8 @@ pub fn run(args: EvalArgs) -> Result<(), String> {
         "max_steps": config.max_steps,
         "seed": args.seed,
         "threads": threads,
+        "execute": args.execute,
+        "oracle_depth": args.oracle_depth,
     });
 
     eprintln!(
@@ -113,6 +152,40 @@ pub fn run(args: EvalArgs) -> Result<(), String> {
                 at.join(" "),
                 s["mean_steps"].as_f64().unwrap_or(0.0)
             );
+        }
+    }
+    for m in &methods {
+        let s = &doc["methods"][m]["overall"];
+        let at: Vec<String> = s["success_at"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .map(|v| format!("{:>5.1}%", v.as_f64().unwrap_or(0.0) * 100.0))
+            .collect();
+        eprintln!(
+            "{:<18} {:<10} {:>5}  {}  {:>5.2}",
+            "overall",
+            m,
+            s["hard_trials"],
+            at.join(" "),
+            s["mean_steps"].as_f64().unwrap_or(0.0)
+        );
+    }
+    if methods.iter().any(|m| m == "oracle") {
+        eprintln!(
+            "(the oracle searches {} moves deep; its figures beyond move {} repeat move {})",
+            args.oracle_depth, args.oracle_depth, args.oracle_depth
+        );
+    }
+    if args.execute {
+        for m in &methods {
+            let s = &doc["methods"][m]["overall"];
+            if let (Some(n), Some(r)) = (s["executed"].as_u64(), s["held_rate"].as_f64()) {
+                eprintln!(
+                    "executed in physics, {m}: {n} good grasps of hard trials, {:.1}% held",
+                    r * 100.0
+                );
+            }
         }
     }
     for (o, r) in &hard_rate {
@@ -164,8 +237,17 @@ pub fn run(args: EvalArgs) -> Result<(), String> {
             }
         }
         write("results.csv", csv.as_bytes())?;
+        let names: Vec<String> = objects.iter().map(|o| o.name.clone()).collect();
+        write(
+            "success_after_max_steps.svg",
+            crate::figures::success_bars(&doc, &names, &methods)?.as_bytes(),
+        )?;
+        write(
+            "success_vs_moves.svg",
+            crate::figures::success_curves(&doc, &names, &methods, config.max_steps)?.as_bytes(),
+        )?;
         eprintln!(
-            "wrote results.json, episodes.jsonl and results.csv to {}",
+            "wrote results.json, episodes.jsonl, results.csv, success_after_max_steps.svg and success_vs_moves.svg to {}",
             dir.display()
         );
     }

@@ -4,13 +4,18 @@
 mod bench_idle;
 mod bench_ipc;
 mod eval_cmd;
+mod figures;
 mod launch_cmd;
+mod learn_cmd;
 mod perception_cmd;
 mod world_cmd;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
+
+/// The shipped policy, trained on the training objects (docs/results.md says how).
+const DEFAULT_POLICY: &str = "policies/default.json";
 
 #[derive(Parser)]
 #[command(
@@ -52,8 +57,8 @@ enum Cmd {
         objects: Option<String>,
         #[arg(long, default_value_t = 200)]
         trials: usize,
-        /// Methods, comma-separated: random, heuristic (policy, infogain and oracle: not yet).
-        #[arg(long, default_value = "random,heuristic")]
+        /// Methods, comma-separated: policy, random, heuristic, infogain, oracle.
+        #[arg(long, default_value = "policy,random,heuristic")]
         methods: String,
         #[arg(long, default_value_t = 5)]
         max_steps: usize,
@@ -67,6 +72,47 @@ enum Cmd {
         /// Worker threads (default: every core). Results do not depend on it.
         #[arg(long)]
         threads: Option<usize>,
+        /// The policy file for method `policy`.
+        #[arg(long, default_value = DEFAULT_POLICY)]
+        policy: PathBuf,
+        /// Execute every good grasp in physics and report the share that held.
+        #[arg(long)]
+        execute: bool,
+        /// The oracle's breadth-first search depth.
+        #[arg(long, default_value_t = 3)]
+        oracle_depth: usize,
+    },
+    /// Generate labelled training data (METHOD.md section 8).
+    GenData {
+        /// Objects: built-in names or mesh files with a scale (default: the training objects).
+        #[arg(long)]
+        objects: Option<String>,
+        /// Samples per object (default: the paper's 200 square prisms and 50 bowls).
+        #[arg(long)]
+        per_object: Option<usize>,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        #[arg(long)]
+        out: PathBuf,
+        /// Worker threads (default: every core). The file does not depend on it.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Random walks per direction.
+        #[arg(long, default_value_t = 3)]
+        random_searches: usize,
+    },
+    /// Fit the policy to labelled data (METHOD.md section 9).
+    Train {
+        #[arg(long)]
+        data: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        /// Seed of the cross-validation folds.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Print the training report as JSON on stdout.
+        #[arg(long)]
+        json: bool,
     },
     /// List the built-in objects.
     Objects {
@@ -208,6 +254,9 @@ fn main() -> ExitCode {
             out,
             json,
             threads,
+            policy,
+            execute,
+            oracle_depth,
         } => eval_cmd::run(eval_cmd::EvalArgs {
             objects: objects.as_deref(),
             trials,
@@ -217,7 +266,31 @@ fn main() -> ExitCode {
             out: out.as_deref(),
             json,
             threads,
+            policy: &policy,
+            execute,
+            oracle_depth,
         }),
+        Cmd::GenData {
+            objects,
+            per_object,
+            seed,
+            out,
+            threads,
+            random_searches,
+        } => learn_cmd::gen_data(learn_cmd::GenArgs {
+            objects: objects.as_deref(),
+            per_object,
+            seed,
+            out: &out,
+            threads,
+            random_searches,
+        }),
+        Cmd::Train {
+            data,
+            out,
+            seed,
+            json,
+        } => learn_cmd::train(&data, &out, seed, json),
         Cmd::Render {
             object,
             seed,

@@ -15,7 +15,9 @@ fn eval_on_two_objects_and_five_trials_has_the_contract_fields() {
             "--trials",
             "5",
             "--methods",
-            "random,heuristic",
+            "policy,random,heuristic,infogain,oracle",
+            "--oracle-depth",
+            "1",
             "--seed",
             "3",
             "--json",
@@ -30,7 +32,8 @@ fn eval_on_two_objects_and_five_trials_has_the_contract_fields() {
         String::from_utf8_lossy(&out.stderr)
     );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    for m in ["random", "heuristic"] {
+    let methods = ["policy", "random", "heuristic", "infogain", "oracle"];
+    for m in methods {
         for o in ["drill", "glass"] {
             let s = &v["methods"][m]["objects"][o];
             assert!(s["hard_trials"].as_u64().unwrap() <= 5, "{s}");
@@ -54,11 +57,36 @@ fn eval_on_two_objects_and_five_trials_has_the_contract_fields() {
         assert!((0.0..=1.0).contains(&r));
     }
     assert!(v["elapsed_s"].as_f64().unwrap() > 0.0);
-    for f in ["results.json", "episodes.jsonl", "results.csv"] {
+    for f in [
+        "results.json",
+        "episodes.jsonl",
+        "results.csv",
+        "success_after_max_steps.svg",
+        "success_vs_moves.svg",
+    ] {
         assert!(dir.join(f).exists(), "{f} missing");
     }
+    let svg = std::fs::read_to_string(dir.join("success_vs_moves.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("drill") && svg.contains("infogain"));
     let lines = std::fs::read_to_string(dir.join("episodes.jsonl")).unwrap();
-    assert_eq!(lines.lines().count(), 2 * 5 * 2);
+    assert_eq!(lines.lines().count(), 2 * 5 * methods.len());
+    // Every method saw the same trials, and the oracle is never slower than
+    // another method within its depth.
+    let eps: Vec<serde_json::Value> = lines
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    for trial in eps.chunks(methods.len()) {
+        let oracle = &trial[4];
+        assert_eq!(oracle["method"], "oracle");
+        for e in trial {
+            assert_eq!(e["initial_view"], oracle["initial_view"]);
+            assert_eq!(e["hard"], oracle["hard"]);
+            if e["success_after"] == 1 {
+                assert_eq!(oracle["success_after"], 1, "{e} vs {oracle}");
+            }
+        }
+    }
 
     // Unknown methods and objects are refused with a clear message.
     let bad = Command::new(common::EXE)

@@ -1,24 +1,35 @@
 //! The in-process exploration engine: METHOD.md section 2's episode loop
-//! calling the actor cores directly (no IPC), deterministic for a seed.
-//! The supervisor runs the same loop across processes (issue 6); the
-//! evaluator and the training-data generator (issue 5) run it here.
+//! calling the actor cores directly (no IPC), deterministic for a seed, and
+//! on it the paper's experiment: the automated labelling (section 8), the
+//! learned policy (section 9), the baselines and the evaluation protocol
+//! (section 10). The supervisor runs the same loop across processes.
 //!
 //! Camera moves are kinematic: the camera is placed at the viewsphere pose
 //! (after the arm's inverse kinematics has confirmed it is reachable), so an
 //! episode costs renders and perception, not seconds of simulated motion.
+
+pub mod dataset;
+pub mod eval;
+pub mod labelling;
+pub mod learn;
+pub mod methods;
+
+pub use eval::{evaluate, summarize, EvalOptions, Summary};
+pub use methods::{Method, MethodSet, Observation};
 
 use nalgebra::Point3;
 use serde::Serialize;
 use vantage_motion::{MotionConfig, World};
 use vantage_perception::fusion::DepthView;
 use vantage_perception::{
-    encode, synthesize, Fusion, FusionConfig, FusionOutput, GraspConfig, HafConfig,
+    encode, synthesize, Fusion, FusionConfig, FusionOutput, Grasp, GraspConfig, GraspError,
+    HafConfig,
 };
 use vantage_schemas::Direction;
 use vantage_world::camera::{CameraConfig, DepthFrame, Renderer, Scene, Table};
 use vantage_world::objects::{ObjectModel, PoseSampler};
 use vantage_world::rng::Rng;
-use vantage_world::viewsphere::{View, Viewsphere, ViewsphereConfig};
+use vantage_world::viewsphere::{MoveOutcome, View, Viewsphere, ViewsphereConfig};
 
 /// Every setting of an episode, METHOD.md's defaults.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -46,80 +57,15 @@ impl EngineConfig {
     }
 }
 
-/// What a method sees when it chooses a move.
-pub struct Observation<'a> {
-    /// The 52-number HAF state.
-    pub state: &'a [f32],
-    /// Moves made so far in this episode.
-    pub step: usize,
-    pub view: View,
-    pub fused: &'a FusionOutput,
-}
-
-/// A way of choosing the next direction.
-pub trait Method {
-    fn name(&self) -> &str;
-    fn choose(&mut self, obs: &Observation, rng: &mut Rng) -> Direction;
-}
-
-/// Uniform among the eight directions.
-pub struct RandomMethod;
-
-impl Method for RandomMethod {
-    fn name(&self) -> &str {
-        "random"
-    }
-    fn choose(&mut self, _: &Observation, rng: &mut Rng) -> Direction {
-        Direction::ALL[rng.below(8)]
-    }
-}
-
-/// The fixed sequence W, N, N, E, E (METHOD.md section 9).
-pub struct HeuristicMethod;
-
-pub const HEURISTIC: [Direction; 5] = [
-    Direction::W,
-    Direction::N,
-    Direction::N,
-    Direction::E,
-    Direction::E,
-];
-
-impl Method for HeuristicMethod {
-    fn name(&self) -> &str {
-        "heuristic"
-    }
-    fn choose(&mut self, obs: &Observation, _: &mut Rng) -> Direction {
-        HEURISTIC[obs.step % HEURISTIC.len()]
-    }
-}
-
-/// One episode's record.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Episode {
-    pub method: String,
-    pub object: String,
-    pub seed: u64,
-    pub rest: String,
-    /// The initial view had no good grasp (only hard cases count in the protocol).
-    pub hard: bool,
-    /// Moves until a good grasp (0 for an easy initial view); None when none came within max_steps.
-    pub success_after: Option<usize>,
-    /// Best grasp quality after the initial view and after each move.
-    pub qualities: Vec<f32>,
-    /// Directions asked for and made (a refused move is replaced by a random valid one).
-    pub asked: Vec<String>,
-    pub made: Vec<String>,
-    pub initial_view: [f64; 2],
-}
-
-/// A scene ready for episodes: the object settled on the table.
+/// A scene ready for episodes: the object settled on the table, and a
+/// renderer for it.
 pub struct Trial {
     pub object: ObjectModel,
     pub seed: u64,
     pub rest: &'static str,
     scene: Scene,
-    world: World,
+    pub world: World,
+    renderer: Renderer,
 }
 
 impl Trial {
@@ -137,7 +83,122 @@ impl Trial {
             rest: pose.rest_name,
             scene,
             world,
+            renderer: Renderer::new(config.camera)?,
         })
+    }
+
+    /// Renders the explorer's current view, fuses it and synthesises a grasp.
+    pub fn look(&mut self, ex: &mut Explorer, config: &EngineConfig) -> Result<Look, String> {
+        let pose = ex.sphere.camera_pose(&ex.view);
+        let frame = self
+            .renderer
+            .render(&mut self.scene, &pose, &mut ex.noise)?;
+        let fused = ex.fusion.add(&depth_view(&frame, &self.renderer))?;
+        if ex.fusion_frames == 0 {
+            // Re-centre the sphere on the first view's object centroid
+            // (perception never reads the simulator's ground truth).
+            ex.sphere = Viewsphere::new(fused.first_centroid.cast::<f64>(), config.viewsphere);
+        }
+        ex.fusion_frames += 1;
+        let grasp = synthesize(&fused, &config.grasp);
+        Ok(Look { fused, grasp })
+    }
+
+    /// Whether `view` is inside the workspace and the arm reaches it.
+    pub fn valid(&self, ex: &Explorer, view: &View, config: &EngineConfig) -> bool {
+        ex.sphere.in_workspace(view)
+            && (!config.check_reach || self.world.reachable(&ex.sphere.camera_pose(view)))
+    }
+
+    /// One move in `asked`, or a random valid replacement (METHOD.md section 3).
+    pub fn move_or_replace(
+        &self,
+        ex: &mut Explorer,
+        asked: Direction,
+        rng: &mut Rng,
+        config: &EngineConfig,
+    ) -> Result<MoveOutcome, String> {
+        let world = &self.world;
+        let sphere = ex.sphere;
+        let check = config.check_reach;
+        let outcome = sphere
+            .move_or_replace(&ex.view, asked, rng, |v| {
+                !check || world.reachable(&sphere.camera_pose(v))
+            })
+            .ok_or_else(|| {
+                format!(
+                    "no valid move from theta {:.2} phi {:.2}",
+                    ex.view.theta_rad, ex.view.phi_rad
+                )
+            })?;
+        ex.view = outcome.view();
+        ex.moves += 1;
+        Ok(outcome)
+    }
+}
+
+/// The state of one exploration: where the camera is and what has been
+/// fused. Cloning it branches the exploration (labelling and the oracle try
+/// every direction from the same state).
+#[derive(Debug, Clone)]
+pub struct Explorer {
+    pub sphere: Viewsphere,
+    pub start: View,
+    pub view: View,
+    /// Moves made since the initial view.
+    pub moves: usize,
+    fusion: Fusion,
+    fusion_frames: usize,
+    noise: Rng,
+}
+
+impl Explorer {
+    /// A new exploration of the trial with seed `seed`: the initial view from
+    /// `rng` (the episode's stream), depth noise from the seed's own stream.
+    pub fn new(seed: u64, rng: &mut Rng, config: &EngineConfig) -> Explorer {
+        // The first view is taken toward where objects are placed; `look`
+        // re-centres the sphere on the first view's object centroid.
+        let sphere = Viewsphere::new(Point3::new(0.0, 0.0, 0.05), config.viewsphere);
+        let start = sphere.initial_view(rng);
+        Explorer {
+            sphere,
+            start,
+            view: start,
+            moves: 0,
+            fusion: Fusion::new(config.fusion),
+            fusion_frames: 0,
+            noise: Rng::stream(seed, 3),
+        }
+    }
+
+    /// The 52-number state of `fused` seen from the current view.
+    pub fn state(&self, fused: &FusionOutput, config: &EngineConfig) -> Vec<f32> {
+        encode(
+            fused,
+            self.view.theta_rad - self.start.theta_rad,
+            self.view.phi_rad - self.start.phi_rad,
+            &config.haf,
+        )
+    }
+}
+
+/// What one view gave: the fused data and the grasp planner's answer.
+#[derive(Debug, Clone)]
+pub struct Look {
+    pub fused: FusionOutput,
+    pub grasp: Result<Grasp, GraspError>,
+}
+
+impl Look {
+    /// The best quality: of the grasp found, or the best pair seen.
+    pub fn quality(&self) -> f32 {
+        match &self.grasp {
+            Ok(g) => g.quality_deg,
+            Err(e) => e.best_quality(),
+        }
+    }
+    pub fn good(&self) -> bool {
+        self.grasp.is_ok()
     }
 }
 
@@ -158,6 +219,51 @@ pub fn depth_view<'a>(frame: &'a DepthFrame, r: &Renderer) -> DepthView<'a> {
     }
 }
 
+/// One episode's record.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Episode {
+    pub method: String,
+    pub object: String,
+    pub seed: u64,
+    pub rest: String,
+    /// The initial view had no good grasp (only hard cases count in the protocol).
+    pub hard: bool,
+    /// Moves until a good grasp (0 for an easy initial view); None when none came within max_steps.
+    pub success_after: Option<usize>,
+    /// Best grasp quality after the initial view and after each move.
+    pub qualities: Vec<f32>,
+    /// Directions asked for and made (a refused move is replaced by a random valid one).
+    pub asked: Vec<String>,
+    pub made: Vec<String>,
+    pub initial_view: [f64; 2],
+    /// With grasp execution on: whether the good grasp held in physics.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub held: Option<bool>,
+    /// The good grasp's gripper pose (x closing, z approach), world frame:
+    /// position (m) then quaternion (x, y, z, w).
+    #[serde(skip)]
+    pub grasp_pose: Option<nalgebra::Isometry3<f32>>,
+}
+
+impl Episode {
+    fn new(method: &str, trial: &Trial, start: View) -> Episode {
+        Episode {
+            method: method.to_string(),
+            object: trial.object.name.clone(),
+            seed: trial.seed,
+            rest: trial.rest.to_string(),
+            hard: true,
+            success_after: None,
+            qualities: Vec::new(),
+            asked: Vec::new(),
+            made: Vec::new(),
+            initial_view: [start.theta_rad, start.phi_rad],
+            held: None,
+            grasp_pose: None,
+        }
+    }
+}
+
 /// Runs one episode of `method` on `trial` (METHOD.md section 2).
 pub fn run_episode(
     trial: &mut Trial,
@@ -165,114 +271,109 @@ pub fn run_episode(
     config: &EngineConfig,
 ) -> Result<Episode, String> {
     let mut rng = Rng::stream(trial.seed, 2);
-    let mut noise = Rng::stream(trial.seed, 3);
-    let mut renderer = Renderer::new(config.camera)?;
-    // The first view is taken toward where objects are placed; the sphere is
-    // then re-centred on the first view's object centroid (perception never
-    // reads the simulator's ground truth).
-    let mut sphere = Viewsphere::new(Point3::new(0.0, 0.0, 0.05), config.viewsphere);
-    let start = sphere.initial_view(&mut rng);
-    let mut view = start;
-    let mut fusion = Fusion::new(config.fusion);
-    let mut episode = Episode {
-        method: method.name().to_string(),
-        object: trial.object.name.clone(),
-        seed: trial.seed,
-        rest: trial.rest.to_string(),
-        hard: true,
-        success_after: None,
-        qualities: Vec::new(),
-        asked: Vec::new(),
-        made: Vec::new(),
-        initial_view: [start.theta_rad, start.phi_rad],
-    };
+    let mut ex = Explorer::new(trial.seed, &mut rng, config);
+    let mut episode = Episode::new(method.name(), trial, ex.start);
     for step in 0..=config.max_steps {
-        let frame = renderer.render(&mut trial.scene, &sphere.camera_pose(&view), &mut noise)?;
-        let fused = fusion.add(&depth_view(&frame, &renderer))?;
-        if step == 0 {
-            sphere = Viewsphere::new(fused.first_centroid.cast::<f64>(), config.viewsphere);
-        }
-        let grasp = synthesize(&fused, &config.grasp);
-        episode.qualities.push(match &grasp {
-            Ok(g) => g.quality_deg,
-            Err(e) => e.best_quality(),
-        });
-        if grasp.is_ok() {
+        let look = trial.look(&mut ex, config)?;
+        episode.qualities.push(look.quality());
+        if let Ok(g) = &look.grasp {
             // Good from the first view: an easy case, not counted in the protocol.
             episode.hard = step > 0;
             episode.success_after = Some(step);
+            episode.grasp_pose = Some(g.pose);
             return Ok(episode);
         }
         if step == config.max_steps {
             break;
         }
-        let state = encode(
-            &fused,
-            view.theta_rad - start.theta_rad,
-            view.phi_rad - start.phi_rad,
-            &config.haf,
-        );
+        let state = ex.state(&look.fused, config);
         let asked = method.choose(
             &Observation {
                 state: &state,
                 step,
-                view,
-                fused: &fused,
+                explorer: &ex,
+                look: &look,
+                trial,
+                config,
             },
             &mut rng,
         );
-        let world = &trial.world;
-        let check = config.check_reach;
-        let outcome = sphere
-            .move_or_replace(&view, asked, &mut rng, |v| {
-                !check || world.reachable(&sphere.camera_pose(v))
-            })
-            .ok_or_else(|| {
-                format!(
-                    "no valid move from theta {:.2} phi {:.2}",
-                    view.theta_rad, view.phi_rad
-                )
-            })?;
+        let outcome = trial.move_or_replace(&mut ex, asked, &mut rng, config)?;
         episode.asked.push(asked.name().to_string());
         episode.made.push(outcome.direction().name().to_string());
-        view = outcome.view();
     }
+    Ok(episode)
+}
+
+/// The oracle (METHOD.md section 9): breadth-first search over every
+/// sequence of valid moves up to `depth`; the episode succeeds after the
+/// fewest moves any sequence needs. The bound on what any policy can reach
+/// in 1 to `depth` moves with this grasp planner.
+pub fn run_oracle(
+    trial: &mut Trial,
+    depth: usize,
+    config: &EngineConfig,
+) -> Result<Episode, String> {
+    let mut rng = Rng::stream(trial.seed, 2);
+    let mut ex = Explorer::new(trial.seed, &mut rng, config);
+    let mut episode = Episode::new("oracle", trial, ex.start);
+    let look = trial.look(&mut ex, config)?;
+    episode.qualities.push(look.quality());
+    if let Ok(g) = &look.grasp {
+        episode.hard = false;
+        episode.success_after = Some(0);
+        episode.grasp_pose = Some(g.pose);
+        return Ok(episode);
+    }
+    // Each frontier entry: the state after a sequence, and the sequence.
+    let mut frontier: Vec<(Explorer, Vec<Direction>)> = vec![(ex, Vec::new())];
+    let mut best_per_level = Vec::new();
+    for level in 1..=depth.min(config.max_steps) {
+        let mut next = Vec::new();
+        let mut best = 0.0f32;
+        for (parent, seq) in &frontier {
+            for d in Direction::ALL {
+                let to = parent.sphere.step(&parent.view, d);
+                if !trial.valid(parent, &to, config) {
+                    continue;
+                }
+                let mut child = parent.clone();
+                child.view = to;
+                child.moves += 1;
+                let look = trial.look(&mut child, config)?;
+                best = best.max(look.quality());
+                let mut path = seq.clone();
+                path.push(d);
+                if let Ok(g) = &look.grasp {
+                    episode.success_after = Some(level);
+                    episode.grasp_pose = Some(g.pose);
+                    episode.asked = path.iter().map(|d| d.name().to_string()).collect();
+                    episode.made = episode.asked.clone();
+                    best_per_level.push(look.quality());
+                    episode.qualities.extend(best_per_level);
+                    return Ok(episode);
+                }
+                // The last level's states need not be kept.
+                if level < depth {
+                    next.push((child, path));
+                }
+            }
+        }
+        best_per_level.push(best);
+        frontier = next;
+    }
+    episode.qualities.extend(best_per_level);
     Ok(episode)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::methods::{HeuristicMethod, RandomMethod, HEURISTIC};
     use vantage_world::objects::library;
 
-    fn object(name: &str) -> ObjectModel {
+    pub(crate) fn object(name: &str) -> ObjectModel {
         library().into_iter().find(|o| o.name == name).unwrap()
-    }
-
-    #[test]
-    fn evaluation_is_the_same_on_one_thread_and_on_two() {
-        let config = EngineConfig::new();
-        let objects = [object("rectangular_prism"), object("glass")];
-        let methods = vec!["random".to_string(), "heuristic".to_string()];
-        let a = evaluate(&objects, &methods, 3, 7, 1, &config).unwrap();
-        let b = evaluate(&objects, &methods, 3, 7, 2, &config).unwrap();
-        assert_eq!(a.len(), 2 * 3 * 2);
-        assert_eq!(a, b);
-        // Every method saw the same trials: same poses and initial views.
-        for pair in a.chunks(2) {
-            assert_eq!(pair[0].initial_view, pair[1].initial_view);
-            assert_eq!(pair[0].rest, pair[1].rest);
-            assert_eq!(pair[0].hard, pair[1].hard);
-        }
-        let hard: Vec<&Episode> = a.iter().filter(|e| e.method == "random").collect();
-        let s = summarize(&hard, config.max_steps);
-        assert_eq!(s.success_at.len(), 5);
-        assert!(
-            s.success_at.windows(2).all(|w| w[0] <= w[1]),
-            "cumulative: {:?}",
-            s.success_at
-        );
-        assert!(method("oracle").is_err());
     }
 
     #[test]
@@ -311,142 +412,33 @@ mod tests {
                     assert_eq!(e.qualities.len(), config.max_steps + 1);
                 }
             }
-            eprintln!(
-                "seed {seed} ({}): success after {:?}, qualities {:?}",
-                e.rest, e.success_after, e.qualities
-            );
             hard += e.hard as usize;
         }
         eprintln!("{hard} of 6 initial views were hard");
     }
-}
 
-/// Builds a method by name.
-pub fn method(name: &str) -> Result<Box<dyn Method + Send>, String> {
-    match name {
-        "random" => Ok(Box::new(RandomMethod)),
-        "heuristic" => Ok(Box::new(HeuristicMethod)),
-        other => Err(format!(
-            "unknown method `{other}`: available now are random and heuristic (policy, infogain and oracle are not implemented yet)"
-        )),
-    }
-}
-
-/// Per object and method: the protocol's figures over the hard trials.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Summary {
-    pub hard_trials: usize,
-    /// Cumulative share of hard trials that succeeded within k moves, k = 1..=max_steps.
-    pub success_at: Vec<f64>,
-    /// Mean moves of the hard trials that succeeded.
-    pub mean_steps: f64,
-}
-
-/// Summarises episodes (only hard ones count, as in the paper).
-pub fn summarize(episodes: &[&Episode], max_steps: usize) -> Summary {
-    let hard: Vec<&&Episode> = episodes.iter().filter(|e| e.hard).collect();
-    let n = hard.len();
-    let success_at = (1..=max_steps)
-        .map(|k| {
-            if n == 0 {
-                0.0
-            } else {
-                hard.iter()
-                    .filter(|e| e.success_after.is_some_and(|s| s <= k))
-                    .count() as f64
-                    / n as f64
+    #[test]
+    fn the_oracle_is_never_beaten_by_a_method_within_its_depth() {
+        let config = EngineConfig::new();
+        let mut compared = 0;
+        for seed in 0..4 {
+            let mut trial = Trial::new(&object("drill"), seed, &config).unwrap();
+            let o = run_oracle(&mut trial, 2, &config).unwrap();
+            let h = run_episode(&mut trial, &mut HeuristicMethod, &config).unwrap();
+            assert_eq!(o.hard, h.hard, "same initial view");
+            if let Some(k) = h.success_after.filter(|&k| k <= 2) {
+                // The heuristic's own sequence is one the oracle tried (its
+                // moves are never replaced on this band), so the oracle is as fast.
+                if h.asked == h.made {
+                    assert!(o.success_after.is_some_and(|m| m <= k), "{o:?} vs {h:?}");
+                    compared += 1;
+                }
             }
-        })
-        .collect();
-    let done: Vec<usize> = hard.iter().filter_map(|e| e.success_after).collect();
-    Summary {
-        hard_trials: n,
-        success_at,
-        mean_steps: if done.is_empty() {
-            0.0
-        } else {
-            done.iter().sum::<usize>() as f64 / done.len() as f64
-        },
-    }
-}
-
-/// Runs `trials` episodes of every method on every object, the same trials
-/// (object pose and initial view from the trial's seed) for every method, on
-/// `threads` threads. Results do not depend on the thread count.
-pub fn evaluate(
-    objects: &[ObjectModel],
-    methods: &[String],
-    trials: usize,
-    seed: u64,
-    threads: usize,
-    config: &EngineConfig,
-) -> Result<Vec<Episode>, String> {
-    for m in methods {
-        method(m)?;
-    }
-    // One job per (object, trial): settle once, run every method on the same scene.
-    let jobs: Vec<(usize, u64)> = (0..objects.len())
-        .flat_map(|o| {
-            (0..trials).map(move |t| {
-                (
-                    o,
-                    seed.wrapping_mul(1_000_003)
-                        .wrapping_add(o as u64 * 100_000 + t as u64),
-                )
-            })
-        })
-        .collect();
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let results = std::sync::Mutex::new(vec![Vec::new(); jobs.len()]);
-    let error = std::sync::Mutex::new(None::<String>);
-    std::thread::scope(|scope| {
-        for _ in 0..threads.max(1) {
-            scope.spawn(|| loop {
-                let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                if k >= jobs.len() {
-                    break;
-                }
-                let (o, trial_seed) = jobs[k];
-                let run = || -> Result<Vec<Episode>, String> {
-                    let mut trial = Trial::new(&objects[o], trial_seed, config)?;
-                    methods
-                        .iter()
-                        .map(|m| {
-                            let mut method = method(m)?;
-                            let mut e = run_episode(&mut trial, method.as_mut(), config)?;
-                            e.object = objects[o].name.clone();
-                            Ok(e)
-                        })
-                        .collect()
-                };
-                match run() {
-                    Ok(eps) => {
-                        if let Ok(mut r) = results.lock() {
-                            r[k] = eps;
-                        }
-                    }
-                    Err(e) => {
-                        if let Ok(mut slot) = error.lock() {
-                            slot.get_or_insert(format!(
-                                "object `{}`, seed {trial_seed}: {e}",
-                                objects[o].name
-                            ));
-                        }
-                    }
-                }
-            });
+            if let Some(m) = o.success_after.filter(|&m| m > 0) {
+                assert_eq!(o.made.len(), m);
+                assert!(*o.qualities.last().unwrap() >= 150.0);
+            }
         }
-    });
-    if let Some(e) = error
-        .into_inner()
-        .map_err(|_| "a worker panicked".to_string())?
-    {
-        return Err(e);
+        assert!(compared >= 1, "no heuristic success to compare with");
     }
-    Ok(results
-        .into_inner()
-        .map_err(|_| "a worker panicked".to_string())?
-        .into_iter()
-        .flatten()
-        .collect())
 }

@@ -154,7 +154,12 @@ fn shell_parts(r0: f32, z0: f32, r1: f32, z1: f32, wall: f32, pieces: usize) -> 
 }
 
 fn bowl(name: &str, split: Split, diameter: f32, height: f32) -> ObjectModel {
-    let (r, wall) = (diameter / 2.0, 0.005);
+    // A 15 mm (stoneware) wall: two voxels of fusion's 7.5 mm grid, so the
+    // inner and outer surfaces stay apart in the fused cloud and each has a
+    // flat 10 mm contact patch of its own. A 5 mm or 8 mm wall merges into
+    // one sheet of points and no antipodal pair across it exists (measured:
+    // 0 of 30 hard trials, 5 mm; random reaches 93% within 5 moves at 16 mm).
+    let (r, wall) = (diameter / 2.0, 0.015);
     let rb = r * 0.55;
     // Profile: outside from the base up a gently curved wall, the rim, the inside back down.
     let n = 8;
@@ -180,9 +185,10 @@ fn bowl(name: &str, split: Split, diameter: f32, height: f32) -> ObjectModel {
         name: name.to_string(),
         split,
         description: format!(
-            "bowl, {:.0} mm across the rim, {:.0} mm tall, 5 mm wall",
+            "bowl, {:.0} mm across the rim, {:.0} mm tall, {:.0} mm wall",
             diameter * 1e3,
-            height * 1e3
+            height * 1e3,
+            wall * 1e3
         ),
         mass_kg: 2400.0 * mesh.volume() as f32,
         mesh,

@@ -1,0 +1,248 @@
+//! The labelled training data on disk: the fused raw data of every sample
+//! (object and unexplored clouds, table plane, viewsphere position) and its
+//! labels, so that states can be recomputed with another encoder without
+//! regenerating. A small binary format: a magic line, a version, a JSON
+//! header, then per sample a JSON record and its two point arrays (f32,
+//! little-endian). Samples are appended as they finish.
+
+use nalgebra::Point3;
+use serde::{Deserialize, Serialize};
+use std::io::{Read, Write};
+use std::path::Path;
+use vantage_perception::{encode, FusionOutput, HafConfig, Plane, P3};
+
+pub const MAGIC: &[u8; 16] = b"VANTAGE-DATASET\n";
+pub const VERSION: u32 = 1;
+/// No sample holds more points than this (a corrupt length is caught before allocating).
+const MAX_POINTS: u32 = 20_000_000;
+const MAX_JSON: u32 = 1 << 20;
+
+/// What the generator was run with.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Header {
+    pub seed: u64,
+    pub objects: Vec<String>,
+    pub max_steps: usize,
+    pub random_searches: usize,
+    pub voxel_size_m: f32,
+}
+
+/// One labelled sample: its record; the points travel beside it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SampleRecord {
+    pub object: String,
+    pub trial_seed: u64,
+    /// Random moves made before the sample was taken (0 to max_steps - 1).
+    pub moves_before: usize,
+    /// Viewsphere positions (theta, phi), radians: the episode's start and now.
+    pub start: [f64; 2],
+    pub view: [f64; 2],
+    pub plane: Plane,
+    pub first_centroid: [f32; 3],
+    /// Per direction N..NW: the fewest moves to a good grasp (max_steps when none) ...
+    pub steps: [usize; 8],
+    /// ... and the quality there (or the best seen).
+    pub qualities: [f32; 8],
+    pub label: usize,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sample {
+    pub record: SampleRecord,
+    pub object: Vec<P3>,
+    pub unexplored: Vec<P3>,
+}
+
+impl Sample {
+    /// The HAF state of this sample under `haf`.
+    pub fn state(&self, haf: &HafConfig) -> Vec<f32> {
+        let r = &self.record;
+        let fused = FusionOutput {
+            object: self.object.clone(),
+            object_views: Vec::new(),
+            table: Vec::new(),
+            plane: r.plane,
+            unexplored: self.unexplored.clone(),
+            first_centroid: Point3::from(r.first_centroid),
+            frames: 0,
+        };
+        encode(&fused, r.view[0] - r.start[0], r.view[1] - r.start[1], haf)
+    }
+}
+
+/// Appends samples to a dataset file.
+pub struct Writer {
+    out: std::io::BufWriter<std::fs::File>,
+    path: String,
+}
+
+impl Writer {
+    pub fn create(path: &Path, header: &Header) -> Result<Writer, String> {
+        let file =
+            std::fs::File::create(path).map_err(|e| format!("creating {}: {e}", path.display()))?;
+        let mut w = Writer {
+            out: std::io::BufWriter::new(file),
+            path: path.display().to_string(),
+        };
+        let json = serde_json::to_vec(header).map_err(|e| e.to_string())?;
+        w.bytes(MAGIC)?;
+        w.bytes(&VERSION.to_le_bytes())?;
+        w.bytes(&(json.len() as u32).to_le_bytes())?;
+        w.bytes(&json)?;
+        w.flush()?;
+        Ok(w)
+    }
+
+    fn bytes(&mut self, b: &[u8]) -> Result<(), String> {
+        self.out
+            .write_all(b)
+            .map_err(|e| format!("writing {}: {e}", self.path))
+    }
+
+    fn points(&mut self, pts: &[P3]) -> Result<(), String> {
+        self.bytes(&(pts.len() as u32).to_le_bytes())?;
+        let mut buf = Vec::with_capacity(pts.len() * 12);
+        for p in pts {
+            for v in [p.x, p.y, p.z] {
+                buf.extend_from_slice(&v.to_le_bytes());
+            }
+        }
+        self.bytes(&buf)
+    }
+
+    /// Appends one sample and flushes it to disk (a killed run keeps what it wrote).
+    pub fn append(&mut self, s: &Sample) -> Result<(), String> {
+        let json = serde_json::to_vec(&s.record).map_err(|e| e.to_string())?;
+        self.bytes(&(json.len() as u32).to_le_bytes())?;
+        self.bytes(&json)?;
+        self.points(&s.object)?;
+        self.points(&s.unexplored)?;
+        self.flush()
+    }
+
+    pub fn flush(&mut self) -> Result<(), String> {
+        self.out
+            .flush()
+            .map_err(|e| format!("writing {}: {e}", self.path))
+    }
+}
+
+/// Reads a whole dataset, checking every length, number and label.
+pub fn read(path: &Path) -> Result<(Header, Vec<Sample>), String> {
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)
+        .and_then(|mut f| f.read_to_end(&mut bytes))
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    let name = path.display().to_string();
+    let mut r = Cursor {
+        bytes: &bytes,
+        at: 0,
+        name: &name,
+    };
+    if r.take(16, "the magic line")? != MAGIC {
+        return Err(format!("{name}: not a vantage dataset (bad magic line)"));
+    }
+    let version = r.u32("the version")?;
+    if version != VERSION {
+        return Err(format!(
+            "{name}: dataset version {version}, this build reads version {VERSION}"
+        ));
+    }
+    let header: Header = r.json("the header")?;
+    let mut samples = Vec::new();
+    while r.at < bytes.len() {
+        let k = samples.len();
+        let what = format!("sample {k}");
+        let record: SampleRecord = r.json(&what)?;
+        let object = r.points(&format!("{what}, object points"))?;
+        let unexplored = r.points(&format!("{what}, unexplored points"))?;
+        let bad = |field: &str| format!("{name}: {what}: field `{field}` is out of range");
+        if record.label >= 8 {
+            return Err(bad("label"));
+        }
+        if record.qualities.iter().any(|q| !q.is_finite())
+            || !record
+                .plane
+                .normal
+                .iter()
+                .chain([&record.plane.d])
+                .all(|v| v.is_finite())
+            || record
+                .start
+                .iter()
+                .chain(&record.view)
+                .any(|v| !v.is_finite())
+        {
+            return Err(format!("{name}: {what}: a number is not finite"));
+        }
+        samples.push(Sample {
+            record,
+            object,
+            unexplored,
+        });
+    }
+    Ok((header, samples))
+}
+
+struct Cursor<'a> {
+    bytes: &'a [u8],
+    at: usize,
+    name: &'a str,
+}
+
+impl<'a> Cursor<'a> {
+    fn take(&mut self, n: usize, what: &str) -> Result<&'a [u8], String> {
+        if self.at + n > self.bytes.len() {
+            return Err(format!(
+                "{}: truncated in {what} (byte {}: {n} bytes needed, {} left)",
+                self.name,
+                self.at,
+                self.bytes.len() - self.at
+            ));
+        }
+        let s = &self.bytes[self.at..self.at + n];
+        self.at += n;
+        Ok(s)
+    }
+
+    fn u32(&mut self, what: &str) -> Result<u32, String> {
+        let b = self.take(4, what)?;
+        Ok(u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+    }
+
+    fn json<T: serde::de::DeserializeOwned>(&mut self, what: &str) -> Result<T, String> {
+        let at = self.at;
+        let n = self.u32(what)?;
+        if n > MAX_JSON {
+            return Err(format!(
+                "{}: {what} at byte {at}: length {n} is implausible",
+                self.name
+            ));
+        }
+        let b = self.take(n as usize, what)?;
+        serde_json::from_slice(b).map_err(|e| format!("{}: {what} at byte {at}: {e}", self.name))
+    }
+
+    fn points(&mut self, what: &str) -> Result<Vec<P3>, String> {
+        let at = self.at;
+        let n = self.u32(what)?;
+        if n > MAX_POINTS {
+            return Err(format!(
+                "{}: {what} at byte {at}: {n} points is implausible",
+                self.name
+            ));
+        }
+        let b = self.take(n as usize * 12, what)?;
+        let f = |k: usize| f32::from_le_bytes([b[k], b[k + 1], b[k + 2], b[k + 3]]);
+        let pts: Vec<P3> = (0..n as usize)
+            .map(|i| Point3::new(f(i * 12), f(i * 12 + 4), f(i * 12 + 8)))
+            .collect();
+        if let Some(i) = pts
+            .iter()
+            .position(|p| !p.coords.iter().all(|v| v.is_finite()))
+        {
+            return Err(format!("{}: {what}: point {i} is not finite", self.name));
+        }
+        Ok(pts)
+    }
+}

@@ -1,0 +1,205 @@
+//! The paper's protocol (METHOD.md section 10): every method on the same
+//! trials, in parallel over scoped threads, results independent of the
+//! thread count; optionally each good grasp executed in physics.
+
+use crate::methods::MethodSet;
+use crate::{run_episode, run_oracle, EngineConfig, Episode, Trial};
+use serde::Serialize;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+use vantage_world::objects::ObjectModel;
+
+/// Per object and method: the protocol's figures over the hard trials.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Summary {
+    pub hard_trials: usize,
+    /// Cumulative share of hard trials that succeeded within k moves, k = 1..=max_steps.
+    pub success_at: Vec<f64>,
+    /// Mean moves of the hard trials that succeeded.
+    pub mean_steps: f64,
+    /// With grasp execution: executed good grasps of hard trials, and the share that held.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub executed: Option<usize>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub held_rate: Option<f64>,
+}
+
+/// Summarises episodes (only hard ones count, as in the paper).
+pub fn summarize(episodes: &[&Episode], max_steps: usize) -> Summary {
+    let hard: Vec<&&Episode> = episodes.iter().filter(|e| e.hard).collect();
+    let n = hard.len();
+    let success_at = (1..=max_steps)
+        .map(|k| {
+            if n == 0 {
+                0.0
+            } else {
+                hard.iter()
+                    .filter(|e| e.success_after.is_some_and(|s| s <= k))
+                    .count() as f64
+                    / n as f64
+            }
+        })
+        .collect();
+    let done: Vec<usize> = hard.iter().filter_map(|e| e.success_after).collect();
+    let executed: Vec<bool> = hard.iter().filter_map(|e| e.held).collect();
+    Summary {
+        hard_trials: n,
+        success_at,
+        mean_steps: if done.is_empty() {
+            0.0
+        } else {
+            done.iter().sum::<usize>() as f64 / done.len() as f64
+        },
+        executed: (!executed.is_empty()).then_some(executed.len()),
+        held_rate: (!executed.is_empty())
+            .then(|| executed.iter().filter(|&&h| h).count() as f64 / executed.len() as f64),
+    }
+}
+
+/// How to run an evaluation.
+#[derive(Debug, Clone, Copy)]
+pub struct EvalOptions {
+    pub trials: usize,
+    pub seed: u64,
+    pub threads: usize,
+    /// Execute every good grasp in physics (approach, close, lift, hold).
+    pub execute: bool,
+}
+
+/// The seed of trial `t` of object `o`: the same for every method.
+pub fn trial_seed(seed: u64, o: usize, t: usize) -> u64 {
+    seed.wrapping_mul(1_000_003)
+        .wrapping_add(o as u64 * 100_000 + t as u64)
+}
+
+/// Runs `trials` episodes of every method on every object, the same trials
+/// (object pose and initial view from the trial's seed) for every method, on
+/// `threads` threads. `progress` is called after each trial with the number done.
+pub fn evaluate(
+    objects: &[ObjectModel],
+    methods: &MethodSet,
+    opts: EvalOptions,
+    config: &EngineConfig,
+    progress: &(dyn Fn(usize) + Sync),
+) -> Result<Vec<Episode>, String> {
+    // One job per (object, trial): settle once, run every method on the same scene.
+    let jobs: Vec<(usize, u64)> = (0..objects.len())
+        .flat_map(|o| (0..opts.trials).map(move |t| (o, trial_seed(opts.seed, o, t))))
+        .collect();
+    let next = AtomicUsize::new(0);
+    let done = AtomicUsize::new(0);
+    let results = Mutex::new(vec![Vec::new(); jobs.len()]);
+    let error = Mutex::new(None::<String>);
+    std::thread::scope(|scope| {
+        for _ in 0..opts.threads.max(1) {
+            scope.spawn(|| loop {
+                let k = next.fetch_add(1, Ordering::Relaxed);
+                if k >= jobs.len() || error.lock().map(|e| e.is_some()).unwrap_or(true) {
+                    break;
+                }
+                let (o, seed) = jobs[k];
+                match run_trial(&objects[o], seed, methods, opts.execute, config) {
+                    Ok(eps) => {
+                        if let Ok(mut r) = results.lock() {
+                            r[k] = eps;
+                        }
+                    }
+                    Err(e) => {
+                        if let Ok(mut slot) = error.lock() {
+                            slot.get_or_insert(format!(
+                                "object `{}`, seed {seed}: {e}",
+                                objects[o].name
+                            ));
+                        }
+                    }
+                }
+                progress(done.fetch_add(1, Ordering::Relaxed) + 1);
+            });
+        }
+    });
+    if let Some(e) = error
+        .into_inner()
+        .map_err(|_| "a worker panicked".to_string())?
+    {
+        return Err(e);
+    }
+    Ok(results
+        .into_inner()
+        .map_err(|_| "a worker panicked".to_string())?
+        .into_iter()
+        .flatten()
+        .collect())
+}
+
+/// Every method on one trial.
+fn run_trial(
+    object: &ObjectModel,
+    seed: u64,
+    methods: &MethodSet,
+    execute: bool,
+    config: &EngineConfig,
+) -> Result<Vec<Episode>, String> {
+    let mut trial = Trial::new(object, seed, config)?;
+    let settled = if execute {
+        Some(trial.world.snapshot()?)
+    } else {
+        None
+    };
+    let mut out = Vec::new();
+    for name in &methods.names {
+        let mut e = match methods.make(name) {
+            Some(mut m) => run_episode(&mut trial, m.as_mut(), config)?,
+            None => run_oracle(&mut trial, methods.oracle_depth, config)?,
+        };
+        e.object = object.name.clone();
+        if let (Some(snapshot), Some(pose)) = (&settled, e.grasp_pose) {
+            let outcome = trial.world.execute_grasp(&pose.cast::<f64>())?;
+            e.held = Some(outcome.held);
+            // Back to the settled scene for the next method (the renderer's
+            // copy of the object never moved).
+            trial.world.restore(snapshot)?;
+        }
+        out.push(e);
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::tests::object;
+
+    #[test]
+    fn evaluation_is_the_same_on_one_thread_and_on_two() {
+        let config = EngineConfig::new();
+        let objects = [object("rectangular_prism"), object("glass")];
+        let names = vec!["random".to_string(), "heuristic".to_string()];
+        let methods = MethodSet::new(&names, None, 3).unwrap();
+        let opts = |threads| EvalOptions {
+            trials: 3,
+            seed: 7,
+            threads,
+            execute: false,
+        };
+        let a = evaluate(&objects, &methods, opts(1), &config, &|_| {}).unwrap();
+        let b = evaluate(&objects, &methods, opts(2), &config, &|_| {}).unwrap();
+        assert_eq!(a.len(), 2 * 3 * 2);
+        assert_eq!(a, b);
+        // Every method saw the same trials: same poses and initial views.
+        for pair in a.chunks(2) {
+            assert_eq!(pair[0].initial_view, pair[1].initial_view);
+            assert_eq!(pair[0].rest, pair[1].rest);
+            assert_eq!(pair[0].hard, pair[1].hard);
+        }
+        let hard: Vec<&Episode> = a.iter().filter(|e| e.method == "random").collect();
+        let s = summarize(&hard, config.max_steps);
+        assert_eq!(s.success_at.len(), 5);
+        assert!(
+            s.success_at.windows(2).all(|w| w[0] <= w[1]),
+            "cumulative: {:?}",
+            s.success_at
+        );
+        assert!(MethodSet::new(&["greedy".to_string()], None, 3).is_err());
+        assert!(MethodSet::new(&["policy".to_string()], None, 3).is_err());
+    }
+}

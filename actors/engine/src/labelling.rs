@@ -1,0 +1,232 @@
+//! The automated labelling (METHOD.md section 8), with the published
+//! pseudo-code's slips fixed: the walk loop runs over the walk index, the
+//! record of the fewest steps starts at max_steps + 1 (never read unset),
+//! and every walk restarts from the state after the first step, with that
+//! state's fused data.
+
+use crate::dataset::{Sample, SampleRecord};
+use crate::{EngineConfig, Explorer, Look, Trial};
+use vantage_schemas::Direction;
+use vantage_world::objects::ObjectModel;
+use vantage_world::rng::Rng;
+
+/// Labelling settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LabelConfig {
+    /// Random walks per direction after a first step that found no grasp.
+    pub random_searches: usize,
+    /// Draws of a new pose and view before a sample is given up (a sample
+    /// whose view already has a good grasp is discarded and drawn again).
+    pub max_attempts: usize,
+}
+
+impl Default for LabelConfig {
+    fn default() -> Self {
+        Self {
+            random_searches: 3,
+            max_attempts: 100,
+        }
+    }
+}
+
+/// The outcome of one direction: the fewest moves to a good grasp
+/// (`max_steps` when none came) and the quality there (or the best seen).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Outcome {
+    pub steps: usize,
+    pub quality: f32,
+}
+
+/// The label: the direction with the fewest steps; ties go to the higher
+/// quality, then to the lower index.
+pub fn label(outcomes: &[Outcome; 8]) -> usize {
+    let mut best = 0;
+    for k in 1..8 {
+        let (a, b) = (outcomes[k], outcomes[best]);
+        if a.steps < b.steps || (a.steps == b.steps && a.quality > b.quality) {
+            best = k;
+        }
+    }
+    best
+}
+
+/// The seed of attempt `a` of sample `s` of object `o`.
+pub fn sample_seed(seed: u64, o: usize, s: usize, a: usize) -> u64 {
+    seed.wrapping_mul(2_000_003)
+        .wrapping_add(o as u64 * 10_000_000 + s as u64 * 1_000 + a as u64)
+}
+
+/// Evaluates direction `k` from `ex` (whose view had no good grasp): one
+/// step, then random walks from the state after it.
+pub fn direction_outcome(
+    trial: &mut Trial,
+    ex: &Explorer,
+    k: usize,
+    config: &EngineConfig,
+    lc: &LabelConfig,
+) -> Result<Outcome, String> {
+    let max = config.max_steps;
+    let mut rng = Rng::stream(trial.seed, 100 + k as u64);
+    let mut first = ex.clone();
+    trial.move_or_replace(&mut first, Direction::ALL[k], &mut rng, config)?;
+    let look: Look = trial.look(&mut first, config)?;
+    if look.good() {
+        return Ok(Outcome {
+            steps: 1,
+            quality: look.quality(),
+        });
+    }
+    // The fix of the second slip: the record starts above any real count.
+    let mut best_steps = max + 1;
+    let mut best_quality = look.quality();
+    let mut success_quality = 0.0f32;
+    for n in 0..lc.random_searches {
+        let mut walk_rng = Rng::stream(trial.seed, 1_000 + 10 * k as u64 + n as u64);
+        let mut walker = first.clone();
+        for total in 2..=max {
+            let d = Direction::ALL[walk_rng.below(8)];
+            trial.move_or_replace(&mut walker, d, &mut walk_rng, config)?;
+            let look = trial.look(&mut walker, config)?;
+            let q = look.quality();
+            if look.good() {
+                if total < best_steps || (total == best_steps && q > success_quality) {
+                    best_steps = total;
+                    success_quality = q;
+                }
+                break;
+            }
+            best_quality = best_quality.max(q);
+            // A longer walk than the best found cannot improve the record.
+            if total >= best_steps {
+                break;
+            }
+        }
+    }
+    Ok(if best_steps <= max {
+        Outcome {
+            steps: best_steps,
+            quality: success_quality,
+        }
+    } else {
+        Outcome {
+            steps: max,
+            quality: best_quality,
+        }
+    })
+}
+
+/// One labelled sample of `object` (METHOD.md section 8, steps 1 to 4).
+pub fn label_sample(
+    object: &ObjectModel,
+    seed: u64,
+    o: usize,
+    s: usize,
+    config: &EngineConfig,
+    lc: &LabelConfig,
+) -> Result<Sample, String> {
+    'attempt: for a in 0..lc.max_attempts {
+        let trial_seed = sample_seed(seed, o, s, a);
+        let mut trial = Trial::new(object, trial_seed, config)?;
+        let mut rng = Rng::stream(trial_seed, 2);
+        let mut ex = Explorer::new(trial_seed, &mut rng, config);
+        // Samples from every stage of an exploration: 0 to max_steps - 1 earlier moves.
+        let moves_before = rng.below(config.max_steps.max(1));
+        let mut look = trial.look(&mut ex, config)?;
+        for _ in 0..moves_before {
+            if look.good() {
+                continue 'attempt;
+            }
+            let d = Direction::ALL[rng.below(8)];
+            trial.move_or_replace(&mut ex, d, &mut rng, config)?;
+            look = trial.look(&mut ex, config)?;
+        }
+        if look.good() {
+            continue;
+        }
+        let mut outcomes = [Outcome {
+            steps: 0,
+            quality: 0.0,
+        }; 8];
+        for (k, slot) in outcomes.iter_mut().enumerate() {
+            *slot = direction_outcome(&mut trial, &ex, k, config, lc)?;
+        }
+        let fused = look.fused;
+        return Ok(Sample {
+            record: SampleRecord {
+                object: object.name.clone(),
+                trial_seed,
+                moves_before,
+                start: [ex.start.theta_rad, ex.start.phi_rad],
+                view: [ex.view.theta_rad, ex.view.phi_rad],
+                plane: fused.plane,
+                first_centroid: fused.first_centroid.coords.into(),
+                steps: outcomes.map(|o| o.steps),
+                qualities: outcomes.map(|o| o.quality),
+                label: label(&outcomes),
+            },
+            object: fused.object,
+            unexplored: fused.unexplored,
+        });
+    }
+    Err(format!(
+        "object `{}`: {} draws in a row already had a good grasp; no hard sample found",
+        object.name, lc.max_attempts
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::tests::object;
+
+    fn o(steps: usize, quality: f32) -> Outcome {
+        Outcome { steps, quality }
+    }
+
+    #[test]
+    fn the_label_is_the_fewest_steps_and_a_tie_goes_to_the_higher_quality() {
+        // Hand-built: E (2) needs two moves, SW (5) and NW (7) one move each,
+        // NW with the better grasp; the rest found nothing.
+        let mut out = [o(5, 120.0); 8];
+        out[2] = o(2, 170.0);
+        out[5] = o(1, 152.0);
+        out[7] = o(1, 163.0);
+        assert_eq!(label(&out), 7);
+        // Without NW, SW's single move beats E's better quality.
+        out[7] = o(5, 149.0);
+        assert_eq!(label(&out), 5);
+        // All failed: the best quality seen decides.
+        let mut fail = [o(5, 100.0); 8];
+        fail[3] = o(5, 140.0);
+        assert_eq!(label(&fail), 3);
+        // A success at the last move (quality >= 150) beats a failure recorded as max_steps.
+        fail[6] = o(5, 151.0);
+        assert_eq!(label(&fail), 6);
+    }
+
+    #[test]
+    fn a_sample_is_hard_labelled_and_deterministic() {
+        let config = EngineConfig::new();
+        let lc = LabelConfig {
+            random_searches: 1,
+            ..LabelConfig::default()
+        };
+        let prism = object("square_prism");
+        let a = label_sample(&prism, 5, 0, 0, &config, &lc).unwrap();
+        let b = label_sample(&prism, 5, 0, 0, &config, &lc).unwrap();
+        assert_eq!(a, b);
+        let r = &a.record;
+        assert!(r.steps.iter().all(|&s| (1..=config.max_steps).contains(&s)));
+        assert_eq!(r.steps[r.label], *r.steps.iter().min().unwrap());
+        for k in 0..8 {
+            if r.steps[k] < config.max_steps {
+                assert!(
+                    r.qualities[k] >= 150.0,
+                    "a success has a good quality: {r:?}"
+                );
+            }
+        }
+        assert!(!a.object.is_empty() && !a.unexplored.is_empty());
+        assert_eq!(a.state(&config.haf).len(), 52);
+    }
+}

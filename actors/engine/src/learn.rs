@@ -1,0 +1,566 @@
+//! The policy (METHOD.md section 9): one greedy improvement over the random
+//! policy, approximated by supervised learning on the labels: standardise,
+//! principal component analysis (85% of the variance), linear discriminant
+//! analysis (at most 7 dimensions for 8 classes), then multinomial logistic
+//! regression on the discriminant features. All fitted with nalgebra.
+
+use nalgebra::{DMatrix, DVector, SymmetricEigen};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use vantage_perception::HafConfig;
+use vantage_schemas::Direction;
+use vantage_world::rng::Rng;
+
+/// The policy file's format name and version.
+pub const POLICY_FORMAT: &str = "vantage.policy";
+pub const POLICY_VERSION: u32 = 1;
+/// The number of classes: the eight directions.
+pub const CLASSES: usize = 8;
+
+/// How to fit.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct FitOptions {
+    /// Keep principal components up to this share of the variance.
+    pub variance: f64,
+    /// Ridge added to the within-class scatter, relative to its mean eigenvalue.
+    pub lda_ridge: f64,
+    /// L2 penalty of the logistic regression.
+    pub l2: f64,
+    pub iterations: usize,
+    pub learning_rate: f64,
+    pub folds: usize,
+}
+
+impl Default for FitOptions {
+    fn default() -> Self {
+        Self {
+            variance: 0.85,
+            lda_ridge: 1e-3,
+            l2: 1e-3,
+            iterations: 3000,
+            learning_rate: 0.5,
+            folds: 5,
+        }
+    }
+}
+
+/// Principal components of standardised data.
+#[derive(Debug, Clone)]
+pub struct Pca {
+    /// Columns: the kept components, largest variance first.
+    pub components: DMatrix<f64>,
+    /// The share of the variance each kept component explains.
+    pub explained: Vec<f64>,
+}
+
+/// The components explaining at least `share` of the variance of the rows of `x`.
+pub fn pca(x: &DMatrix<f64>, share: f64) -> Pca {
+    let n = x.nrows().max(2) as f64;
+    let mean = x.row_mean();
+    let centred = DMatrix::from_fn(x.nrows(), x.ncols(), |i, j| x[(i, j)] - mean[j]);
+    let cov = centred.transpose() * &centred / (n - 1.0);
+    let eig = SymmetricEigen::new(cov);
+    let mut order: Vec<usize> = (0..eig.eigenvalues.len()).collect();
+    order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
+    let total: f64 = eig.eigenvalues.iter().map(|v| v.max(0.0)).sum();
+    let mut kept = Vec::new();
+    let mut explained = Vec::new();
+    let mut sum = 0.0;
+    for &k in &order {
+        if total <= 0.0 || (sum >= share * total && !kept.is_empty()) {
+            break;
+        }
+        let v = eig.eigenvalues[k].max(0.0);
+        sum += v;
+        kept.push(k);
+        explained.push(if total > 0.0 { v / total } else { 0.0 });
+    }
+    if kept.is_empty() {
+        kept.push(order[0]);
+        explained.push(0.0);
+    }
+    let components = DMatrix::from_fn(x.ncols(), kept.len(), |i, j| eig.eigenvectors[(i, kept[j])]);
+    Pca {
+        components,
+        explained,
+    }
+}
+
+/// Linear discriminant analysis: the projection (columns) that maximises the
+/// between-class scatter against the within-class scatter, at most
+/// (classes present - 1) dimensions, whitened so that the within-class
+/// scatter of the projected data is the identity.
+pub fn lda(z: &DMatrix<f64>, labels: &[usize], ridge: f64) -> DMatrix<f64> {
+    let d = z.ncols();
+    let mut means = vec![DVector::<f64>::zeros(d); CLASSES];
+    let mut counts = [0usize; CLASSES];
+    for (i, &c) in labels.iter().enumerate() {
+        means[c] += z.row(i).transpose();
+        counts[c] += 1;
+    }
+    for c in 0..CLASSES {
+        if counts[c] > 0 {
+            means[c] /= counts[c] as f64;
+        }
+    }
+    let overall = z.row_mean().transpose();
+    let mut sw = DMatrix::<f64>::zeros(d, d);
+    for (i, &c) in labels.iter().enumerate() {
+        let e = z.row(i).transpose() - &means[c];
+        sw += &e * e.transpose();
+    }
+    let mut sb = DMatrix::<f64>::zeros(d, d);
+    for c in 0..CLASSES {
+        if counts[c] > 0 {
+            let e = &means[c] - &overall;
+            sb += (&e * e.transpose()) * counts[c] as f64;
+        }
+    }
+    let n = labels.len().max(1) as f64;
+    sw /= n;
+    sb /= n;
+    // Regularise: a class with few samples leaves Sw near singular.
+    let mean_eig = sw.trace() / d.max(1) as f64;
+    for k in 0..d {
+        sw[(k, k)] += ridge * mean_eig.max(1e-12);
+    }
+    // Whitening W = V D^-1/2 turns the generalised problem into a symmetric one.
+    let e = SymmetricEigen::new(sw);
+    let whiten = DMatrix::from_fn(d, d, |i, j| {
+        e.eigenvectors[(i, j)] / e.eigenvalues[j].max(1e-12).sqrt()
+    });
+    let m = whiten.transpose() * sb * &whiten;
+    let eb = SymmetricEigen::new((&m + m.transpose()) / 2.0);
+    let mut order: Vec<usize> = (0..d).collect();
+    order.sort_by(|&a, &b| eb.eigenvalues[b].total_cmp(&eb.eigenvalues[a]));
+    let present = counts.iter().filter(|&&c| c > 0).count();
+    let keep = present.saturating_sub(1).clamp(1, d);
+    let u = DMatrix::from_fn(d, keep, |i, j| eb.eigenvectors[(i, order[j])]);
+    whiten * u
+}
+
+/// Multinomial logistic regression: weights (CLASSES x (dims + 1), the last
+/// column the bias) by full-batch gradient descent on the mean log loss.
+pub fn logistic(f: &DMatrix<f64>, labels: &[usize], opts: &FitOptions) -> DMatrix<f64> {
+    let (n, d) = (f.nrows(), f.ncols());
+    let mut w = DMatrix::<f64>::zeros(CLASSES, d + 1);
+    let x = DMatrix::from_fn(n, d + 1, |i, j| if j < d { f[(i, j)] } else { 1.0 });
+    for _ in 0..opts.iterations {
+        let scores = &x * w.transpose(); // n x C
+        let mut grad = DMatrix::<f64>::zeros(CLASSES, d + 1);
+        for i in 0..n {
+            let p = softmax(scores.row(i).iter().copied());
+            for c in 0..CLASSES {
+                let g = p[c] - (labels[i] == c) as u8 as f64;
+                for j in 0..=d {
+                    grad[(c, j)] += g * x[(i, j)];
+                }
+            }
+        }
+        grad /= n.max(1) as f64;
+        for c in 0..CLASSES {
+            for j in 0..d {
+                grad[(c, j)] += opts.l2 * w[(c, j)];
+            }
+        }
+        w -= grad * opts.learning_rate;
+    }
+    w
+}
+
+fn softmax(scores: impl Iterator<Item = f64>) -> Vec<f64> {
+    let s: Vec<f64> = scores.collect();
+    let max = s.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let e: Vec<f64> = s.iter().map(|v| (v - max).exp()).collect();
+    let sum: f64 = e.iter().sum();
+    e.into_iter().map(|v| v / sum).collect()
+}
+
+/// What the fit reports.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainingReport {
+    pub samples: usize,
+    /// Samples per label, N..NW.
+    pub label_counts: Vec<usize>,
+    pub pca_components: usize,
+    pub pca_explained: f64,
+    pub lda_dims: usize,
+    pub train_accuracy: f64,
+    /// k-fold cross-validated accuracy (folds drawn with the seed).
+    pub cv_accuracy: f64,
+    pub cv_folds: usize,
+    /// The accuracy of always predicting the most common label, for scale.
+    pub majority_accuracy: f64,
+    pub seed: u64,
+}
+
+/// The fitted policy: a small, versioned serde file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Policy {
+    pub format: String,
+    pub version: u32,
+    /// The encoder the states came from (the policy is only valid with it).
+    pub haf: HafConfig,
+    pub input_dims: usize,
+    /// Standardisation: (x - mean) / scale.
+    pub mean: Vec<f64>,
+    pub scale: Vec<f64>,
+    /// PCA then LDA as one input_dims x dims matrix, row-major.
+    pub projection: Vec<f64>,
+    pub dims: usize,
+    /// CLASSES x (dims + 1), row-major, the last column the bias.
+    pub weights: Vec<f64>,
+    pub report: TrainingReport,
+}
+
+impl Policy {
+    /// Fits on `states` (rows) and their labels (direction indices).
+    pub fn fit(
+        states: &[Vec<f32>],
+        labels: &[usize],
+        haf: HafConfig,
+        opts: &FitOptions,
+        seed: u64,
+    ) -> Result<Policy, String> {
+        let mut policy = Self::fit_once(states, labels, haf, opts)?;
+        let n = states.len();
+        let folds = opts.folds.clamp(2, n.max(2));
+        let mut order: Vec<usize> = (0..n).collect();
+        let mut rng = Rng::new(seed);
+        for i in (1..n).rev() {
+            order.swap(i, rng.below(i + 1));
+        }
+        let mut right = 0;
+        for f in 0..folds {
+            let test: Vec<usize> = order.iter().copied().skip(f).step_by(folds).collect();
+            let train: Vec<usize> = order
+                .iter()
+                .copied()
+                .enumerate()
+                .filter(|(k, _)| k % folds != f)
+                .map(|(_, i)| i)
+                .collect();
+            let s: Vec<Vec<f32>> = train.iter().map(|&i| states[i].clone()).collect();
+            let l: Vec<usize> = train.iter().map(|&i| labels[i]).collect();
+            let p = Self::fit_once(&s, &l, haf, opts)?;
+            right += test
+                .iter()
+                .filter(|&&i| p.predict(&states[i]).index() == labels[i])
+                .count();
+        }
+        policy.report.cv_accuracy = right as f64 / n as f64;
+        policy.report.cv_folds = folds;
+        policy.report.seed = seed;
+        Ok(policy)
+    }
+
+    fn fit_once(
+        states: &[Vec<f32>],
+        labels: &[usize],
+        haf: HafConfig,
+        opts: &FitOptions,
+    ) -> Result<Policy, String> {
+        let n = states.len();
+        if n < 2 || labels.len() != n {
+            return Err(format!(
+                "training needs at least 2 samples with one label each ({n} states, {} labels)",
+                labels.len()
+            ));
+        }
+        let d = states[0].len();
+        if let Some((i, s)) = states.iter().enumerate().find(|(_, s)| s.len() != d) {
+            return Err(format!(
+                "sample {i}: state has {} numbers, expected {d}",
+                s.len()
+            ));
+        }
+        if let Some((i, l)) = labels.iter().enumerate().find(|(_, &l)| l >= CLASSES) {
+            return Err(format!("sample {i}: label {l} is not a direction (0 to 7)"));
+        }
+        let x = DMatrix::from_fn(n, d, |i, j| states[i][j] as f64);
+        let mean: Vec<f64> = (0..d).map(|j| x.column(j).mean()).collect();
+        let scale: Vec<f64> = (0..d)
+            .map(|j| {
+                let v = x
+                    .column(j)
+                    .iter()
+                    .map(|v| (v - mean[j]).powi(2))
+                    .sum::<f64>()
+                    / (n as f64 - 1.0);
+                // A constant feature (a cell never filled) carries nothing.
+                if v.sqrt() > 1e-9 {
+                    v.sqrt()
+                } else {
+                    1.0
+                }
+            })
+            .collect();
+        let xs = DMatrix::from_fn(n, d, |i, j| (x[(i, j)] - mean[j]) / scale[j]);
+        let p = pca(&xs, opts.variance);
+        let z = &xs * &p.components;
+        let l = lda(&z, labels, opts.lda_ridge);
+        let projection = &p.components * &l;
+        let f = &xs * &projection;
+        let w = logistic(&f, labels, opts);
+        let dims = projection.ncols();
+        let mut label_counts = vec![0; CLASSES];
+        for &l in labels {
+            label_counts[l] += 1;
+        }
+        let majority = *label_counts.iter().max().unwrap_or(&0) as f64 / n as f64;
+        let mut policy = Policy {
+            format: POLICY_FORMAT.to_string(),
+            version: POLICY_VERSION,
+            haf,
+            input_dims: d,
+            mean,
+            scale,
+            projection: row_major(&projection),
+            dims,
+            weights: row_major(&w),
+            report: TrainingReport {
+                samples: n,
+                label_counts,
+                pca_components: p.components.ncols(),
+                pca_explained: p.explained.iter().sum(),
+                lda_dims: dims,
+                train_accuracy: 0.0,
+                cv_accuracy: 0.0,
+                cv_folds: 0,
+                majority_accuracy: majority,
+                seed: 0,
+            },
+        };
+        let right = (0..n)
+            .filter(|&i| policy.predict(&states[i]).index() == labels[i])
+            .count();
+        policy.report.train_accuracy = right as f64 / n as f64;
+        Ok(policy)
+    }
+
+    /// Class scores of a state (the logistic regression's logits).
+    pub fn scores(&self, state: &[f32]) -> [f64; CLASSES] {
+        let d = self.input_dims;
+        let xs: Vec<f64> = (0..d)
+            .map(|j| (state.get(j).copied().unwrap_or(0.0) as f64 - self.mean[j]) / self.scale[j])
+            .collect();
+        let f: Vec<f64> = (0..self.dims)
+            .map(|k| {
+                (0..d)
+                    .map(|j| xs[j] * self.projection[j * self.dims + k])
+                    .sum()
+            })
+            .collect();
+        let mut out = [0.0; CLASSES];
+        for (c, o) in out.iter_mut().enumerate() {
+            let row = &self.weights[c * (self.dims + 1)..(c + 1) * (self.dims + 1)];
+            *o = row[self.dims] + f.iter().zip(row).map(|(a, b)| a * b).sum::<f64>();
+        }
+        out
+    }
+
+    /// The direction with the highest score (ties to the lower index).
+    pub fn predict(&self, state: &[f32]) -> Direction {
+        let s = self.scores(state);
+        let mut best = 0;
+        for c in 1..CLASSES {
+            if s[c] > s[best] {
+                best = c;
+            }
+        }
+        Direction::ALL[best]
+    }
+
+    /// Checks a loaded file's shapes and numbers.
+    fn check(&self) -> Result<(), String> {
+        if self.format != POLICY_FORMAT {
+            return Err(format!(
+                "field `format`: `{}`, expected `{POLICY_FORMAT}`",
+                self.format
+            ));
+        }
+        if self.version != POLICY_VERSION {
+            return Err(format!(
+                "field `version`: {}, this build reads version {POLICY_VERSION}",
+                self.version
+            ));
+        }
+        let d = self.input_dims;
+        let expect = [
+            ("mean", self.mean.len(), d),
+            ("scale", self.scale.len(), d),
+            ("projection", self.projection.len(), d * self.dims),
+            ("weights", self.weights.len(), CLASSES * (self.dims + 1)),
+        ];
+        for (field, got, want) in expect {
+            if got != want {
+                return Err(format!("field `{field}`: {got} numbers, expected {want}"));
+            }
+        }
+        for (field, v) in [
+            ("mean", &self.mean),
+            ("scale", &self.scale),
+            ("projection", &self.projection),
+            ("weights", &self.weights),
+        ] {
+            if let Some(k) = v.iter().position(|x| !x.is_finite()) {
+                return Err(format!("field `{field}`: number {k} is not finite"));
+            }
+        }
+        if let Some(k) = self.scale.iter().position(|&s| s <= 0.0) {
+            return Err(format!("field `scale`: number {k} is not positive"));
+        }
+        Ok(())
+    }
+
+    pub fn load(path: &Path) -> Result<Policy, String> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| format!("policy file {}: {e}", path.display()))?;
+        let p: Policy = serde_json::from_str(&text).map_err(|e| {
+            format!(
+                "policy file {}:{}:{}: {e}",
+                path.display(),
+                e.line(),
+                e.column()
+            )
+        })?;
+        p.check()
+            .map_err(|e| format!("policy file {}: {e}", path.display()))?;
+        Ok(p)
+    }
+
+    pub fn save(&self, path: &Path) -> Result<(), String> {
+        let text = serde_json::to_string_pretty(self).map_err(|e| e.to_string())?;
+        std::fs::write(path, text + "\n").map_err(|e| format!("writing {}: {e}", path.display()))
+    }
+}
+
+fn row_major(m: &DMatrix<f64>) -> Vec<f64> {
+    (0..m.nrows())
+        .flat_map(|i| (0..m.ncols()).map(move |j| m[(i, j)]))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Points along (1, 1)/sqrt 2 with a little noise across it.
+    #[test]
+    fn pca_finds_the_direction_of_largest_variance() {
+        let mut rng = Rng::new(1);
+        let x = DMatrix::from_fn(400, 2, |_, _| 0.0);
+        let mut x = x;
+        for i in 0..400 {
+            let t = rng.normal() * 3.0;
+            let s = rng.normal() * 0.1;
+            x[(i, 0)] = (t + s) / 2f64.sqrt();
+            x[(i, 1)] = (t - s) / 2f64.sqrt();
+        }
+        let p = pca(&x, 0.85);
+        assert_eq!(p.components.ncols(), 1, "one component explains > 85%");
+        let c = p.components.column(0);
+        let cos = (c[0] + c[1]).abs() / 2f64.sqrt();
+        assert!(cos > 0.999, "component {c:?}");
+        assert!(
+            (p.explained[0] - 900.0 / 900.01).abs() < 0.01,
+            "{:?}",
+            p.explained
+        );
+        // At 100% both components are kept.
+        assert_eq!(pca(&x, 1.0).components.ncols(), 2);
+    }
+
+    /// Two classes apart along x, spread widely along y: PCA would keep y,
+    /// LDA must pick x.
+    #[test]
+    fn lda_picks_the_separating_direction_not_the_widest() {
+        let mut rng = Rng::new(2);
+        let n = 300;
+        let mut z = DMatrix::zeros(n, 2);
+        let mut labels = Vec::new();
+        for i in 0..n {
+            let c = i % 2;
+            z[(i, 0)] = if c == 0 { -1.0 } else { 1.0 } + rng.normal() * 0.3;
+            z[(i, 1)] = rng.normal() * 5.0;
+            labels.push(c);
+        }
+        let l = lda(&z, &labels, 1e-6);
+        assert_eq!(l.ncols(), 1, "two classes: one discriminant");
+        let v = l.column(0).normalize();
+        assert!(v[0].abs() > 0.99, "discriminant {v:?}");
+        // Whitened: the within-class variance of the projection is ~1.
+        let f = &z * &l;
+        let within: f64 = (0..n)
+            .map(|i| {
+                let m: f64 = (0..n)
+                    .filter(|&k| labels[k] == labels[i])
+                    .map(|k| f[(k, 0)])
+                    .sum::<f64>()
+                    / (n / 2) as f64;
+                (f[(i, 0)] - m).powi(2)
+            })
+            .sum::<f64>()
+            / n as f64;
+        assert!((within - 1.0).abs() < 0.05, "{within}");
+    }
+
+    fn blobs(seed: u64) -> (Vec<Vec<f32>>, Vec<usize>) {
+        // Eight classes, each a blob at its own corner in a 52-d space.
+        let mut rng = Rng::new(seed);
+        let mut states = Vec::new();
+        let mut labels = Vec::new();
+        for i in 0..320 {
+            let c = i % CLASSES;
+            let s: Vec<f32> = (0..52)
+                .map(|j| {
+                    let centre = if j < 8 && j == c { 2.0 } else { 0.0 };
+                    (centre + rng.normal() * 0.5) as f32
+                })
+                .collect();
+            states.push(s);
+            labels.push(c);
+        }
+        (states, labels)
+    }
+
+    #[test]
+    fn the_pipeline_learns_separable_classes_and_reloads_identically() {
+        let (states, labels) = blobs(3);
+        let opts = FitOptions {
+            iterations: 500,
+            ..FitOptions::default()
+        };
+        let p = Policy::fit(&states, &labels, HafConfig::default(), &opts, 9).unwrap();
+        assert!(p.report.train_accuracy > 0.9, "{:?}", p.report);
+        assert!(p.report.cv_accuracy > 0.85, "{:?}", p.report);
+        assert!(p.dims <= 7);
+        let dir = std::env::temp_dir().join(format!("vantage-policy-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("p.json");
+        p.save(&path).unwrap();
+        let q = Policy::load(&path).unwrap();
+        assert_eq!(p, q);
+        for s in &states {
+            assert_eq!(p.predict(s), q.predict(s));
+        }
+        // The same data and seed fit the same policy.
+        let again = Policy::fit(&states, &labels, HafConfig::default(), &opts, 9).unwrap();
+        assert_eq!(p, again);
+
+        // A damaged file is refused with the field named.
+        let mut bad: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        bad["weights"] = serde_json::json!([1.0, 2.0]);
+        std::fs::write(&path, bad.to_string()).unwrap();
+        let e = Policy::load(&path).unwrap_err();
+        assert!(e.contains("field `weights`: 2 numbers"), "{e}");
+        std::fs::write(&path, "{\n  \"format\": 3\n}").unwrap();
+        let e = Policy::load(&path).unwrap_err();
+        assert!(e.contains("p.json:2:"), "{e}");
+        let e = Policy::load(&dir.join("missing.json")).unwrap_err();
+        assert!(e.contains("missing.json"), "{e}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}

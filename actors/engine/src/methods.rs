@@ -1,0 +1,210 @@
+//! The ways of choosing the next move (METHOD.md section 9): the learned
+//! policy, random, the fixed heuristic and information gain. The oracle is a
+//! search over moves, not a per-step choice: `crate::run_oracle`.
+
+use crate::learn::Policy;
+use crate::{EngineConfig, Explorer, Look, Trial};
+use nalgebra::Point3;
+use std::sync::Arc;
+use vantage_schemas::Direction;
+use vantage_world::rng::Rng;
+
+/// What a method sees when it chooses a move.
+pub struct Observation<'a> {
+    /// The 52-number HAF state.
+    pub state: &'a [f32],
+    /// Moves made so far in this episode.
+    pub step: usize,
+    pub explorer: &'a Explorer,
+    pub look: &'a Look,
+    pub trial: &'a Trial,
+    pub config: &'a EngineConfig,
+}
+
+/// A way of choosing the next direction.
+pub trait Method {
+    fn name(&self) -> &str;
+    fn choose(&mut self, obs: &Observation, rng: &mut Rng) -> Direction;
+}
+
+/// Uniform among the eight directions.
+pub struct RandomMethod;
+
+impl Method for RandomMethod {
+    fn name(&self) -> &str {
+        "random"
+    }
+    fn choose(&mut self, _: &Observation, rng: &mut Rng) -> Direction {
+        Direction::ALL[rng.below(8)]
+    }
+}
+
+/// The fixed sequence W, N, N, E, E (METHOD.md section 9).
+pub struct HeuristicMethod;
+
+pub const HEURISTIC: [Direction; 5] = [
+    Direction::W,
+    Direction::N,
+    Direction::N,
+    Direction::E,
+    Direction::E,
+];
+
+impl Method for HeuristicMethod {
+    fn name(&self) -> &str {
+        "heuristic"
+    }
+    fn choose(&mut self, obs: &Observation, _: &mut Rng) -> Direction {
+        HEURISTIC[obs.step % HEURISTIC.len()]
+    }
+}
+
+/// The learned policy: the state through the fitted model.
+pub struct PolicyMethod(pub Arc<Policy>);
+
+impl Method for PolicyMethod {
+    fn name(&self) -> &str {
+        "policy"
+    }
+    fn choose(&mut self, obs: &Observation, _: &mut Rng) -> Direction {
+        self.0.predict(obs.state)
+    }
+}
+
+/// Information gain: the direction whose next view would reveal the most
+/// unexplored points. Each candidate view is simulated by projecting the
+/// unexplored cloud into it, behind a depth buffer of the measured object
+/// points (what is known to be solid hides what lies behind it).
+pub struct InfoGainMethod {
+    /// Resolution of the simulated views (a coarse image is enough to count).
+    pub width: usize,
+    pub height: usize,
+}
+
+impl Default for InfoGainMethod {
+    fn default() -> Self {
+        Self {
+            width: 80,
+            height: 60,
+        }
+    }
+}
+
+impl InfoGainMethod {
+    /// How many unexplored points a camera at `pose` (camera into world) would reveal.
+    pub fn revealed(
+        &self,
+        obs: &Observation,
+        pose: &nalgebra::Isometry3<f64>,
+        voxel: f32,
+    ) -> usize {
+        let cam = pose.cast::<f32>().inverse();
+        let c = obs.config.camera;
+        let (w, h) = (self.width, self.height);
+        let fx = w as f32 / 2.0 / (c.hfov_deg.to_radians() / 2.0).tan();
+        let fy = h as f32 / 2.0 / (c.vfov_deg.to_radians() / 2.0).tan();
+        let project = |p: &Point3<f32>| -> Option<(usize, f32)> {
+            let q = cam * p;
+            if q.z < c.min_range_m || q.z > c.max_range_m {
+                return None;
+            }
+            let u = (q.x / q.z * fx + w as f32 / 2.0).floor();
+            let v = (q.y / q.z * fy + h as f32 / 2.0).floor();
+            if u < 0.0 || v < 0.0 || u >= w as f32 || v >= h as f32 {
+                return None;
+            }
+            Some((v as usize * w + u as usize, q.z))
+        };
+        let mut zbuf = vec![f32::INFINITY; w * h];
+        for p in &obs.look.fused.object {
+            if let Some((k, z)) = project(p) {
+                zbuf[k] = zbuf[k].min(z);
+            }
+        }
+        obs.look
+            .fused
+            .unexplored
+            .iter()
+            .filter_map(project)
+            .filter(|&(k, z)| z <= zbuf[k] + voxel)
+            .count()
+    }
+}
+
+impl Method for InfoGainMethod {
+    fn name(&self) -> &str {
+        "infogain"
+    }
+    fn choose(&mut self, obs: &Observation, rng: &mut Rng) -> Direction {
+        let ex = obs.explorer;
+        let voxel = obs.config.fusion.voxel_size_m;
+        let mut best: Option<(usize, Direction)> = None;
+        for d in Direction::ALL {
+            let to = ex.sphere.step(&ex.view, d);
+            // Only views the camera can take (reach is checked when moving).
+            if !ex.sphere.in_workspace(&to) {
+                continue;
+            }
+            let n = self.revealed(obs, &ex.sphere.camera_pose(&to), voxel);
+            if best.is_none_or(|(m, _)| n > m) {
+                best = Some((n, d));
+            }
+        }
+        best.map(|(_, d)| d)
+            .unwrap_or_else(|| Direction::ALL[rng.below(8)])
+    }
+}
+
+/// The methods of an evaluation, by name, with the policy loaded once.
+#[derive(Clone)]
+pub struct MethodSet {
+    pub names: Vec<String>,
+    policy: Option<Arc<Policy>>,
+    /// The oracle's search depth.
+    pub oracle_depth: usize,
+}
+
+pub const METHODS: [&str; 5] = ["policy", "random", "heuristic", "infogain", "oracle"];
+
+impl MethodSet {
+    /// Checks the names; loads the policy file when "policy" is among them.
+    pub fn new(
+        names: &[String],
+        policy: Option<&std::path::Path>,
+        oracle_depth: usize,
+    ) -> Result<MethodSet, String> {
+        for n in names {
+            if !METHODS.contains(&n.as_str()) {
+                return Err(format!(
+                    "unknown method `{n}`: use one of {}",
+                    METHODS.join(", ")
+                ));
+            }
+        }
+        let policy = if names.iter().any(|n| n == "policy") {
+            let path = policy.ok_or("method `policy` needs a policy file")?;
+            Some(Arc::new(Policy::load(path)?))
+        } else {
+            None
+        };
+        Ok(MethodSet {
+            names: names.to_vec(),
+            policy,
+            oracle_depth,
+        })
+    }
+
+    /// A fresh stepwise method (None for the oracle, which searches instead).
+    pub fn make(&self, name: &str) -> Option<Box<dyn Method>> {
+        match name {
+            "random" => Some(Box::new(RandomMethod)),
+            "heuristic" => Some(Box::new(HeuristicMethod)),
+            "infogain" => Some(Box::new(InfoGainMethod::default())),
+            "policy" => self
+                .policy
+                .clone()
+                .map(|p| Box::new(PolicyMethod(p)) as Box<dyn Method>),
+            _ => None,
+        }
+    }
+}

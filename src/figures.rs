@@ -1,0 +1,158 @@
+//! SVG figures of an evaluation (plotters, SVG backend): success after the
+//! last move per object and method, and per object success against moves.
+
+use plotters::prelude::*;
+
+const COLOURS: [RGBColor; 6] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+];
+
+fn success(doc: &serde_json::Value, method: &str, object: &str) -> Vec<f64> {
+    doc["methods"][method]["objects"][object]["success_at"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .map(|v| v.as_f64().unwrap_or(0.0) * 100.0)
+        .collect()
+}
+
+fn err(e: impl std::fmt::Display) -> String {
+    format!("drawing a figure: {e}")
+}
+
+/// Grouped bars: per object, each method's cumulative success after the last move.
+pub fn success_bars(
+    doc: &serde_json::Value,
+    objects: &[String],
+    methods: &[String],
+) -> Result<String, String> {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (160 + 130 * objects.len() as u32, 420))
+            .into_drawing_area();
+        root.fill(&WHITE).map_err(err)?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(
+                "Hard cases: success within the move limit",
+                ("sans-serif", 18),
+            )
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(50)
+            .build_cartesian_2d(0f64..objects.len() as f64, 0f64..100f64)
+            .map_err(err)?;
+        let names = objects.to_vec();
+        chart
+            .configure_mesh()
+            .disable_x_mesh()
+            .x_labels(objects.len() * 2 + 1)
+            .x_label_formatter(&|x| {
+                let k = x.floor() as usize;
+                if (x - k as f64 - 0.5).abs() < 0.26 && k < names.len() {
+                    names[k].clone()
+                } else {
+                    String::new()
+                }
+            })
+            .y_desc("success (%)")
+            .draw()
+            .map_err(err)?;
+        let width = 0.8 / methods.len().max(1) as f64;
+        for (m, method) in methods.iter().enumerate() {
+            let colour = COLOURS[m % COLOURS.len()];
+            let bars: Vec<Rectangle<(f64, f64)>> = objects
+                .iter()
+                .enumerate()
+                .map(|(o, object)| {
+                    let v = success(doc, method, object).last().copied().unwrap_or(0.0);
+                    let x0 = o as f64 + 0.1 + m as f64 * width;
+                    Rectangle::new([(x0, 0.0), (x0 + width * 0.9, v)], colour.filled())
+                })
+                .collect();
+            chart
+                .draw_series(bars)
+                .map_err(err)?
+                .label(method.as_str())
+                .legend(move |(x, y)| {
+                    Rectangle::new([(x, y - 5), (x + 10, y + 5)], colour.filled())
+                });
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.9))
+            .border_style(BLACK)
+            .position(SeriesLabelPosition::LowerRight)
+            .draw()
+            .map_err(err)?;
+        root.present().map_err(err)?;
+    }
+    Ok(svg)
+}
+
+/// One panel per object: cumulative success of each method against moves.
+pub fn success_curves(
+    doc: &serde_json::Value,
+    objects: &[String],
+    methods: &[String],
+    max_steps: usize,
+) -> Result<String, String> {
+    let mut svg = String::new();
+    {
+        let cols = objects.len().clamp(1, 3);
+        let rows = objects.len().div_ceil(cols).max(1);
+        let root = SVGBackend::with_string(&mut svg, (330 * cols as u32, 280 * rows as u32))
+            .into_drawing_area();
+        root.fill(&WHITE).map_err(err)?;
+        let panels = root.split_evenly((rows, cols));
+        for (object, area) in objects.iter().zip(panels.iter()) {
+            let mut chart = ChartBuilder::on(area)
+                .caption(object.as_str(), ("sans-serif", 16))
+                .margin(10)
+                .x_label_area_size(32)
+                .y_label_area_size(42)
+                .build_cartesian_2d(0f64..max_steps as f64, 0f64..100f64)
+                .map_err(err)?;
+            chart
+                .configure_mesh()
+                .x_labels(max_steps + 1)
+                .x_label_formatter(&|x| format!("{x:.0}"))
+                .x_desc("moves")
+                .y_desc("success (%)")
+                .draw()
+                .map_err(err)?;
+            for (m, method) in methods.iter().enumerate() {
+                let colour = COLOURS[m % COLOURS.len()];
+                // A hard case has no grasp after 0 moves.
+                let points: Vec<(f64, f64)> = std::iter::once((0.0, 0.0))
+                    .chain(
+                        success(doc, method, object)
+                            .into_iter()
+                            .enumerate()
+                            .map(|(k, v)| ((k + 1) as f64, v)),
+                    )
+                    .collect();
+                chart
+                    .draw_series(LineSeries::new(points, colour.stroke_width(2)))
+                    .map_err(err)?
+                    .label(method.as_str())
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 14, y)], colour.stroke_width(2))
+                    });
+            }
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.9))
+                .border_style(BLACK)
+                .position(SeriesLabelPosition::LowerRight)
+                .draw()
+                .map_err(err)?;
+        }
+        root.present().map_err(err)?;
+    }
+    Ok(svg)
+}

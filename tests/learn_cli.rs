@@ -1,0 +1,115 @@
+//! `vantage gen-data` and `vantage train` as a user runs them: the dataset
+//! does not depend on the thread count, training is reproducible, the
+//! policy drives `vantage eval`, and damaged inputs give clear errors.
+
+mod common;
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn vantage(args: &[&str], paths: &[&Path]) -> Output {
+    let mut c = Command::new(common::EXE);
+    c.args(args);
+    for p in paths {
+        c.arg(p);
+    }
+    c.output().unwrap()
+}
+
+fn ok(out: &Output) {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn gen_data_then_train_is_reproducible_and_the_policy_drives_eval() {
+    let dir = common::temp_dir("learn");
+    let gen = |threads: &str, file: &Path| {
+        // No random walks: each direction is judged by its first step only
+        // (keeps the test short; the walks are covered in the engine's tests).
+        let out = vantage(
+            &[
+                "gen-data",
+                "--objects",
+                "square_prism,bowl",
+                "--per-object",
+                "5",
+                "--random-searches",
+                "0",
+                "--seed",
+                "4",
+                "--threads",
+                threads,
+                "--out",
+            ],
+            &[file],
+        );
+        ok(&out);
+        String::from_utf8_lossy(&out.stderr).to_string()
+    };
+    let (a, b) = (dir.join("a.vds"), dir.join("b.vds"));
+    let log = gen("1", &a);
+    assert!(log.contains("10 samples"), "{log}");
+    gen("2", &b);
+    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+
+    let (p, q) = (dir.join("p.json"), dir.join("q.json"));
+    let out = vantage(&["train", "--json", "--data"], &[&a]);
+    assert!(!out.status.success(), "no --out");
+    let train = |policy: &Path| {
+        let out = vantage(
+            &["train", "--json", "--seed", "1", "--data"],
+            &[&a, Path::new("--out"), policy],
+        );
+        ok(&out);
+        serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
+    };
+    let report = train(&p);
+    assert_eq!(report["samples"], 10);
+    assert!(report["cv_accuracy"].as_f64().is_some());
+    train(&q);
+    assert_eq!(std::fs::read(&p).unwrap(), std::fs::read(&q).unwrap());
+
+    let out = vantage(
+        &[
+            "eval",
+            "--objects",
+            "glass",
+            "--trials",
+            "2",
+            "--methods",
+            "policy,infogain",
+            "--json",
+            "--policy",
+        ],
+        &[&p],
+    );
+    ok(&out);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(v["methods"]["policy"]["objects"]["glass"]["success_at"].is_array());
+
+    // A truncated dataset and a missing policy name the file and what is wrong.
+    let bytes = std::fs::read(&a).unwrap();
+    let cut = dir.join("cut.vds");
+    std::fs::write(&cut, &bytes[..bytes.len() - 7]).unwrap();
+    let out = vantage(
+        &["train", "--data"],
+        &[&cut, Path::new("--out"), &dir.join("x.json")],
+    );
+    assert!(!out.status.success());
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        e.contains("cut.vds") && e.contains("truncated") && e.contains("sample 9"),
+        "{e}"
+    );
+    let out = vantage(
+        &["eval", "--trials", "1", "--methods", "policy", "--policy"],
+        &[&dir.join("none.json")],
+    );
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("none.json"));
+    std::fs::remove_dir_all(dir).ok();
+}
