@@ -13,11 +13,16 @@
 //! This crate knows nothing of ports, processes or physics engines.
 
 mod command;
+mod cycle;
 mod geometry;
 mod trace;
 mod validate;
 
 pub use command::{Command, CommandKind, Direction, DirectionMsg, GraspFailure, GraspResult};
+pub use cycle::{
+    CameraState, CycleRequest, DirectionReport, FrameHeader, FusedHeader, GraspReport, RequestKind,
+    StateMsg, Tag,
+};
 pub use geometry::{CloudHeader, JointState, Point, Pose, StateVector, MAX_JOINTS, STATE_LEN};
 pub use trace::{CloudReceipt, Stage, TraceHeader, MAX_STAGES};
 pub use validate::{validate_cloud, Validate, ValidationError};

@@ -59,14 +59,19 @@ pub trait Validate {
     fn validate(&self) -> Result<(), ValidationError>;
 }
 
-fn finite(field: &'static str, values: &[f64]) -> Result<(), ValidationError> {
+pub(crate) fn finite(field: &'static str, values: &[f64]) -> Result<(), ValidationError> {
     match values.iter().position(|v| !v.is_finite()) {
         Some(index) => Err(ValidationError::NotFinite { field, index }),
         None => Ok(()),
     }
 }
 
-fn in_range(field: &'static str, value: f64, min: f64, max: f64) -> Result<(), ValidationError> {
+pub(crate) fn in_range(
+    field: &'static str,
+    value: f64,
+    min: f64,
+    max: f64,
+) -> Result<(), ValidationError> {
     if value.is_finite() && value >= min && value <= max {
         Ok(())
     } else {

@@ -71,17 +71,12 @@ pub struct Trial {
 impl Trial {
     /// Samples the object's pose from `seed` and settles it with physics.
     pub fn new(object: &ObjectModel, seed: u64, config: &EngineConfig) -> Result<Trial, String> {
-        let mut rng = Rng::stream(seed, 1);
-        let pose = config.sampler.sample(object, &mut rng)?;
-        let table = Table::default();
-        let mut world = World::new(config.motion, table)?;
-        let rest = world.spawn_object(object, &pose.iso)?;
-        let scene = Scene::new(table, object.mesh.transformed(&rest.cast::<f32>()))?;
+        let (world, rest, rest_name) = settle_trial(object, seed, config)?;
         Ok(Trial {
             object: object.clone(),
             seed,
-            rest: pose.rest_name,
-            scene,
+            rest: rest_name,
+            scene: scene_at(object, &rest)?,
             world,
             renderer: Renderer::new(config.camera)?,
         })
@@ -90,9 +85,8 @@ impl Trial {
     /// Renders the explorer's current view, fuses it and synthesises a grasp.
     pub fn look(&mut self, ex: &mut Explorer, config: &EngineConfig) -> Result<Look, String> {
         let pose = ex.sphere.camera_pose(&ex.view);
-        let frame = self
-            .renderer
-            .render(&mut self.scene, &pose, &mut ex.noise)?;
+        let mut noise = noise_stream(self.seed, ex.fusion_frames);
+        let frame = self.renderer.render(&mut self.scene, &pose, &mut noise)?;
         let fused = ex.fusion.add(&depth_view(&frame, &self.renderer))?;
         if ex.fusion_frames == 0 {
             // Re-centre the sphere on the first view's object centroid
@@ -137,6 +131,35 @@ impl Trial {
     }
 }
 
+/// The physics world of the trial with `seed`: the object's pose sampled
+/// from the seed, dropped and settled. Returns the world, the settled pose
+/// (object into world) and the rest's name. The motion actor calls this too.
+pub fn settle_trial(
+    object: &ObjectModel,
+    seed: u64,
+    config: &EngineConfig,
+) -> Result<(World, nalgebra::Isometry3<f64>, &'static str), String> {
+    let mut rng = Rng::stream(seed, 1);
+    let pose = config.sampler.sample(object, &mut rng)?;
+    let mut world = World::new(config.motion, Table::default())?;
+    let rest = world.spawn_object(object, &pose.iso)?;
+    Ok((world, rest, pose.rest_name))
+}
+
+/// The renderer's scene: the table and the object's mesh at `pose`.
+pub fn scene_at(object: &ObjectModel, pose: &nalgebra::Isometry3<f64>) -> Result<Scene, String> {
+    Scene::new(
+        Table::default(),
+        object.mesh.transformed(&pose.cast::<f32>()),
+    )
+}
+
+/// The initial view of the trial with `seed`, on the sphere before it is
+/// re-centred on the first view's centroid.
+pub fn initial_sphere(config: &EngineConfig) -> Viewsphere {
+    Viewsphere::new(Point3::new(0.0, 0.0, 0.05), config.viewsphere)
+}
+
 /// The state of one exploration: where the camera is and what has been
 /// fused. Cloning it branches the exploration (labelling and the oracle try
 /// every direction from the same state).
@@ -149,16 +172,14 @@ pub struct Explorer {
     pub moves: usize,
     fusion: Fusion,
     fusion_frames: usize,
-    noise: Rng,
 }
 
 impl Explorer {
-    /// A new exploration of the trial with seed `seed`: the initial view from
-    /// `rng` (the episode's stream), depth noise from the seed's own stream.
-    pub fn new(seed: u64, rng: &mut Rng, config: &EngineConfig) -> Explorer {
+    /// A new exploration: the initial view drawn from `rng`.
+    pub fn new(rng: &mut Rng, config: &EngineConfig) -> Explorer {
         // The first view is taken toward where objects are placed; `look`
         // re-centres the sphere on the first view's object centroid.
-        let sphere = Viewsphere::new(Point3::new(0.0, 0.0, 0.05), config.viewsphere);
+        let sphere = initial_sphere(config);
         let start = sphere.initial_view(rng);
         Explorer {
             sphere,
@@ -167,7 +188,6 @@ impl Explorer {
             moves: 0,
             fusion: Fusion::new(config.fusion),
             fusion_frames: 0,
-            noise: Rng::stream(seed, 3),
         }
     }
 
@@ -200,6 +220,30 @@ impl Look {
     pub fn good(&self) -> bool {
         self.grasp.is_ok()
     }
+}
+
+// Every random draw of an episode comes from a stream named by the trial's
+// seed and the cycle, so an actor process can reproduce its own share of the
+// draws from (seed, cycle) alone, also after a restart.
+
+/// The initial view's stream.
+pub fn view_stream(seed: u64) -> Rng {
+    Rng::stream(seed, 2)
+}
+
+/// The depth noise of frame `frame` (0 = the initial view).
+pub fn noise_stream(seed: u64, frame: usize) -> Rng {
+    Rng::stream(seed, 3_000 + frame as u64)
+}
+
+/// The replacement draw when move `k` (0-based) is refused.
+pub fn replace_stream(seed: u64, k: usize) -> Rng {
+    Rng::stream(seed, 10 + k as u64)
+}
+
+/// A method's own draws at move `k` (the random baseline).
+pub fn method_stream(seed: u64, k: usize) -> Rng {
+    Rng::stream(seed, 2_000 + k as u64)
 }
 
 /// A rendered frame as fusion reads it.
@@ -270,8 +314,7 @@ pub fn run_episode(
     method: &mut dyn Method,
     config: &EngineConfig,
 ) -> Result<Episode, String> {
-    let mut rng = Rng::stream(trial.seed, 2);
-    let mut ex = Explorer::new(trial.seed, &mut rng, config);
+    let mut ex = Explorer::new(&mut view_stream(trial.seed), config);
     let mut episode = Episode::new(method.name(), trial, ex.start);
     for step in 0..=config.max_steps {
         let look = trial.look(&mut ex, config)?;
@@ -287,18 +330,20 @@ pub fn run_episode(
             break;
         }
         let state = ex.state(&look.fused, config);
-        let asked = method.choose(
-            &Observation {
-                state: &state,
-                step,
-                explorer: &ex,
-                look: &look,
-                trial,
-                config,
-            },
-            &mut rng,
-        );
-        let outcome = trial.move_or_replace(&mut ex, asked, &mut rng, config)?;
+        let asked = method.choose(&Observation {
+            state: &state,
+            step,
+            explorer: &ex,
+            look: &look,
+            trial,
+            config,
+        });
+        let outcome = trial.move_or_replace(
+            &mut ex,
+            asked,
+            &mut replace_stream(trial.seed, step),
+            config,
+        )?;
         episode.asked.push(asked.name().to_string());
         episode.made.push(outcome.direction().name().to_string());
     }
@@ -314,8 +359,7 @@ pub fn run_oracle(
     depth: usize,
     config: &EngineConfig,
 ) -> Result<Episode, String> {
-    let mut rng = Rng::stream(trial.seed, 2);
-    let mut ex = Explorer::new(trial.seed, &mut rng, config);
+    let mut ex = Explorer::new(&mut view_stream(trial.seed), config);
     let mut episode = Episode::new("oracle", trial, ex.start);
     let look = trial.look(&mut ex, config)?;
     episode.qualities.push(look.quality());

@@ -7,7 +7,6 @@ use crate::{EngineConfig, Explorer, Look, Trial};
 use nalgebra::Point3;
 use std::sync::Arc;
 use vantage_schemas::Direction;
-use vantage_world::rng::Rng;
 
 /// What a method sees when it chooses a move.
 pub struct Observation<'a> {
@@ -24,7 +23,18 @@ pub struct Observation<'a> {
 /// A way of choosing the next direction.
 pub trait Method {
     fn name(&self) -> &str;
-    fn choose(&mut self, obs: &Observation, rng: &mut Rng) -> Direction;
+    fn choose(&mut self, obs: &Observation) -> Direction;
+}
+
+/// The random baseline's draw at move `step` of the trial with `seed`
+/// (stateless, so the policy actor reproduces it after a restart).
+pub fn random_direction(seed: u64, step: usize) -> Direction {
+    Direction::ALL[crate::method_stream(seed, step).below(8)]
+}
+
+/// The heuristic's direction at move `step`.
+pub fn heuristic_direction(step: usize) -> Direction {
+    HEURISTIC[step % HEURISTIC.len()]
 }
 
 /// Uniform among the eight directions.
@@ -34,8 +44,8 @@ impl Method for RandomMethod {
     fn name(&self) -> &str {
         "random"
     }
-    fn choose(&mut self, _: &Observation, rng: &mut Rng) -> Direction {
-        Direction::ALL[rng.below(8)]
+    fn choose(&mut self, obs: &Observation) -> Direction {
+        random_direction(obs.trial.seed, obs.step)
     }
 }
 
@@ -54,8 +64,8 @@ impl Method for HeuristicMethod {
     fn name(&self) -> &str {
         "heuristic"
     }
-    fn choose(&mut self, obs: &Observation, _: &mut Rng) -> Direction {
-        HEURISTIC[obs.step % HEURISTIC.len()]
+    fn choose(&mut self, obs: &Observation) -> Direction {
+        heuristic_direction(obs.step)
     }
 }
 
@@ -66,7 +76,7 @@ impl Method for PolicyMethod {
     fn name(&self) -> &str {
         "policy"
     }
-    fn choose(&mut self, obs: &Observation, _: &mut Rng) -> Direction {
+    fn choose(&mut self, obs: &Observation) -> Direction {
         self.0.predict(obs.state)
     }
 }
@@ -135,7 +145,7 @@ impl Method for InfoGainMethod {
     fn name(&self) -> &str {
         "infogain"
     }
-    fn choose(&mut self, obs: &Observation, rng: &mut Rng) -> Direction {
+    fn choose(&mut self, obs: &Observation) -> Direction {
         let ex = obs.explorer;
         let voxel = obs.config.fusion.voxel_size_m;
         let mut best: Option<(usize, Direction)> = None;
@@ -151,7 +161,7 @@ impl Method for InfoGainMethod {
             }
         }
         best.map(|(_, d)| d)
-            .unwrap_or_else(|| Direction::ALL[rng.below(8)])
+            .unwrap_or_else(|| random_direction(obs.trial.seed, obs.step))
     }
 }
 
