@@ -156,3 +156,64 @@ pub fn success_curves(
     }
     Ok(svg)
 }
+
+/// Horizontal bars: p50 and p99 of every stage of the closed loop, ms.
+pub fn latency_bars(
+    summaries: &std::collections::BTreeMap<String, vantage_runtime::latency::Summary>,
+) -> Result<String, String> {
+    let mut svg = String::new();
+    {
+        let n = summaries.len().max(1);
+        let root = SVGBackend::with_string(&mut svg, (640, 80 + 34 * n as u32)).into_drawing_area();
+        root.fill(&WHITE).map_err(err)?;
+        let max = summaries.values().map(|s| s.p99).fold(1.0f64, f64::max) * 1.15;
+        let names: Vec<String> = summaries.keys().cloned().collect();
+        let mut chart = ChartBuilder::on(&root)
+            .caption(
+                "Closed-loop latency per stage: p50 (dark) and p99 (light), ms",
+                ("sans-serif", 16),
+            )
+            .margin(12)
+            .x_label_area_size(30)
+            .y_label_area_size(130)
+            .build_cartesian_2d(0f64..max, 0f64..n as f64)
+            .map_err(err)?;
+        let labels = names.clone();
+        chart
+            .configure_mesh()
+            .disable_y_mesh()
+            .y_labels(n * 2 + 1)
+            .y_label_formatter(&|y| {
+                let k = y.floor() as usize;
+                if (y - k as f64 - 0.5).abs() < 0.26 && k < labels.len() {
+                    labels[k].clone()
+                } else {
+                    String::new()
+                }
+            })
+            .x_desc("ms")
+            .draw()
+            .map_err(err)?;
+        let (dark, light) = (COLOURS[0], COLOURS[0].mix(0.35));
+        chart
+            .draw_series(names.iter().enumerate().map(|(k, name)| {
+                let s = &summaries[name];
+                Rectangle::new(
+                    [(0.0, k as f64 + 0.2), (s.p99, k as f64 + 0.8)],
+                    light.filled(),
+                )
+            }))
+            .map_err(err)?;
+        chart
+            .draw_series(names.iter().enumerate().map(|(k, name)| {
+                let s = &summaries[name];
+                Rectangle::new(
+                    [(0.0, k as f64 + 0.3), (s.p50, k as f64 + 0.7)],
+                    dark.filled(),
+                )
+            }))
+            .map_err(err)?;
+        root.present().map_err(err)?;
+    }
+    Ok(svg)
+}

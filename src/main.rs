@@ -8,6 +8,7 @@ mod figures;
 mod launch_cmd;
 mod learn_cmd;
 mod perception_cmd;
+mod run_cmd;
 mod world_cmd;
 
 use clap::{Parser, Subcommand};
@@ -30,6 +31,37 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Cmd {
+    /// Run the closed loop across processes: episodes on the test objects with the default policy.
+    Run {
+        /// The dataflow descriptor (six actors).
+        #[arg(long, default_value = "launch/default.toml")]
+        launch: PathBuf,
+        /// Episodes (default: one per object). Episode i is trial i / objects of object i % objects, as in `vantage eval`.
+        #[arg(long)]
+        episodes: Option<usize>,
+        /// Built-in objects, comma-separated (default: the test objects).
+        #[arg(long)]
+        objects: Option<String>,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// realtime or lockstep (default: the descriptor's [run] clock).
+        #[arg(long)]
+        clock: Option<String>,
+        /// Fault injection, e.g. `kill=random,every=1s`, `kill=fusion,at=3s`, `corrupt=sensor,rate=0.1`.
+        #[arg(long)]
+        chaos: Option<String>,
+        /// The run's folder (default: runs/run-ID).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Continue the killed run in this folder without repeating finished episodes.
+        #[arg(long, conflicts_with_all = ["out", "episodes", "objects", "chaos", "clock"])]
+        resume: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+        /// Seconds without an answer before a cycle is re-issued.
+        #[arg(long, default_value_t = 10.0)]
+        cycle_timeout: f64,
+    },
     /// Launch a dataflow descriptor and supervise it until SIGINT/SIGTERM or --for.
     Launch {
         /// Descriptor file (TOML).
@@ -225,6 +257,29 @@ enum PeerCmd {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
+        Cmd::Run {
+            launch,
+            episodes,
+            objects,
+            seed,
+            clock,
+            chaos,
+            out,
+            resume,
+            json,
+            cycle_timeout,
+        } => run_cmd::run(run_cmd::RunArgs {
+            launch: &launch,
+            episodes,
+            objects: objects.as_deref(),
+            seed,
+            clock: clock.as_deref(),
+            chaos: chaos.as_deref(),
+            out: out.as_deref(),
+            resume: resume.as_deref(),
+            json,
+            cycle_timeout_s: cycle_timeout,
+        }),
         Cmd::Launch {
             descriptor,
             run,

@@ -9,4 +9,4 @@ pub mod arm;
 pub mod world;
 
 pub use arm::{ArmConfig, ArmDesign};
-pub use world::{Clock, GraspOutcome, MotionConfig, MoveError, MoveReport, World};
+pub use world::{Clock, GraspOutcome, MotionConfig, MoveError, MoveReport, World, HOME};
