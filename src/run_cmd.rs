@@ -119,9 +119,9 @@ fn parse_chaos(spec: &str, actors: &[String]) -> Result<Chaos, String> {
             let (k, v) = (k.trim(), v.trim());
             match k {
                 "kill" => {
-                    if v != "random" && !actors.iter().any(|a| a == v) {
+                    if v != "random" && v != "each" && !actors.iter().any(|a| a == v) {
                         return Err(format!(
-                            "chaos kill={v}: no such actor (actors: {}, or random)",
+                            "chaos kill={v}: no such actor (actors: {}, or random, or each in turn)",
                             actors.join(", ")
                         ));
                     }
@@ -199,7 +199,13 @@ struct Flight {
     waiting_for: Vec<String>,
     /// When the last death was seen, for the recovery time.
     died_at: Option<Instant>,
+    /// A stateful actor died: the episode must be replayed from its start.
+    lost_state: bool,
 }
+
+/// Actors whose state a restart loses (the others are pure functions of
+/// their input messages).
+const STATEFUL: [&str; 2] = ["motion", "fusion"];
 
 pub fn run(args: RunArgs) -> Result<(), String> {
     let catalog = vantage_actors::catalog();
@@ -267,6 +273,11 @@ pub fn run(args: RunArgs) -> Result<(), String> {
         ids.push(id as u32);
     }
     let actor_names: Vec<String> = desc.actors.iter().map(|a| a.name.clone()).collect();
+    let actor_kinds: Vec<(String, String)> = desc
+        .actors
+        .iter()
+        .map(|a| (a.name.clone(), a.kind.clone()))
+        .collect();
     for kind in ["motion", "sensor", "fusion", "grasp", "encoder", "policy"] {
         if !desc.actors.iter().any(|a| a.kind == kind) {
             return Err(format!(
@@ -324,7 +335,7 @@ pub fn run(args: RunArgs) -> Result<(), String> {
         &method,
         driven,
         &chaos,
-        &actor_names,
+        &actor_kinds,
         &out,
         done,
         Duration::from_secs_f64(args.cycle_timeout_s),
@@ -390,6 +401,8 @@ pub fn run(args: RunArgs) -> Result<(), String> {
         "overruns": report.overruns,
         "reissued": report.reissued,
         "rejected": report.rejected,
+        "kills": report.kills,
+        "run": run.as_str(),
         "clock": plan.clock,
         "method": method,
         "out": out.display().to_string(),
@@ -438,6 +451,7 @@ struct Report {
     overruns: usize,
     reissued: usize,
     rejected: usize,
+    kills: usize,
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -449,7 +463,7 @@ fn supervise(
     method: &str,
     driven: bool,
     chaos: &Chaos,
-    actors: &[String],
+    actors: &[(String, String)],
     out: &Path,
     done: BTreeMap<usize, RunEpisode>,
     cycle_timeout: Duration,
@@ -478,11 +492,15 @@ fn supervise(
         overruns: 0,
         reissued: 0,
         rejected: 0,
+        kills: 0,
     };
     let t0 = Instant::now();
     let mut next_kill = chaos.at.or(chaos.every).map(|d| t0 + d);
-    let mut chaos_rng = vantage_world::rng::Rng::new(plan.seed ^ 0x5eed);
-    let kill_targets: Vec<String> = actors.to_vec();
+    let mut chaos_rng = vantage_world::rng::Rng::stream(plan.seed, 0x5eed);
+    let mut kills = 0usize;
+    let mut kill_pending_recovery = false;
+    let kill_targets: Vec<String> = actors.iter().map(|(n, _)| n.clone()).collect();
+    let kinds: BTreeMap<String, String> = actors.iter().cloned().collect();
 
     let issue = |f: &mut Flight, requests: &Publisher<CycleRequest>| -> Result<(), String> {
         let mut tag = Tag {
@@ -548,6 +566,7 @@ fn supervise(
             started: Instant::now(),
             waiting_for: Vec::new(),
             died_at: None,
+            lost_state: false,
         };
         issue(&mut f, &requests)?;
         let outcome: (bool, Option<usize>) = loop {
@@ -561,18 +580,24 @@ fn supervise(
             if let Some(at) = next_kill.filter(|&t| Instant::now() >= t) {
                 let target = match chaos.kill.as_deref() {
                     Some("random") => kill_targets[chaos_rng.below(kill_targets.len())].clone(),
+                    Some("each") => {
+                        kills += 1;
+                        kill_targets[(kills - 1) % kill_targets.len()].clone()
+                    }
                     Some(name) => name.to_string(),
                     None => String::new(),
                 };
                 if let Some(pid) = launcher.pid(&target) {
+                    report.kills += 1;
                     eprintln!("chaos: SIGKILL to `{target}` (pid {pid})");
                     // SAFETY: kill(2) with a child's pid; no memory is involved.
                     unsafe { libc::kill(pid as i32, libc::SIGKILL) };
                 }
-                next_kill = chaos.every.map(|d| at.max(Instant::now() - d) + d);
-                if chaos.every.is_none() {
-                    next_kill = None;
-                }
+                let _ = at;
+                // The next kill is scheduled once this one is recovered from,
+                // so that every kill is followed by progress.
+                next_kill = None;
+                kill_pending_recovery = chaos.every.is_some();
             }
             for event in launcher.poll(Duration::ZERO) {
                 eprintln!("run {run}: {}", describe(&event));
@@ -585,10 +610,20 @@ fn supervise(
                     }
                     LauncherEvent::Restarted { actor, .. } => {
                         f.waiting_for.retain(|a| a != actor);
+                        if let Some(kind) = kinds.get(actor) {
+                            if STATEFUL.contains(&kind.as_str()) {
+                                f.lost_state = true;
+                            }
+                        }
                         if f.waiting_for.is_empty() {
-                            // Every actor is back: replay the episode.
-                            restart_attempt(&mut f);
                             report.reissued += 1;
+                            if std::mem::take(&mut f.lost_state) {
+                                // Motion's world or fusion's cloud is gone:
+                                // rebuild it by replaying the episode.
+                                restart_attempt(&mut f);
+                            }
+                            // A stateless actor: the current cycle again
+                            // (motion and fusion answer a repeat from memory).
                             issue(&mut f, &requests)?;
                         }
                     }
@@ -630,6 +665,12 @@ fn supervise(
                 if current(&d.tag, &f) {
                     f.direction = Some(d);
                 }
+            }
+            if kill_pending_recovery && f.died_at.is_none() && f.grasp.is_some() {
+                // Recovered: the next kill comes `every` from now, so each
+                // kill is followed by progress.
+                kill_pending_recovery = false;
+                next_kill = chaos.every.map(|d| Instant::now() + d);
             }
             if f.issued.elapsed() > cycle_timeout {
                 eprintln!(

@@ -1,0 +1,275 @@
+//! The closed loop across real processes (`vantage run`): lockstep equals
+//! `vantage eval`, SIGKILLs of every actor kind change nothing, corrupt
+//! clouds are rejected, a killed supervisor resumes, bad inputs are refused.
+
+mod common;
+
+use serde_json::Value;
+use std::path::Path;
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn vantage(args: &[&str]) -> Output {
+    Command::new(common::EXE).args(args).output().unwrap()
+}
+
+fn ok(out: &Output) -> Value {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+fn journal(dir: &Path) -> Vec<Value> {
+    std::fs::read_to_string(dir.join("episodes.jsonl"))
+        .unwrap_or_default()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
+}
+
+const OUTCOME: [&str; 5] = ["success_after", "qualities", "made", "asked", "hard"];
+
+fn same_outcomes(a: &[Value], b: &[Value]) {
+    assert_eq!(a.len(), b.len());
+    for (x, y) in a.iter().zip(b) {
+        for k in OUTCOME {
+            assert_eq!(x[k], y[k], "episode {} field {k}", x["index"]);
+        }
+    }
+}
+
+/// No process of the run is left and no shared-memory file names it.
+fn nothing_left(run: &str) {
+    let ps = Command::new("pgrep").args(["-f", run]).output().unwrap();
+    assert!(
+        ps.stdout.is_empty(),
+        "orphans: {}",
+        String::from_utf8_lossy(&ps.stdout)
+    );
+    let stale: Vec<String> = std::fs::read_dir("/dev/shm")
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().to_string())
+        .filter(|n| n.contains(run))
+        .collect();
+    assert!(stale.is_empty(), "stale shared memory: {stale:?}");
+}
+
+#[test]
+fn lockstep_equals_eval_and_survives_kills_and_corruption() {
+    let dir = common::temp_dir("loop");
+    // The reference: the in-process evaluator on the same trials (5 objects x 4).
+    let eval = dir.join("eval");
+    ok(&vantage(&[
+        "eval",
+        "--trials",
+        "4",
+        "--methods",
+        "policy",
+        "--seed",
+        "3",
+        "--json",
+        "--out",
+        eval.to_str().unwrap(),
+    ]));
+    let reference: Vec<Value> = std::fs::read_to_string(eval.join("episodes.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+
+    let run = |tag: &str, extra: &[&str]| -> (Value, Vec<Value>, String) {
+        let out_dir = dir.join(tag);
+        let mut args = vec![
+            "run",
+            "--clock",
+            "lockstep",
+            "--episodes",
+            "20",
+            "--seed",
+            "3",
+            "--json",
+            "--out",
+            out_dir.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        let out = vantage(&args);
+        let doc = ok(&out);
+        (
+            doc,
+            journal(&out_dir),
+            String::from_utf8_lossy(&out.stderr).to_string(),
+        )
+    };
+    let (doc, plain, _) = run("plain", &[]);
+    assert_eq!(doc["episodes"], 20);
+    assert_eq!(doc["lost"], 0);
+    assert!(doc["cycle_ms"]["p99"].as_f64().unwrap() > 0.0);
+    for stage in ["motion", "render", "fusion", "grasp", "encoder", "policy"] {
+        assert!(
+            doc["latency_ms"][stage]["p50"].as_f64().is_some(),
+            "{stage} missing: {doc}"
+        );
+    }
+    // Episode i of the run is trial i / 5 of object i % 5; eval lists object-major.
+    let by_eval: Vec<Value> = (0..20)
+        .map(|i| reference[(i % 5) * 4 + i / 5].clone())
+        .collect();
+    for (r, e) in plain.iter().zip(&by_eval) {
+        assert_eq!(r["seed"], e["seed"]);
+        assert_eq!(r["object"], e["object"]);
+    }
+    same_outcomes(&plain, &by_eval);
+    for f in [
+        "run.json",
+        "summary.json",
+        "trace.json",
+        "latency.svg",
+        "latency/cycle.hgrm",
+    ] {
+        assert!(dir.join("plain").join(f).exists(), "{f} missing");
+    }
+    nothing_left(doc["run"].as_str().unwrap());
+
+    // SIGKILLs of each actor in turn, each 50 ms after the last recovery.
+    let (doc, killed, log) = run("chaos", &["--chaos", "kill=each,every=50ms"]);
+    assert!(doc["kills"].as_u64().unwrap() >= 10, "{doc}\n{log}");
+    for actor in ["motion", "sensor", "fusion", "grasp", "encoder", "policy"] {
+        assert!(
+            doc["restarts"][actor].as_u64().unwrap() >= 1,
+            "{actor} never killed: {doc}"
+        );
+    }
+    assert_eq!(doc["lost"], 0);
+    same_outcomes(&killed, &plain);
+    assert!(doc["latency_ms"]["recovery"]["p99"].as_f64().unwrap() < 5000.0);
+    nothing_left(doc["run"].as_str().unwrap());
+
+    // Corrupt clouds: rejected with a reason, re-issued, the run goes on unchanged.
+    let (doc, corrupted, log) = run("corrupt", &["--chaos", "corrupt=sensor,rate=0.3"]);
+    assert!(doc["rejected"].as_u64().unwrap() >= 1, "{doc}");
+    assert!(log.contains("rejected cloud"), "{log}");
+    same_outcomes(&corrupted, &plain);
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn a_killed_supervisor_resumes_without_repeating_episodes() {
+    let dir = common::temp_dir("resume");
+    let out_dir = dir.join("run");
+    let args = [
+        "run",
+        "--clock",
+        "lockstep",
+        "--episodes",
+        "8",
+        "--seed",
+        "5",
+        "--out",
+        out_dir.to_str().unwrap(),
+    ];
+    let mut child = Command::new(common::EXE)
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let deadline = Instant::now() + Duration::from_secs(120);
+    while journal(&out_dir).len() < 3 {
+        assert!(Instant::now() < deadline, "no progress");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let before = journal(&out_dir).len();
+    assert!(before < 8, "finished before the kill; nothing to resume");
+    let out = vantage(&["run", "--json", "--resume", out_dir.to_str().unwrap()]);
+    let doc = ok(&out);
+    assert_eq!(doc["lost"], 0);
+    let eps = journal(&out_dir);
+    let mut idx: Vec<u64> = eps.iter().map(|e| e["index"].as_u64().unwrap()).collect();
+    idx.sort();
+    assert_eq!(
+        idx,
+        (0..8).collect::<Vec<u64>>(),
+        "every episode exactly once"
+    );
+    // The same as an uninterrupted run.
+    let fresh = dir.join("fresh");
+    ok(&vantage(&[
+        "run",
+        "--clock",
+        "lockstep",
+        "--episodes",
+        "8",
+        "--seed",
+        "5",
+        "--json",
+        "--out",
+        fresh.to_str().unwrap(),
+    ]));
+    let mut a = eps.clone();
+    a.sort_by_key(|e| e["index"].as_u64());
+    same_outcomes(&a, &journal(&fresh));
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn bad_descriptors_and_a_missing_policy_file_are_refused_clearly() {
+    let dir = common::temp_dir("badrun");
+    let incomplete = common::write(&dir, "partial.toml", "[actors.motion]\nkind = \"motion\"\n");
+    let out = vantage(&["run", "--launch", incomplete.to_str().unwrap()]);
+    assert!(!out.status.success());
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        e.contains("partial.toml") && e.contains("kind `sensor`"),
+        "{e}"
+    );
+
+    let text = std::fs::read_to_string("launch/default.toml").unwrap();
+    let typo = common::write(
+        &dir,
+        "typo.toml",
+        &text.replace("quality_threshold_deg", "quality_treshold_deg"),
+    );
+    let out = vantage(&["run", "--launch", typo.to_str().unwrap()]);
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && e.contains("typo.toml:") && e.contains("quality_threshold_deg"),
+        "{e}"
+    );
+
+    let missing = common::write(
+        &dir,
+        "nopolicy.toml",
+        &text.replace("policies/default.json", "policies/none.json"),
+    );
+    let out = vantage(&[
+        "run",
+        "--clock",
+        "lockstep",
+        "--launch",
+        missing.to_str().unwrap(),
+        "--out",
+        dir.join("r").to_str().unwrap(),
+    ]);
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && e.contains("policies/none.json"),
+        "{e}"
+    );
+
+    let out = vantage(&[
+        "run",
+        "--chaos",
+        "kill=fusoin,every=1s",
+        "--out",
+        dir.join("r2").to_str().unwrap(),
+    ]);
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && e.contains("kill=fusoin"), "{e}");
+    std::fs::remove_dir_all(dir).ok();
+}
