@@ -36,7 +36,7 @@ enum Cmd {
         /// The dataflow descriptor (six actors).
         #[arg(long, default_value = "launch/default.toml")]
         launch: PathBuf,
-        /// Episodes (default: one per object). Episode i is trial i / objects of object i % objects, as in `vantage eval`.
+        /// Episodes (default: two per object). Episode i is trial i / objects of object i % objects, as in `vantage eval`.
         #[arg(long)]
         episodes: Option<usize>,
         /// Built-in objects, comma-separated (default: the test objects).
@@ -58,8 +58,8 @@ enum Cmd {
         resume: Option<PathBuf>,
         #[arg(long)]
         json: bool,
-        /// Seconds without an answer before a cycle is re-issued.
-        #[arg(long, default_value_t = 10.0)]
+        /// Seconds without an answer before a cycle is re-issued (a driven move can take several).
+        #[arg(long, default_value_t = 20.0)]
         cycle_timeout: f64,
     },
     /// Launch a dataflow descriptor and supervise it until SIGINT/SIGTERM or --for.
@@ -225,6 +225,17 @@ enum BenchCmd {
         #[arg(long, default_value_t = 8)]
         episodes: usize,
     },
+    /// The closed loop in realtime mode: cycle latency (capture to direction) and recovery from kills.
+    Cycle {
+        #[arg(long)]
+        json: bool,
+        /// Episodes (two per test object by default).
+        #[arg(long, default_value_t = 20)]
+        episodes: usize,
+        /// Also kill each actor in turn this long after the last recovery (e.g. 2s) to time recovery.
+        #[arg(long)]
+        kill_every: Option<String>,
+    },
     /// Physics speed of the full world against real time.
     Physics {
         #[arg(long)]
@@ -279,7 +290,8 @@ fn main() -> ExitCode {
             resume: resume.as_deref(),
             json,
             cycle_timeout_s: cycle_timeout,
-        }),
+        })
+        .map(|_| ()),
         Cmd::Launch {
             descriptor,
             run,
@@ -296,6 +308,11 @@ fn main() -> ExitCode {
             BenchCmd::Render { json, views } => world_cmd::bench_render(json, views),
             BenchCmd::Fusion { json, episodes } => perception_cmd::bench("fusion", json, episodes),
             BenchCmd::Grasp { json, episodes } => perception_cmd::bench("grasp", json, episodes),
+            BenchCmd::Cycle {
+                json,
+                episodes,
+                kill_every,
+            } => run_cmd::bench_cycle(episodes, kill_every.as_deref(), json),
             BenchCmd::Physics { json, seconds } => world_cmd::bench_physics(json, seconds),
         },
         Cmd::Cleanup => launch_cmd::cleanup(),

@@ -26,7 +26,7 @@ use vantage_runtime::launcher::{LaunchOptions, Launcher, LauncherEvent};
 use vantage_runtime::port::{Publisher, Subscriber};
 use vantage_runtime::{iox, RunId};
 use vantage_schemas::{
-    monotonic_ns, CycleRequest, Direction, DirectionReport, GraspReport, RequestKind, Stage, Tag,
+    CycleRequest, Direction, DirectionReport, GraspReport, RequestKind, Stage, Tag,
 };
 use vantage_world::objects::{self, Split};
 
@@ -207,7 +207,8 @@ struct Flight {
 /// their input messages).
 const STATEFUL: [&str; 2] = ["motion", "fusion"];
 
-pub fn run(args: RunArgs) -> Result<(), String> {
+/// Runs the closed loop; returns the `--json` document.
+pub fn run(args: RunArgs) -> Result<serde_json::Value, String> {
     let catalog = vantage_actors::catalog();
     let mut desc = descriptor::load(args.launch, &catalog).map_err(|e| e.to_string())?;
     let config = EngineConfig::new();
@@ -243,7 +244,7 @@ pub fn run(args: RunArgs) -> Result<(), String> {
                 .or_else(|| (!desc.chaos.is_empty()).then(|| chaos_from_table(&desc.chaos)));
             let plan = Plan {
                 launch: args.launch.to_path_buf(),
-                episodes: args.episodes.unwrap_or(objects.len()),
+                episodes: args.episodes.unwrap_or(2 * objects.len()),
                 objects,
                 seed: args.seed,
                 clock,
@@ -416,7 +417,7 @@ pub fn run(args: RunArgs) -> Result<(), String> {
     if args.json {
         println!("{doc}");
     }
-    Ok(())
+    Ok(doc)
 }
 
 /// Finished episodes of a journal; a torn last line (the run was killed
@@ -732,11 +733,7 @@ fn supervise(
             } else {
                 match f.direction {
                     Some(d) => {
-                        record_cycle(&mut report, &g.tag, Some(&d.tag), f.index);
-                        if d.tag.stamps_ns[Stage::Policy as usize]
-                            .saturating_sub(d.tag.stamps_ns[Stage::Capture as usize])
-                            > 33_000_000
-                        {
+                        if record_cycle(&mut report, &g.tag, Some(&d.tag), f.index) > FRAME_NS {
                             report.overruns += 1;
                         }
                         let d = Direction::from_index(d.direction).map_err(|e| e.to_string())?;
@@ -812,8 +809,12 @@ fn supervise(
     Ok(report)
 }
 
-/// Stage latencies of one completed cycle from the stamps its messages carry.
-fn record_cycle(report: &mut Report, grasp: &Tag, direction: Option<&Tag>, episode: usize) {
+/// One camera frame at 30 Hz: the cycle's budget.
+const FRAME_NS: u64 = 33_333_333;
+
+/// Stage latencies of one completed cycle from the stamps its messages
+/// carry; returns the cycle's latency, capture to direction (0 without one).
+fn record_cycle(report: &mut Report, grasp: &Tag, direction: Option<&Tag>, episode: usize) -> u64 {
     let s = |t: &Tag, st: Stage| t.stamps_ns[st as usize];
     let mut span = |name: &str, a: u64, b: u64, track: u32| {
         if a > 0 && b >= a {
@@ -865,12 +866,53 @@ fn record_cycle(report: &mut Report, grasp: &Tag, direction: Option<&Tag>, episo
     if let Some(d) = direction {
         span("encoder", s(d, Stage::Fusion), s(d, Stage::Encoder), 5);
         span("policy", s(d, Stage::Encoder), s(d, Stage::Policy), 6);
-        span(
-            "cycle",
+        // The cycle ends when both the direction and the grasp verdict are in.
+        let (a, b) = (
             s(d, Stage::Capture),
             s(d, Stage::Policy).max(s(grasp, Stage::Grasp)),
-            0,
         );
+        span("cycle", a, b, 0);
+        return b.saturating_sub(a);
     }
-    let _ = monotonic_ns;
+    0
+}
+
+/// `vantage bench cycle`: the default dataflow in realtime mode; the cycle
+/// latency (capture to direction) and, with kills, the recovery time.
+pub fn bench_cycle(episodes: usize, kill_every: Option<&str>, json: bool) -> Result<(), String> {
+    let out = std::env::temp_dir().join(format!("vantage-bench-cycle-{}", std::process::id()));
+    let chaos = kill_every.map(|d| format!("kill=each,every={d}"));
+    let doc = run(RunArgs {
+        launch: Path::new("launch/default.toml"),
+        episodes: Some(episodes),
+        objects: None,
+        seed: 0,
+        clock: Some("realtime"),
+        chaos: chaos.as_deref(),
+        out: Some(&out),
+        resume: None,
+        json: false,
+        cycle_timeout_s: 20.0,
+    })?;
+    std::fs::remove_dir_all(&out).ok();
+    let bench = serde_json::json!({
+        "p50_ms": doc["cycle_ms"]["p50"],
+        "p99_ms": doc["cycle_ms"]["p99"],
+        "max_ms": doc["cycle_ms"]["max"],
+        "samples": doc["latency_ms"]["encoder"]["count"],
+        "resolution": [640, 480],
+        "clock": "realtime",
+        "overruns": doc["overruns"],
+        "stages_ms": doc["latency_ms"],
+        "restarts": doc["restarts"],
+        "episodes": doc["episodes"],
+    });
+    eprintln!(
+        "cycle (capture to direction) p50 {} ms, p99 {} ms; recovery {}",
+        doc["cycle_ms"]["p50"], doc["cycle_ms"]["p99"], doc["latency_ms"]["recovery"]
+    );
+    if json {
+        println!("{bench}");
+    }
+    Ok(())
 }

@@ -13,7 +13,6 @@
 use crate::config_params;
 use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion};
 use std::cell::RefCell;
-use std::time::Duration;
 use vantage_engine::learn::Policy;
 use vantage_engine::methods::{heuristic_direction, random_direction};
 use vantage_engine::{
@@ -276,6 +275,10 @@ fn serve_motion(
                 served: None,
             };
             if driven {
+                // Settled as fast as the machine steps (as in lockstep, so the
+                // object rests where the evaluator's does); from here on
+                // physics is paced by the wall clock.
+                ep.world.config.clock = vantage_motion::Clock::Realtime;
                 // The first view is placed: driving there from home would
                 // sweep the arm past its base for 10 to 19 s.
                 let camera = initial_sphere(config).camera_pose(&start);
@@ -749,6 +752,3 @@ pub fn run_policy(run: &RunId, name: &str, params: &Params) -> Result<(), String
         Ok(Flow::Continue)
     })
 }
-
-/// How long the supervisor waits for a cycle before re-issuing it.
-pub const DEFAULT_CYCLE_TIMEOUT: Duration = Duration::from_secs(10);
