@@ -210,18 +210,20 @@ const STATEFUL: [&str; 2] = ["motion", "fusion"];
 /// Runs the closed loop; returns the `--json` document.
 pub fn run(args: RunArgs) -> Result<serde_json::Value, String> {
     let catalog = vantage_actors::catalog();
-    let mut desc = descriptor::load(args.launch, &catalog).map_err(|e| e.to_string())?;
     let config = EngineConfig::new();
-    let (plan, out, done) = match args.resume {
+    let (plan, out, done, mut desc) = match args.resume {
         Some(dir) => {
             let text = std::fs::read_to_string(dir.join("run.json"))
                 .map_err(|e| format!("--resume {}: {e} (is it a run folder?)", dir.display()))?;
             let plan: Plan = serde_json::from_str(&text)
                 .map_err(|e| format!("{}: {e}", dir.join("run.json").display()))?;
             let done = read_journal(&dir.join("episodes.jsonl"))?;
-            (plan, dir.to_path_buf(), done)
+            // The killed run's own descriptor, so the plan continues unchanged.
+            let desc = descriptor::load(&plan.launch, &catalog).map_err(|e| e.to_string())?;
+            (plan, dir.to_path_buf(), done, desc)
         }
         None => {
+            let desc = descriptor::load(args.launch, &catalog).map_err(|e| e.to_string())?;
             let objects: Vec<String> = match args.objects {
                 Some(list) => list.split(',').map(|s| s.trim().to_string()).collect(),
                 None => objects::library()
@@ -261,7 +263,7 @@ pub fn run(args: RunArgs) -> Result<serde_json::Value, String> {
                 serde_json::to_string_pretty(&plan).map_err(|e| e.to_string())?,
             )
             .map_err(|e| format!("{}: {e}", out.display()))?;
-            (plan, out, BTreeMap::new())
+            (plan, out, BTreeMap::new(), desc)
         }
     };
     // Objects: built-in only (the actors find them by index).

@@ -153,8 +153,17 @@ fn run_trial(
         };
         e.object = object.name.clone();
         if let (Some(snapshot), Some(pose)) = (&settled, e.grasp_pose) {
-            let outcome = trial.world.execute_grasp(&pose.cast::<f64>())?;
-            e.held = Some(outcome.held);
+            // An arm that cannot carry the grasp out is an outcome, not an error.
+            match trial.world.execute_grasp(&pose.cast::<f64>()) {
+                Ok(outcome) => {
+                    e.held = Some(outcome.held);
+                    e.execution = Some(outcome.reason);
+                }
+                Err(reason) => {
+                    e.held = Some(false);
+                    e.execution = Some(reason);
+                }
+            }
             // Back to the settled scene for the next method (the renderer's
             // copy of the object never moved).
             trial.world.restore(snapshot)?;

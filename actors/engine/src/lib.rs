@@ -283,6 +283,9 @@ pub struct Episode {
     /// With grasp execution on: whether the good grasp held in physics.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub held: Option<bool>,
+    /// With grasp execution on: what happened (lifted and held, slipped, unreachable, ...).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub execution: Option<String>,
     /// The good grasp's gripper pose (x closing, z approach), world frame:
     /// position (m) then quaternion (x, y, z, w).
     #[serde(skip)]
@@ -303,6 +306,7 @@ impl Episode {
             made: Vec::new(),
             initial_view: [start.theta_rad, start.phi_rad],
             held: None,
+            execution: None,
             grasp_pose: None,
         }
     }
