@@ -1,5 +1,7 @@
-//! `vantage bench idle`: CPU use of an idle dataflow of seven actor processes
-//! (each blocked on its input, nothing published), plus the launcher itself.
+//! `vantage bench idle`: CPU use of an idle dataflow (each actor blocked on its
+//! input, nothing published), plus the launcher itself: seven probe sinks, or
+//! the actors of a descriptor (`--launch launch/default.toml`: the six actors
+//! of the closed loop with no supervisor driving them).
 //! CPU time comes from /proc/PID/schedstat (nanoseconds on the CPU), read at
 //! the start and the end of the window.
 
@@ -28,15 +30,24 @@ fn cpu_ns(pid: u32) -> Result<u64, String> {
     Ok(total)
 }
 
-pub fn run(json: bool, seconds: f64) -> Result<(), String> {
-    let mut text = String::from("[run]\nready_timeout_s = 30\n");
-    for i in 0..ACTORS {
-        text.push_str(&format!(
-            "[actors.idle{i}]\nkind = \"cloud-sink\"\nrestart = \"never\"\n[actors.idle{i}.params]\ntopic = \"idle/in{i}\"\nreceipts = \"idle/out{i}\"\n"
-        ));
-    }
-    let desc = descriptor::parse(Path::new("<bench idle>"), &text, &vantage_actors::catalog())
-        .map_err(|e| e.to_string())?;
+pub fn run(json: bool, seconds: f64, launch: Option<&Path>) -> Result<(), String> {
+    let desc = match launch {
+        Some(path) => {
+            descriptor::load(path, &vantage_actors::catalog()).map_err(|e| e.to_string())?
+        }
+        None => {
+            let mut text = String::from("[run]\nready_timeout_s = 30\n");
+            for i in 0..ACTORS {
+                text.push_str(&format!(
+                    "[actors.idle{i}]\nkind = \"cloud-sink\"\nrestart = \"never\"\n[actors.idle{i}.params]\ntopic = \"idle/in{i}\"\nreceipts = \"idle/out{i}\"\n"
+                ));
+            }
+            descriptor::parse(Path::new("<bench idle>"), &text, &vantage_actors::catalog())
+                .map_err(|e| e.to_string())?
+        }
+    };
+    let names: Vec<String> = desc.actors.iter().map(|a| a.name.clone()).collect();
+    let n = names.len();
     let exe = std::env::current_exe().map_err(|e| e.to_string())?;
     let mut launcher = Launcher::start(
         desc,
@@ -49,9 +60,11 @@ pub fn run(json: bool, seconds: f64) -> Result<(), String> {
     .map_err(|e| e.to_string())?;
     // Let start-up work settle before measuring.
     launcher.poll(Duration::from_millis(500));
-    let mut pids: Vec<u32> = (0..ACTORS)
-        .filter_map(|i| launcher.pid(&format!("idle{i}")))
-        .collect();
+    let mut pids: Vec<u32> = names.iter().filter_map(|a| launcher.pid(a)).collect();
+    if pids.len() != n {
+        launcher.shutdown();
+        return Err("an actor died during start-up".into());
+    }
     pids.push(std::process::id());
     let before: Vec<u64> = pids.iter().map(|&p| cpu_ns(p)).collect::<Result<_, _>>()?;
     let start = Instant::now();
@@ -67,13 +80,13 @@ pub fn run(json: bool, seconds: f64) -> Result<(), String> {
         .zip(&after)
         .map(|(b, a)| (a - b) as f64 / 1e9 / wall * 100.0)
         .collect();
-    let actors_pct: f64 = per[..ACTORS].iter().sum();
-    let launcher_pct = per[ACTORS];
+    let actors_pct: f64 = per[..n].iter().sum();
+    let launcher_pct = per[n];
     if json {
         println!(
             "{}",
             serde_json::json!({
-                "processes": ACTORS,
+                "processes": n,
                 "window_s": wall,
                 "actors_cpu_pct_of_one_core": actors_pct,
                 "launcher_cpu_pct_of_one_core": launcher_pct,
@@ -82,7 +95,7 @@ pub fn run(json: bool, seconds: f64) -> Result<(), String> {
         );
     }
     eprintln!(
-        "idle dataflow of {ACTORS} actors over {wall:.1} s: actors {actors_pct:.3}% of one core, launcher {launcher_pct:.3}%, total {:.3}%",
+        "idle dataflow of {n} actors over {wall:.1} s: actors {actors_pct:.3}% of one core, launcher {launcher_pct:.3}%, total {:.3}%",
         actors_pct + launcher_pct
     );
     Ok(())

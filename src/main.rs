@@ -235,6 +235,9 @@ enum BenchCmd {
         /// Also kill each actor in turn this long after the last recovery (e.g. 2s) to time recovery.
         #[arg(long)]
         kill_every: Option<String>,
+        /// realtime (the goal's mode) or lockstep.
+        #[arg(long, default_value = "realtime")]
+        clock: String,
     },
     /// Physics speed of the full world against real time.
     Physics {
@@ -250,6 +253,9 @@ enum BenchCmd {
         /// Measurement window in seconds.
         #[arg(long, default_value_t = 5.0)]
         seconds: f64,
+        /// Measure this descriptor's actors instead of seven probe sinks.
+        #[arg(long)]
+        launch: Option<PathBuf>,
     },
 }
 
@@ -304,7 +310,11 @@ fn main() -> ExitCode {
                 iterations,
                 out,
             } => bench_ipc::run(json, iterations, out.as_deref()),
-            BenchCmd::Idle { json, seconds } => bench_idle::run(json, seconds),
+            BenchCmd::Idle {
+                json,
+                seconds,
+                launch,
+            } => bench_idle::run(json, seconds, launch.as_deref()),
             BenchCmd::Render { json, views } => world_cmd::bench_render(json, views),
             BenchCmd::Fusion { json, episodes } => perception_cmd::bench("fusion", json, episodes),
             BenchCmd::Grasp { json, episodes } => perception_cmd::bench("grasp", json, episodes),
@@ -312,7 +322,8 @@ fn main() -> ExitCode {
                 json,
                 episodes,
                 kill_every,
-            } => run_cmd::bench_cycle(episodes, kill_every.as_deref(), json),
+                clock,
+            } => run_cmd::bench_cycle(episodes, kill_every.as_deref(), &clock, json),
             BenchCmd::Physics { json, seconds } => world_cmd::bench_physics(json, seconds),
         },
         Cmd::Cleanup => launch_cmd::cleanup(),

@@ -386,7 +386,7 @@ pub fn run(args: RunArgs) -> Result<serde_json::Value, String> {
         crate::figures::latency_bars(&summaries)?,
     )
     .map_err(|e| format!("{}: {e}", out.display()))?;
-    let q = |s: Option<&Summary>| serde_json::json!({"p50": s.map(|s| s.p50), "p90": s.map(|s| s.p90), "p99": s.map(|s| s.p99), "max": s.map(|s| s.max)});
+    let q = |s: Option<&Summary>| serde_json::json!({"count": s.map(|s| s.count), "p50": s.map(|s| s.p50), "p90": s.map(|s| s.p90), "p99": s.map(|s| s.p99), "max": s.map(|s| s.max)});
     let stages: BTreeMap<String, serde_json::Value> = summaries
         .iter()
         .filter(|(k, _)| k.as_str() != "cycle")
@@ -531,7 +531,9 @@ fn supervise(
                 initial_theta_rad: f.start[0],
                 initial_phi_rad: f.start[1],
                 direction,
-                driven: driven as u32,
+                // A replayed move (recovery) is placed, not driven again: the
+                // arm got there before, and re-driving would take seconds.
+                driven: (driven && f.cycle as usize >= f.asked.len()) as u32,
                 centre_m: f.centre,
             })
             .map_err(|e| e.to_string())?;
@@ -881,7 +883,12 @@ fn record_cycle(report: &mut Report, grasp: &Tag, direction: Option<&Tag>, episo
 
 /// `vantage bench cycle`: the default dataflow in realtime mode; the cycle
 /// latency (capture to direction) and, with kills, the recovery time.
-pub fn bench_cycle(episodes: usize, kill_every: Option<&str>, json: bool) -> Result<(), String> {
+pub fn bench_cycle(
+    episodes: usize,
+    kill_every: Option<&str>,
+    clock: &str,
+    json: bool,
+) -> Result<(), String> {
     let out = std::env::temp_dir().join(format!("vantage-bench-cycle-{}", std::process::id()));
     let chaos = kill_every.map(|d| format!("kill=each,every={d}"));
     let doc = run(RunArgs {
@@ -889,7 +896,7 @@ pub fn bench_cycle(episodes: usize, kill_every: Option<&str>, json: bool) -> Res
         episodes: Some(episodes),
         objects: None,
         seed: 0,
-        clock: Some("realtime"),
+        clock: Some(clock),
         chaos: chaos.as_deref(),
         out: Some(&out),
         resume: None,
@@ -901,10 +908,11 @@ pub fn bench_cycle(episodes: usize, kill_every: Option<&str>, json: bool) -> Res
         "p50_ms": doc["cycle_ms"]["p50"],
         "p99_ms": doc["cycle_ms"]["p99"],
         "max_ms": doc["cycle_ms"]["max"],
-        "samples": doc["latency_ms"]["encoder"]["count"],
+        "samples": doc["cycle_ms"]["count"],
         "resolution": [640, 480],
-        "clock": "realtime",
+        "clock": clock,
         "overruns": doc["overruns"],
+        "recovery_ms": doc["latency_ms"]["recovery"],
         "stages_ms": doc["latency_ms"],
         "restarts": doc["restarts"],
         "episodes": doc["episodes"],
