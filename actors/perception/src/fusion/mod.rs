@@ -162,6 +162,22 @@ impl Fusion {
             r.column(2).into_owned(),
         );
         let t = pose.translation.vector;
+        // Depth along the optical axis is linear in the world point, so a
+        // pixel deeper or shallower than every corner of the crop box cannot
+        // land in it: skip it before the transform (the far table and floor).
+        let inverse = pose.inverse();
+        let (bx, by, h) = (c.crop_centre_m[0], c.crop_centre_m[1], c.crop_half_m);
+        let (mut dmin, mut dmax) = (f32::MAX, f32::MIN);
+        for corner in 0..8 {
+            let q = inverse
+                * Point3::new(
+                    if corner & 1 == 0 { bx - h } else { bx + h },
+                    if corner & 2 == 0 { by - h } else { by + h },
+                    if corner & 4 == 0 { -0.1 } else { c.crop_height_m + 0.1 },
+                );
+            dmin = dmin.min(q.z);
+            dmax = dmax.max(q.z);
+        }
         let w = view.width as usize;
         let rx: Vec<f32> = (0..w)
             .map(|u| (u as f32 + 0.5 - view.cx) / view.fx)
@@ -171,7 +187,7 @@ impl Fusion {
             let row_dir = c1 * ry + c2;
             let row = &view.depth[v * w..(v + 1) * w];
             for (u, &z) in row.iter().enumerate() {
-                if z <= 0.0 {
+                if z <= 0.0 || z < dmin || z > dmax {
                     continue;
                 }
                 let p = Point3::from((c0 * rx[u] + row_dir) * z + t);
@@ -218,7 +234,6 @@ impl Fusion {
             self.unexplored =
                 unexplored::fill(&centroid, &plane, c.unexplored_box_m, c.voxel_size_m);
         }
-        let inverse = pose.inverse();
         let tol = c.voxel_size_m;
         self.unexplored
             .retain(|p| !unexplored::seen(view, &inverse, p, tol));
