@@ -21,6 +21,8 @@ pub struct GenArgs<'a> {
     pub out: &'a Path,
     pub threads: Option<usize>,
     pub random_searches: usize,
+    pub walk_policy: Option<&'a Path>,
+    pub epsilon: f64,
 }
 
 /// The paper's set: 200 samples of the square prism and 50 of the bowl.
@@ -34,8 +36,16 @@ fn paper_count(name: &str) -> usize {
 pub fn gen_data(args: GenArgs) -> Result<(), String> {
     let objects = objects_or(args.objects, Split::Train)?;
     let config = EngineConfig::new();
+    if !(0.0..=1.0).contains(&args.epsilon) {
+        return Err(format!("--epsilon {}: use 0 to 1", args.epsilon));
+    }
     let lc = LabelConfig {
         random_searches: args.random_searches,
+        walk_policy: match args.walk_policy {
+            Some(p) => Some(std::sync::Arc::new(Policy::load(p)?)),
+            None => None,
+        },
+        epsilon: args.epsilon,
         ..LabelConfig::default()
     };
     let jobs: Vec<(usize, usize)> = objects
@@ -52,6 +62,8 @@ pub fn gen_data(args: GenArgs) -> Result<(), String> {
         max_steps: config.max_steps,
         random_searches: lc.random_searches,
         voxel_size_m: config.fusion.voxel_size_m,
+        walk_policy: args.walk_policy.map(|p| p.display().to_string()),
+        epsilon: args.walk_policy.map(|_| args.epsilon),
     };
     let writer = Mutex::new(Writer::create(args.out, &header)?);
     let threads = threads(args.threads);

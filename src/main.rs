@@ -132,6 +132,12 @@ enum Cmd {
         /// Random walks per direction.
         #[arg(long, default_value_t = 3)]
         random_searches: usize,
+        /// Beyond the paper: the walks follow this policy (epsilon-greedy) instead of moving at random.
+        #[arg(long)]
+        walk_policy: Option<PathBuf>,
+        /// With --walk-policy: the share of random moves in a walk.
+        #[arg(long, default_value_t = 0.2)]
+        epsilon: f64,
     },
     /// Fit the policy to labelled data (METHOD.md section 9).
     Train {
@@ -360,6 +366,8 @@ fn main() -> ExitCode {
             out,
             threads,
             random_searches,
+            walk_policy,
+            epsilon,
         } => learn_cmd::gen_data(learn_cmd::GenArgs {
             objects: objects.as_deref(),
             per_object,
@@ -367,6 +375,8 @@ fn main() -> ExitCode {
             out: &out,
             threads,
             random_searches,
+            walk_policy: walk_policy.as_deref(),
+            epsilon,
         }),
         Cmd::Train {
             data,

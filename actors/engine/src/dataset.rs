@@ -25,6 +25,11 @@ pub struct Header {
     pub max_steps: usize,
     pub random_searches: usize,
     pub voxel_size_m: f32,
+    /// The policy the walks followed (none: random walks, as in the paper).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub walk_policy: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub epsilon: Option<f64>,
 }
 
 /// One labelled sample: its record; the points travel beside it.

@@ -11,13 +11,19 @@ use vantage_world::objects::ObjectModel;
 use vantage_world::rng::Rng;
 
 /// Labelling settings.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct LabelConfig {
     /// Random walks per direction after a first step that found no grasp.
     pub random_searches: usize,
     /// Draws of a new pose and view before a sample is given up (a sample
     /// whose view already has a good grasp is discarded and drawn again).
     pub max_attempts: usize,
+    /// Beyond the paper: walks that follow this policy (with probability
+    /// 1 - `epsilon` per move; a random move otherwise) instead of random
+    /// ones. The labels then estimate Q of that policy, and training on them
+    /// is a second step of policy improvement.
+    pub walk_policy: Option<std::sync::Arc<crate::learn::Policy>>,
+    pub epsilon: f64,
 }
 
 impl Default for LabelConfig {
@@ -25,6 +31,8 @@ impl Default for LabelConfig {
         Self {
             random_searches: 3,
             max_attempts: 100,
+            walk_policy: None,
+            epsilon: 0.2,
         }
     }
 }
@@ -83,8 +91,14 @@ pub fn direction_outcome(
     for n in 0..lc.random_searches {
         let mut walk_rng = Rng::stream(trial.seed, 1_000 + 10 * k as u64 + n as u64);
         let mut walker = first.clone();
+        let mut seen = look.fused.clone();
         for total in 2..=max {
-            let d = Direction::ALL[walk_rng.below(8)];
+            let d = match &lc.walk_policy {
+                Some(p) if walk_rng.uniform() >= lc.epsilon => {
+                    p.predict(&walker.state(&seen, config))
+                }
+                _ => Direction::ALL[walk_rng.below(8)],
+            };
             trial.move_or_replace(&mut walker, d, &mut walk_rng, config)?;
             let look = trial.look(&mut walker, config)?;
             let q = look.quality();
@@ -96,6 +110,7 @@ pub fn direction_outcome(
                 break;
             }
             best_quality = best_quality.max(q);
+            seen = look.fused;
             // A longer walk than the best found cannot improve the record.
             if total >= best_steps {
                 break;
@@ -228,5 +243,32 @@ mod tests {
         }
         assert!(!a.object.is_empty() && !a.unexplored.is_empty());
         assert_eq!(a.state(&config.haf).len(), 52);
+
+        // Walks that follow a policy: the same sample state (walks come after
+        // it), labels still consistent and deterministic.
+        let states: Vec<Vec<f32>> = (0..16)
+            .map(|i| (0..52).map(|j| ((i * 7 + j * 3) % 11) as f32 / 11.0).collect())
+            .collect();
+        let labels: Vec<usize> = (0..16).map(|i| i % 8).collect();
+        let policy = crate::learn::Policy::fit(
+            &states,
+            &labels,
+            config.haf,
+            &crate::learn::FitOptions {
+                iterations: 50,
+                ..Default::default()
+            },
+            1,
+        )
+        .unwrap();
+        let guided = LabelConfig {
+            walk_policy: Some(std::sync::Arc::new(policy)),
+            ..lc.clone()
+        };
+        let c = label_sample(&prism, 5, 0, 0, &config, &guided).unwrap();
+        assert_eq!(c.object, a.object);
+        assert_eq!(c, label_sample(&prism, 5, 0, 0, &config, &guided).unwrap());
+        let r = &c.record;
+        assert_eq!(r.steps[r.label], *r.steps.iter().min().unwrap());
     }
 }
