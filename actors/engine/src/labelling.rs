@@ -247,7 +247,11 @@ mod tests {
         // Walks that follow a policy: the same sample state (walks come after
         // it), labels still consistent and deterministic.
         let states: Vec<Vec<f32>> = (0..16)
-            .map(|i| (0..52).map(|j| ((i * 7 + j * 3) % 11) as f32 / 11.0).collect())
+            .map(|i| {
+                (0..52)
+                    .map(|j| ((i * 7 + j * 3) % 11) as f32 / 11.0)
+                    .collect()
+            })
             .collect();
         let labels: Vec<usize> = (0..16).map(|i| i % 8).collect();
         let policy = crate::learn::Policy::fit(

@@ -173,7 +173,11 @@ impl Fusion {
                 * Point3::new(
                     if corner & 1 == 0 { bx - h } else { bx + h },
                     if corner & 2 == 0 { by - h } else { by + h },
-                    if corner & 4 == 0 { -0.1 } else { c.crop_height_m + 0.1 },
+                    if corner & 4 == 0 {
+                        -0.1
+                    } else {
+                        c.crop_height_m + 0.1
+                    },
                 );
             dmin = dmin.min(q.z);
             dmax = dmax.max(q.z);
