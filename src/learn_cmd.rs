@@ -140,7 +140,7 @@ pub fn gen_data(args: GenArgs) -> Result<(), String> {
     Ok(())
 }
 
-pub fn train(data: &Path, out: &Path, seed: u64, json: bool) -> Result<(), String> {
+pub fn train(data: &Path, out: &Path, seed: u64, regress: bool, json: bool) -> Result<(), String> {
     let (header, samples) = dataset::read(data)?;
     if samples.len() < 8 {
         return Err(format!(
@@ -153,7 +153,23 @@ pub fn train(data: &Path, out: &Path, seed: u64, json: bool) -> Result<(), Strin
     let states: Vec<Vec<f32>> = samples.iter().map(|s| s.state(&config.haf)).collect();
     let labels: Vec<usize> = samples.iter().map(|s| s.record.label).collect();
     let started = Instant::now();
-    let policy = Policy::fit(&states, &labels, config.haf, &FitOptions::default(), seed)?;
+    // Cost of a direction: its moves to a good grasp, ties to the higher quality.
+    let costs: Vec<[f64; 8]> = samples
+        .iter()
+        .map(|s| {
+            std::array::from_fn(|k| {
+                s.record.steps[k] as f64 - s.record.qualities[k] as f64 / 1000.0
+            })
+        })
+        .collect();
+    let policy = Policy::fit_with(
+        &states,
+        &labels,
+        regress.then_some(costs.as_slice()),
+        config.haf,
+        &FitOptions::default(),
+        seed,
+    )?;
     let r = &policy.report;
     eprintln!(
         "{} samples of {} (seed {}); PCA kept {} components ({:.1}% of the variance), LDA {} dimensions",

@@ -151,6 +151,9 @@ enum Cmd {
         /// Print the training report as JSON on stdout.
         #[arg(long)]
         json: bool,
+        /// Beyond the paper: regress each direction's cost instead of classifying the label.
+        #[arg(long)]
+        regress: bool,
     },
     /// List the built-in objects.
     Objects {
@@ -383,7 +386,8 @@ fn main() -> ExitCode {
             out,
             seed,
             json,
-        } => learn_cmd::train(&data, &out, seed, json),
+            regress,
+        } => learn_cmd::train(&data, &out, seed, regress, json),
         Cmd::Render {
             object,
             seed,

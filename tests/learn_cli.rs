@@ -16,6 +16,11 @@ fn vantage(args: &[&str], paths: &[&Path]) -> Output {
     c.output().unwrap()
 }
 
+fn ok_out(out: &Output) -> Vec<u8> {
+    ok(out);
+    out.stdout.clone()
+}
+
 fn ok(out: &Output) {
     assert!(
         out.status.success(),
@@ -72,6 +77,14 @@ fn gen_data_then_train_is_reproducible_and_the_policy_drives_eval() {
     assert!(report["cv_accuracy"].as_f64().is_some());
     train(&q);
     assert_eq!(std::fs::read(&p).unwrap(), std::fs::read(&q).unwrap());
+    // Beyond the paper: cost regression instead of the classifier.
+    let r = dir.join("r.json");
+    let out = vantage(
+        &["train", "--regress", "--json", "--data"],
+        &[&a, Path::new("--out"), &r],
+    );
+    let v: serde_json::Value = serde_json::from_slice(&ok_out(&out)).unwrap();
+    assert_eq!(v["objective"], "regress");
 
     let out = vantage(
         &[

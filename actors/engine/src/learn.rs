@@ -168,6 +168,30 @@ pub fn logistic(f: &DMatrix<f64>, labels: &[usize], opts: &FitOptions) -> DMatri
     w
 }
 
+/// Per direction, a ridge regression of minus its cost on the features (plus
+/// a bias): weights CLASSES x (dims + 1), so the highest score is the lowest
+/// predicted cost.
+fn ridge_costs(f: &DMatrix<f64>, costs: &[[f64; CLASSES]], l2: f64) -> DMatrix<f64> {
+    let (n, d) = (f.nrows(), f.ncols());
+    let x = DMatrix::from_fn(n, d + 1, |i, j| if j < d { f[(i, j)] } else { 1.0 });
+    let mut xtx = x.transpose() * &x;
+    for j in 0..d {
+        xtx[(j, j)] += l2 * n as f64;
+    }
+    let mut w = DMatrix::<f64>::zeros(CLASSES, d + 1);
+    let Some(chol) = xtx.cholesky() else {
+        return w;
+    };
+    for c in 0..CLASSES {
+        let y = DVector::from_fn(n, |i, _| -costs[i][c]);
+        let sol = chol.solve(&(x.transpose() * y));
+        for j in 0..=d {
+            w[(c, j)] = sol[j];
+        }
+    }
+    w
+}
+
 fn softmax(scores: impl Iterator<Item = f64>) -> Vec<f64> {
     let s: Vec<f64> = scores.collect();
     let max = s.iter().copied().fold(f64::NEG_INFINITY, f64::max);
@@ -192,6 +216,11 @@ pub struct TrainingReport {
     /// The accuracy of always predicting the most common label, for scale.
     pub majority_accuracy: f64,
     pub seed: u64,
+    /// Beyond the paper: "regress" when the scores are ridge regressions of
+    /// each direction's cost (moves to a good grasp) instead of the
+    /// classifier's logits; absent for the paper's classifier.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub objective: Option<String>,
 }
 
 /// The fitted policy: a small, versioned serde file.
@@ -223,7 +252,25 @@ impl Policy {
         opts: &FitOptions,
         seed: u64,
     ) -> Result<Policy, String> {
-        let mut policy = Self::fit_once(states, labels, haf, opts)?;
+        Self::fit_with(states, labels, None, haf, opts, seed)
+    }
+
+    /// As `fit`; with `costs` (per sample, per direction: lower is better)
+    /// the last stage regresses each direction's cost on the discriminant
+    /// features and the policy picks the lowest predicted cost, which uses
+    /// every direction's outcome rather than only the best one's index.
+    pub fn fit_with(
+        states: &[Vec<f32>],
+        labels: &[usize],
+        costs: Option<&[[f64; CLASSES]]>,
+        haf: HafConfig,
+        opts: &FitOptions,
+        seed: u64,
+    ) -> Result<Policy, String> {
+        if costs.is_some_and(|c| c.len() != states.len()) {
+            return Err("one cost row per sample is needed".into());
+        }
+        let mut policy = Self::fit_once(states, labels, costs, haf, opts)?;
         let n = states.len();
         let folds = opts.folds.clamp(2, n.max(2));
         let mut order: Vec<usize> = (0..n).collect();
@@ -243,7 +290,9 @@ impl Policy {
                 .collect();
             let s: Vec<Vec<f32>> = train.iter().map(|&i| states[i].clone()).collect();
             let l: Vec<usize> = train.iter().map(|&i| labels[i]).collect();
-            let p = Self::fit_once(&s, &l, haf, opts)?;
+            let c: Option<Vec<[f64; CLASSES]>> =
+                costs.map(|c| train.iter().map(|&i| c[i]).collect());
+            let p = Self::fit_once(&s, &l, c.as_deref(), haf, opts)?;
             right += test
                 .iter()
                 .filter(|&&i| p.predict(&states[i]).index() == labels[i])
@@ -258,6 +307,7 @@ impl Policy {
     fn fit_once(
         states: &[Vec<f32>],
         labels: &[usize],
+        costs: Option<&[[f64; CLASSES]]>,
         haf: HafConfig,
         opts: &FitOptions,
     ) -> Result<Policy, String> {
@@ -302,7 +352,10 @@ impl Policy {
         let l = lda(&z, labels, opts.lda_ridge);
         let projection = &p.components * &l;
         let f = &xs * &projection;
-        let w = logistic(&f, labels, opts);
+        let w = match costs {
+            None => logistic(&f, labels, opts),
+            Some(c) => ridge_costs(&f, c, opts.l2),
+        };
         let dims = projection.ncols();
         let mut label_counts = vec![0; CLASSES];
         for &l in labels {
@@ -330,6 +383,7 @@ impl Policy {
                 cv_folds: 0,
                 majority_accuracy: majority,
                 seed: 0,
+                objective: costs.map(|_| "regress".to_string()),
             },
         };
         let right = (0..n)
@@ -548,6 +602,24 @@ mod tests {
         // The same data and seed fit the same policy.
         let again = Policy::fit(&states, &labels, HafConfig::default(), &opts, 9).unwrap();
         assert_eq!(p, again);
+
+        // Cost regression: each blob's own direction is cheap, the rest dear.
+        let costs: Vec<[f64; CLASSES]> = labels
+            .iter()
+            .map(|&l| std::array::from_fn(|k| if k == l { 1.0 } else { 5.0 }))
+            .collect();
+        let r = Policy::fit_with(
+            &states,
+            &labels,
+            Some(&costs),
+            HafConfig::default(),
+            &opts,
+            9,
+        )
+        .unwrap();
+        assert_eq!(r.report.objective.as_deref(), Some("regress"));
+        assert!(r.report.cv_accuracy > 0.85, "{:?}", r.report);
+        assert!(p.report.objective.is_none());
 
         // A damaged file is refused with the field named.
         let mut bad: serde_json::Value =
