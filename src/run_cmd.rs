@@ -203,6 +203,9 @@ struct Flight {
     lost_state: bool,
 }
 
+/// Attempts at one episode before the run gives up on it.
+const MAX_ATTEMPTS: u32 = 50;
+
 /// Actors whose state a restart loses (the others are pure functions of
 /// their input messages).
 const STATEFUL: [&str; 2] = ["motion", "fusion"];
@@ -575,6 +578,14 @@ fn supervise(
         };
         issue(&mut f, &requests)?;
         let outcome: (bool, Option<usize>) = loop {
+            if f.attempt > MAX_ATTEMPTS {
+                // A request that fails the same way every time (an actor
+                // reporting an error, not dying) must not loop forever.
+                return Err(format!(
+                    "episode {} ({}, seed {}): no answer after {MAX_ATTEMPTS} attempts; the actors' messages above say why (finished episodes are in the journal; continue with --resume)",
+                    f.index, f.object, f.seed
+                ));
+            }
             if vantage_runtime::signal::termination_requested() {
                 return Err(
                     "interrupted: the finished episodes are in the journal; continue with --resume"
