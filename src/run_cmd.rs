@@ -214,6 +214,8 @@ const STATEFUL: [&str; 2] = ["motion", "fusion"];
 pub fn run(args: RunArgs) -> Result<serde_json::Value, String> {
     let catalog = vantage_actors::catalog();
     let config = EngineConfig::new();
+    // One id names the run's services and, by default, its folder.
+    let run = RunId::generate();
     let (plan, out, done, mut desc) = match args.resume {
         Some(dir) => {
             let text = std::fs::read_to_string(dir.join("run.json"))
@@ -258,7 +260,7 @@ pub fn run(args: RunArgs) -> Result<serde_json::Value, String> {
             };
             let out = match args.out {
                 Some(d) => d.to_path_buf(),
-                None => PathBuf::from("runs").join(format!("run-{}", RunId::generate().as_str())),
+                None => PathBuf::from("runs").join(format!("run-{}", run.as_str())),
             };
             std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
             std::fs::write(
@@ -311,7 +313,6 @@ pub fn run(args: RunArgs) -> Result<serde_json::Value, String> {
         .unwrap_or_else(|| "policy".into());
     let driven = plan.clock == "realtime";
 
-    let run = RunId::generate();
     let exe =
         std::env::current_exe().map_err(|e| format!("cannot find the vantage executable: {e}"))?;
     let started = Instant::now();
