@@ -262,12 +262,6 @@ pub fn run(args: RunArgs) -> Result<serde_json::Value, String> {
                 Some(d) => d.to_path_buf(),
                 None => PathBuf::from("runs").join(format!("run-{}", run.as_str())),
             };
-            std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
-            std::fs::write(
-                out.join("run.json"),
-                serde_json::to_string_pretty(&plan).map_err(|e| e.to_string())?,
-            )
-            .map_err(|e| format!("{}: {e}", out.display()))?;
             (plan, out, BTreeMap::new(), desc)
         }
     };
@@ -304,6 +298,15 @@ pub fn run(args: RunArgs) -> Result<serde_json::Value, String> {
                 .0
                 .insert("corrupt_rate".into(), ParamValue::Float(chaos.corrupt_rate));
         }
+    }
+    if args.resume.is_none() {
+        // Only a plan that passed every check gets a run folder.
+        std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+        std::fs::write(
+            out.join("run.json"),
+            serde_json::to_string_pretty(&plan).map_err(|e| e.to_string())?,
+        )
+        .map_err(|e| format!("{}: {e}", out.display()))?;
     }
     let method = desc
         .actors
