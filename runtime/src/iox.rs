@@ -175,6 +175,7 @@ pub fn remove_dead_nodes() -> Result<CleanupReport, IoxError> {
 
 /// Names of every vantage service that exists now (all runs), each once.
 pub fn list_services() -> Result<Vec<String>, IoxError> {
+    remove_unfinished_storage();
     let mut names = Vec::new();
     ipc::Service::list(config(), |details| {
         names.push(details.static_details.name().to_string());
@@ -186,6 +187,35 @@ pub fn list_services() -> Result<Vec<String>, IoxError> {
     Ok(names)
 }
 
+/// Removes dynamic-config shared memory that a process created and was killed
+/// before it gave the file its size (empty, write-only). iceoryx2 0.10 waits
+/// without a timeout when it opens such a file while listing services, so a
+/// SIGKILL at that instant (fault injection does it) would hang every later
+/// listing. A creator in progress needs microseconds for that window; files
+/// older than two seconds are abandoned. Returns the names removed.
+pub fn remove_unfinished_storage() -> Vec<String> {
+    let mut removed = Vec::new();
+    let Ok(dir) = std::fs::read_dir("/dev/shm") else {
+        return removed;
+    };
+    for entry in dir.flatten() {
+        let name = entry.file_name().to_string_lossy().to_string();
+        if !name.as_bytes().starts_with(FILE_PREFIX) || !name.ends_with(".dynamic") {
+            continue;
+        }
+        let Ok(meta) = entry.metadata() else { continue };
+        let old = meta
+            .modified()
+            .ok()
+            .and_then(|t| t.elapsed().ok())
+            .is_some_and(|age| age > std::time::Duration::from_secs(2));
+        if meta.len() == 0 && old && std::fs::remove_file(entry.path()).is_ok() {
+            removed.push(name);
+        }
+    }
+    removed
+}
+
 /// Services of runs other than `keep` that no living node uses any more, and
 /// their removal: what an earlier run that was killed before it could clean up
 /// left behind. Returns the names removed.
@@ -193,6 +223,7 @@ pub fn remove_orphan_services(
     node: &Node<ipc::Service>,
     keep: Option<&RunId>,
 ) -> Result<Vec<String>, IoxError> {
+    remove_unfinished_storage();
     let mut orphans = Vec::new();
     ipc::Service::list(config(), |details| {
         let name = details.static_details.name().to_string();
