@@ -262,3 +262,24 @@ pub fn remove_orphan_services(
     removed.dedup();
     Ok(removed)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_abandoned_empty_dynamic_config_is_removed_and_a_fresh_one_kept() {
+        let pid = std::process::id();
+        let old = format!("vantage_test{pid}old.dynamic");
+        let fresh = format!("vantage_test{pid}fresh.dynamic");
+        let f = std::fs::File::create(format!("/dev/shm/{old}")).unwrap();
+        f.set_modified(std::time::SystemTime::now() - std::time::Duration::from_secs(10))
+            .unwrap();
+        std::fs::File::create(format!("/dev/shm/{fresh}")).unwrap();
+        let removed = remove_unfinished_storage();
+        assert!(removed.contains(&old), "{removed:?}");
+        assert!(!removed.contains(&fresh));
+        assert!(std::path::Path::new(&format!("/dev/shm/{fresh}")).exists());
+        std::fs::remove_file(format!("/dev/shm/{fresh}")).unwrap();
+    }
+}
