@@ -16,8 +16,8 @@ use std::collections::BTreeMap;
 use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
+use vantage_actors::cycle::small_topic;
 use vantage_actors::cycle::topics;
-use vantage_actors::cycle::{cloud_topic, small_topic};
 use vantage_engine::eval::trial_seed;
 use vantage_engine::{initial_sphere, view_stream, EngineConfig};
 use vantage_runtime::descriptor::{self, ClockMode, ParamValue};
@@ -488,7 +488,6 @@ fn supervise(
         Subscriber::new(&node, run, topics::DIRECTION, small_topic()).map_err(err)?;
     let notices: Subscriber<Tag> =
         Subscriber::new(&node, run, topics::NOTICE, small_topic()).map_err(err)?;
-    let _ = cloud_topic;
     let mut journal = std::fs::OpenOptions::new()
         .create(true)
         .append(true)
@@ -597,7 +596,7 @@ fn supervise(
                 );
             }
             // Fault injection.
-            if let Some(at) = next_kill.filter(|&t| Instant::now() >= t) {
+            if next_kill.is_some_and(|t| Instant::now() >= t) {
                 let target = match chaos.kill.as_deref() {
                     Some("random") => kill_targets[chaos_rng.below(kill_targets.len())].clone(),
                     Some("each") => {
@@ -613,7 +612,6 @@ fn supervise(
                     // SAFETY: kill(2) with a child's pid; no memory is involved.
                     unsafe { libc::kill(pid as i32, libc::SIGKILL) };
                 }
-                let _ = at;
                 // The next kill is scheduled once this one is recovered from,
                 // so that every kill is followed by progress.
                 next_kill = None;
@@ -673,12 +671,7 @@ fn supervise(
             };
             while let Some(g) = grasps.receive().map_err(err)? {
                 if current(&g.tag, &f) {
-                    f.grasp = Some(g);
-                    if let Some(d) = f.died_at.take() {
-                        report
-                            .latency
-                            .record("recovery", d.elapsed().as_nanos() as u64);
-                    }
+                    accept_grasp(&mut f, g, &mut report.latency);
                 }
             }
             while let Some(d) = directions.receive().map_err(err)? {
@@ -711,12 +704,7 @@ fn supervise(
                     .map_err(err)?
                 {
                     if current(&g.tag, &f) {
-                        f.grasp = Some(g);
-                        if let Some(d) = f.died_at.take() {
-                            report
-                                .latency
-                                .record("recovery", d.elapsed().as_nanos() as u64);
-                        }
+                        accept_grasp(&mut f, g, &mut report.latency);
                     }
                 }
                 continue;
@@ -826,6 +814,15 @@ fn supervise(
     }
     report.episodes.sort_by_key(|e| e.index);
     Ok(report)
+}
+
+/// Takes the current cycle's grasp report; the first answer after a death
+/// ends the recovery it times.
+fn accept_grasp(f: &mut Flight, g: GraspReport, latency: &mut LatencyRecorder) {
+    f.grasp = Some(g);
+    if let Some(d) = f.died_at.take() {
+        latency.record("recovery", d.elapsed().as_nanos() as u64);
+    }
 }
 
 /// One camera frame at 30 Hz: the cycle's budget.

@@ -246,12 +246,11 @@ fn serve_motion(
     let key = (t.run, t.episode, t.attempt, t.seed);
     let kind = req.kind().map_err(err)?;
     if let Some(ep) = episode.as_ref().filter(|e| e.key == key) {
-        if let Some((cycle, sent)) = ep.served.filter(|(c, _)| *c == t.cycle) {
+        if let Some((_, sent)) = ep.served.filter(|(c, _)| *c == t.cycle) {
             // A re-issued request: answer again, do not move again.
             let mut again = sent;
             again.tag.stamps_ns = t.stamps_ns;
             again.tag.stamp(Stage::Motion);
-            let _ = cycle;
             return Ok(again);
         }
     }
@@ -483,7 +482,7 @@ pub fn run_fusion(run: &RunId, name: &str, params: &Params) -> Result<(), String
         Publisher::new(&node, run, topics::NOTICE, small_topic()).map_err(err)?;
     vantage_runtime::announce_ready();
     let mut fusion: Option<((u64, u32, u32), Fusion)> = None;
-    let mut last: Option<(Tag, FusedHeader, FusionOutput)> = None;
+    let mut last: Option<(Tag, FusionOutput)> = None;
     let mut depth = Vec::new();
     let inputs: [&dyn Wakeable; 1] = [&frames];
     run_loop(&inputs, |_| {
@@ -501,7 +500,7 @@ pub fn run_fusion(run: &RunId, name: &str, params: &Params) -> Result<(), String
             let key = (h.tag.run, h.tag.episode, h.tag.attempt);
             let out = match &last {
                 // A repeat of the frame just fused: send the same answer.
-                Some((t, _, out)) if t.same_cycle(&h.tag) => out.clone(),
+                Some((t, out)) if t.same_cycle(&h.tag) => out.clone(),
                 _ => {
                     if h.tag.cycle == 0 || fusion.as_ref().is_none_or(|(k, _)| *k != key) {
                         if h.tag.cycle != 0 {
@@ -573,7 +572,7 @@ pub fn run_fusion(run: &RunId, name: &str, params: &Params) -> Result<(), String
             if let Err(e) = fused_out.send_from_fn(total, at, |hh| *hh = header) {
                 eprintln!("[{name}] {e}");
             }
-            last = Some((h.tag, header, out));
+            last = Some((h.tag, out));
         }
         Ok(Flow::Continue)
     })
@@ -603,12 +602,10 @@ fn fused_loop(
     run: &RunId,
     name: &str,
     mut serve: impl FnMut(&FusedHeader, FusionOutput) -> Result<(), String>,
-    announce: impl FnOnce(),
 ) -> Result<(), String> {
     let node = iox::node(name).map_err(err)?;
     let fused: SliceSubscriber<FusedHeader, Point> =
         SliceSubscriber::new(&node, run, topics::FUSED, cloud_topic()).map_err(err)?;
-    announce();
     vantage_runtime::announce_ready();
     let inputs: [&dyn Wakeable; 1] = [&fused];
     run_loop(&inputs, |_| {
@@ -632,44 +629,37 @@ pub fn run_grasp(run: &RunId, name: &str, params: &Params) -> Result<(), String>
     let node = iox::node(&format!("{name}-out")).map_err(err)?;
     let out: Publisher<GraspReport> =
         Publisher::new(&node, run, topics::GRASP, small_topic()).map_err(err)?;
-    fused_loop(
-        run,
-        name,
-        |h, fused| {
-            let g = synthesize(&fused, &config);
-            let mut tag = h.tag;
-            tag.stamp(Stage::Grasp);
-            let mut r = GraspReport {
-                tag,
-                object_points: fused.object.len() as u32,
-                made: h.camera.made,
-                first_centroid: fused.first_centroid.cast::<f64>().coords.into(),
-                view_rad: h.camera.view_rad,
-                gripper_pose: Pose::IDENTITY,
-                ..Default::default()
-            };
-            match g {
-                Ok(g) => {
-                    r.success = 1;
-                    r.quality_deg = g.quality_deg as f64;
-                    r.gripper_pose = to_pose(&g.pose.cast::<f64>());
-                    r.width_m = g.width_m as f64;
-                }
-                Err(e) => {
-                    r.quality_deg = e.best_quality() as f64;
-                    r.failure = match e {
-                        GraspError::TooFewPoints { .. } => GraspFailure::TooFewPoints,
-                        GraspError::NoPairAboveThreshold { .. } => {
-                            GraspFailure::NoPairAboveThreshold
-                        }
-                        GraspError::AllCollided { .. } => GraspFailure::AllCollided,
-                    } as u32;
-                }
+    fused_loop(run, name, |h, fused| {
+        let g = synthesize(&fused, &config);
+        let mut tag = h.tag;
+        tag.stamp(Stage::Grasp);
+        let mut r = GraspReport {
+            tag,
+            object_points: fused.object.len() as u32,
+            made: h.camera.made,
+            first_centroid: fused.first_centroid.cast::<f64>().coords.into(),
+            view_rad: h.camera.view_rad,
+            gripper_pose: Pose::IDENTITY,
+            ..Default::default()
+        };
+        match g {
+            Ok(g) => {
+                r.success = 1;
+                r.quality_deg = g.quality_deg as f64;
+                r.gripper_pose = to_pose(&g.pose.cast::<f64>());
+                r.width_m = g.width_m as f64;
             }
-            out.send(r).map_err(err)
-        },
-        || {},
-    )
+            Err(e) => {
+                r.quality_deg = e.best_quality() as f64;
+                r.failure = match e {
+                    GraspError::TooFewPoints { .. } => GraspFailure::TooFewPoints,
+                    GraspError::NoPairAboveThreshold { .. } => GraspFailure::NoPairAboveThreshold,
+                    GraspError::AllCollided { .. } => GraspFailure::AllCollided,
+                } as u32;
+            }
+        }
+        out.send(r).map_err(err)
+    })
 }
 
 pub fn run_encoder(run: &RunId, name: &str, params: &Params) -> Result<(), String> {
@@ -677,29 +667,24 @@ pub fn run_encoder(run: &RunId, name: &str, params: &Params) -> Result<(), Strin
     let node = iox::node(&format!("{name}-out")).map_err(err)?;
     let out: Publisher<StateMsg> =
         Publisher::new(&node, run, topics::STATE, small_topic()).map_err(err)?;
-    fused_loop(
-        run,
-        name,
-        |h, fused| {
-            let c = &h.camera;
-            let values = encode(
-                &fused,
-                c.view_rad[0] - c.start_rad[0],
-                c.view_rad[1] - c.start_rad[1],
-                &config,
-            );
-            let mut msg = StateMsg {
-                tag: h.tag,
-                ..Default::default()
-            };
-            msg.tag.stamp(Stage::Encoder);
-            for (slot, v) in msg.values.iter_mut().zip(values) {
-                *slot = v;
-            }
-            out.send(msg).map_err(err)
-        },
-        || {},
-    )
+    fused_loop(run, name, |h, fused| {
+        let c = &h.camera;
+        let values = encode(
+            &fused,
+            c.view_rad[0] - c.start_rad[0],
+            c.view_rad[1] - c.start_rad[1],
+            &config,
+        );
+        let mut msg = StateMsg {
+            tag: h.tag,
+            ..Default::default()
+        };
+        msg.tag.stamp(Stage::Encoder);
+        for (slot, v) in msg.values.iter_mut().zip(values) {
+            *slot = v;
+        }
+        out.send(msg).map_err(err)
+    })
 }
 
 // ---------------------------------------------------------------- policy

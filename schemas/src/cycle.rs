@@ -180,20 +180,25 @@ impl FrameHeader {
                 actual: n,
             });
         }
-        if points.len() != n {
-            return Err(ValidationError::LengthMismatch {
-                field: "points",
-                declared: n,
-                actual: points.len(),
-            });
-        }
-        if let Some(index) = points.iter().position(|p| !p.is_finite()) {
-            return Err(ValidationError::NotFinite {
-                field: "points",
-                index,
-            });
-        }
-        Ok(())
+        whole_and_finite(points, n)
+    }
+}
+
+/// A slice payload holds exactly the `n` points its header declares, all finite.
+fn whole_and_finite(points: &[Point], n: usize) -> Result<(), ValidationError> {
+    if points.len() != n {
+        return Err(ValidationError::LengthMismatch {
+            field: "points",
+            declared: n,
+            actual: points.len(),
+        });
+    }
+    match points.iter().position(|p| !p.is_finite()) {
+        Some(index) => Err(ValidationError::NotFinite {
+            field: "points",
+            index,
+        }),
+        None => Ok(()),
     }
 }
 
@@ -223,21 +228,10 @@ impl FusedHeader {
         self.camera.validate()?;
         finite("plane", &self.plane.map(f64::from))?;
         finite("first_centroid", &self.first_centroid.map(f64::from))?;
-        let n = 2 * self.object as usize + self.table as usize + self.unexplored as usize;
-        if points.len() != n {
-            return Err(ValidationError::LengthMismatch {
-                field: "points",
-                declared: n,
-                actual: points.len(),
-            });
-        }
-        if let Some(index) = points.iter().position(|p| !p.is_finite()) {
-            return Err(ValidationError::NotFinite {
-                field: "points",
-                index,
-            });
-        }
-        Ok(())
+        whole_and_finite(
+            points,
+            2 * self.object as usize + self.table as usize + self.unexplored as usize,
+        )
     }
 }
 
