@@ -33,7 +33,7 @@ fn cpu_ns(pid: u32) -> Result<u64, String> {
 pub fn run(json: bool, seconds: f64, launch: Option<&Path>) -> Result<(), String> {
     let desc = match launch {
         Some(path) => {
-            descriptor::load(path, &vantage_actors::catalog()).map_err(|e| e.to_string())?
+            descriptor::load(path, &vantage_shells::catalog()).map_err(|e| e.to_string())?
         }
         None => {
             let mut text = String::from("[run]\nready_timeout_s = 30\n");
@@ -42,7 +42,7 @@ pub fn run(json: bool, seconds: f64, launch: Option<&Path>) -> Result<(), String
                     "[actors.idle{i}]\nkind = \"cloud-sink\"\nrestart = \"never\"\n[actors.idle{i}.params]\ntopic = \"idle/in{i}\"\nreceipts = \"idle/out{i}\"\n"
                 ));
             }
-            descriptor::parse(Path::new("<bench idle>"), &text, &vantage_actors::catalog())
+            descriptor::parse(Path::new("<bench idle>"), &text, &vantage_shells::catalog())
                 .map_err(|e| e.to_string())?
         }
     };

@@ -4,8 +4,8 @@ use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::Path;
 use std::time::Instant;
-use vantage_engine::{evaluate, summarize, EngineConfig, Episode, EvalOptions, MethodSet};
-use vantage_world::objects::{self, ObjectModel, Split};
+use vantage_experiments::{evaluate, summarize, Episode, EpisodeConfig, EvalOptions, MethodSet};
+use vantage_scene::objects::{self, ObjectModel, Split};
 
 pub struct EvalArgs<'a> {
     pub objects: Option<&'a str>,
@@ -16,7 +16,7 @@ pub struct EvalArgs<'a> {
     pub out: Option<&'a Path>,
     pub json: bool,
     pub threads: Option<usize>,
-    pub policy: &'a Path,
+    pub policy: Option<&'a Path>,
     pub execute: bool,
     pub oracle_depth: usize,
 }
@@ -61,7 +61,7 @@ pub fn run(args: EvalArgs) -> Result<(), String> {
         .split(',')
         .map(|m| m.trim().to_string())
         .collect();
-    let mut config = EngineConfig::new();
+    let mut config = EpisodeConfig::new();
     if args.max_steps == 0 || args.max_steps > 20 {
         return Err(format!("--max-steps {}: use 1 to 20", args.max_steps));
     }
@@ -69,7 +69,7 @@ pub fn run(args: EvalArgs) -> Result<(), String> {
         return Err("--trials 0: use at least 1".into());
     }
     config.max_steps = args.max_steps;
-    let set = MethodSet::new(&methods, Some(args.policy), args.oracle_depth)?;
+    let set = MethodSet::new(&methods, args.policy, args.oracle_depth)?;
     let threads = threads(args.threads);
     let started = Instant::now();
     let bar = progress_bar(objects.len() * args.trials, "trials");

@@ -12,7 +12,7 @@ pub fn launch(
     duration: Option<f64>,
     json: bool,
 ) -> Result<(), String> {
-    let desc = descriptor::load(path, &vantage_actors::catalog()).map_err(|e| e.to_string())?;
+    let desc = descriptor::load(path, &vantage_shells::catalog()).map_err(|e| e.to_string())?;
     let run = match run {
         Some(r) => RunId::new(r)?,
         None => RunId::generate(),
@@ -42,7 +42,7 @@ pub fn launch(
             break;
         }
         for event in launcher.poll(Duration::from_millis(100)) {
-            eprintln!("run {run}: {}", describe(&event));
+            eprintln!("run {run}: {event}");
             if let LauncherEvent::GaveUp { actor, reason } = &event {
                 failure = Some(format!(
                     "actor `{actor}` {reason}: the dataflow was shut down"
@@ -65,7 +65,7 @@ pub fn launch(
             "run": run.as_str(),
             "elapsed_s": started.elapsed().as_secs_f64(),
             "restarts": restarts.iter().map(|(a, n)| (a.clone(), *n)).collect::<std::collections::BTreeMap<_, _>>(),
-            "events": log.iter().map(describe).collect::<Vec<_>>(),
+            "events": log.iter().map(|e| e.to_string()).collect::<Vec<_>>(),
             "failure": failure,
         });
         println!("{doc}");
@@ -73,41 +73,6 @@ pub fn launch(
     match failure {
         Some(f) => Err(f),
         None => Ok(()),
-    }
-}
-
-pub fn describe(event: &LauncherEvent) -> String {
-    match event {
-        LauncherEvent::Died {
-            actor,
-            pid,
-            exit,
-            restart_in,
-        } => match restart_in {
-            Some(d) => format!(
-                "actor `{actor}` (pid {pid}) died ({exit}); restarting in {} ms",
-                d.as_millis()
-            ),
-            None => format!("actor `{actor}` (pid {pid}) died ({exit})"),
-        },
-        LauncherEvent::Restarted {
-            actor,
-            pid,
-            restarts,
-            downtime,
-        } => format!(
-            "actor `{actor}` restarted as pid {pid} (restart {restarts}, down {:.0} ms)",
-            downtime.as_secs_f64() * 1e3
-        ),
-        LauncherEvent::GaveUp { actor, reason } => format!("actor `{actor}` {reason}: giving up"),
-        LauncherEvent::Finished { actor } => format!("actor `{actor}` finished"),
-        LauncherEvent::CleanedDeadNodes { nodes } => {
-            let list: Vec<String> = nodes
-                .iter()
-                .map(|(n, p)| format!("{n} (pid {p})"))
-                .collect();
-            format!("removed stale resources of dead nodes: {}", list.join(", "))
-        }
     }
 }
 

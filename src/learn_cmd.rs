@@ -7,12 +7,13 @@ use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
-use vantage_engine::dataset::{self, Header, Sample, Writer};
-use vantage_engine::labelling::{label_sample, LabelConfig};
-use vantage_engine::learn::{FitOptions, Policy};
-use vantage_engine::EngineConfig;
+use vantage_episode::Policy;
+use vantage_experiments::dataset::{self, Header, Sample, Writer};
+use vantage_experiments::labelling::{label_sample, LabelConfig};
+use vantage_experiments::learn::FitOptions;
+use vantage_experiments::EpisodeConfig;
+use vantage_scene::objects::Split;
 use vantage_schemas::Direction;
-use vantage_world::objects::Split;
 
 pub struct GenArgs<'a> {
     pub objects: Option<&'a str>,
@@ -35,14 +36,16 @@ fn paper_count(name: &str) -> usize {
 
 pub fn gen_data(args: GenArgs) -> Result<(), String> {
     let objects = objects_or(args.objects, Split::Train)?;
-    let config = EngineConfig::new();
+    let config = EpisodeConfig::new();
     if !(0.0..=1.0).contains(&args.epsilon) {
         return Err(format!("--epsilon {}: use 0 to 1", args.epsilon));
     }
     let lc = LabelConfig {
         random_searches: args.random_searches,
         walk_policy: match args.walk_policy {
-            Some(p) => Some(std::sync::Arc::new(Policy::load(p)?)),
+            Some(p) => Some(std::sync::Arc::new(
+                Policy::load(p).map_err(|e| e.to_string())?,
+            )),
             None => None,
         },
         epsilon: args.epsilon,
@@ -149,7 +152,7 @@ pub fn train(data: &Path, out: &Path, seed: u64, regress: bool, json: bool) -> R
             samples.len()
         ));
     }
-    let config = EngineConfig::new();
+    let config = EpisodeConfig::new();
     let states: Vec<Vec<f32>> = samples.iter().map(|s| s.state(&config.haf)).collect();
     let labels: Vec<usize> = samples.iter().map(|s| s.record.label).collect();
     let started = Instant::now();
@@ -162,7 +165,7 @@ pub fn train(data: &Path, out: &Path, seed: u64, regress: bool, json: bool) -> R
             })
         })
         .collect();
-    let policy = Policy::fit_with(
+    let policy = vantage_experiments::learn::fit_with(
         &states,
         &labels,
         regress.then_some(costs.as_slice()),
@@ -188,7 +191,7 @@ pub fn train(data: &Path, out: &Path, seed: u64, regress: bool, json: bool) -> R
         r.majority_accuracy * 100.0,
         started.elapsed().as_secs_f64()
     );
-    policy.save(out)?;
+    policy.save(out).map_err(|e| e.to_string())?;
     eprintln!("wrote {}", out.display());
     if json {
         println!(

@@ -15,9 +15,6 @@ use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-/// The shipped policy, trained on the training objects (docs/results.md says how).
-const DEFAULT_POLICY: &str = "policies/default.json";
-
 #[derive(Parser)]
 #[command(
     name = "vantage",
@@ -33,9 +30,9 @@ struct Cli {
 enum Cmd {
     /// Run the closed loop across processes: episodes on the test objects with the default policy.
     Run {
-        /// The dataflow descriptor (six actors).
-        #[arg(long, default_value = "launch/default.toml")]
-        launch: PathBuf,
+        /// The dataflow descriptor (six actors; default: the built-in launch/default.toml).
+        #[arg(long)]
+        launch: Option<PathBuf>,
         /// Episodes (default: two per object). Episode i is trial i / objects of object i % objects, as in `vantage eval`.
         #[arg(long)]
         episodes: Option<usize>,
@@ -44,9 +41,9 @@ enum Cmd {
         objects: Option<String>,
         #[arg(long, default_value_t = 0)]
         seed: u64,
-        /// realtime or lockstep (default: the descriptor's [run] clock).
-        #[arg(long)]
-        clock: Option<String>,
+        /// Default: the descriptor's [run] clock.
+        #[arg(long, value_enum)]
+        clock: Option<run_cmd::ClockArg>,
         /// Fault injection, e.g. `kill=random,every=1s`, `kill=fusion,at=3s`, `corrupt=sensor,rate=0.1`.
         #[arg(long)]
         chaos: Option<String>,
@@ -104,9 +101,9 @@ enum Cmd {
         /// Worker threads (default: every core). Results do not depend on it.
         #[arg(long)]
         threads: Option<usize>,
-        /// The policy file for method `policy`.
-        #[arg(long, default_value = DEFAULT_POLICY)]
-        policy: PathBuf,
+        /// The policy file for method `policy` (default: the shipped policy, built in).
+        #[arg(long)]
+        policy: Option<PathBuf>,
         /// Execute every good grasp in physics and report the share that held.
         #[arg(long)]
         execute: bool,
@@ -244,9 +241,9 @@ enum BenchCmd {
         /// Also kill each actor in turn this long after the last recovery (e.g. 2s) to time recovery.
         #[arg(long)]
         kill_every: Option<String>,
-        /// realtime (the goal's mode) or lockstep.
-        #[arg(long, default_value = "realtime")]
-        clock: String,
+        /// realtime is the goal's mode.
+        #[arg(long, value_enum, default_value = "realtime")]
+        clock: run_cmd::ClockArg,
     },
     /// Physics speed of the full world against real time.
     Physics {
@@ -295,18 +292,17 @@ fn main() -> ExitCode {
             json,
             cycle_timeout,
         } => run_cmd::run(run_cmd::RunArgs {
-            launch: &launch,
+            launch: launch.as_deref(),
             episodes,
             objects: objects.as_deref(),
             seed,
-            clock: clock.as_deref(),
+            clock,
             chaos: chaos.as_deref(),
             out: out.as_deref(),
             resume: resume.as_deref(),
             json,
             cycle_timeout_s: cycle_timeout,
-        })
-        .map(|_| ()),
+        }),
         Cmd::Launch {
             descriptor,
             run,
@@ -332,7 +328,7 @@ fn main() -> ExitCode {
                 episodes,
                 kill_every,
                 clock,
-            } => run_cmd::bench_cycle(episodes, kill_every.as_deref(), &clock, json),
+            } => run_cmd::bench_cycle(episodes, kill_every.as_deref(), clock, json),
             BenchCmd::Physics { json, seconds } => world_cmd::bench_physics(json, seconds),
         },
         Cmd::Cleanup => launch_cmd::cleanup(),
@@ -358,7 +354,7 @@ fn main() -> ExitCode {
             out: out.as_deref(),
             json,
             threads,
-            policy: &policy,
+            policy: policy.as_deref(),
             execute,
             oracle_depth,
         }),
@@ -402,7 +398,7 @@ fn main() -> ExitCode {
             params,
         } => vantage_runtime::RunId::new(&run).and_then(|run| {
             let name = name.unwrap_or_else(|| kind.clone());
-            vantage_actors::run(&kind, &run, &name, &params)
+            vantage_shells::run(&kind, &run, &name, &params)
         }),
         Cmd::BenchPeer { what } => match what {
             PeerCmd::Ipc { run, socket, wait } => bench_ipc::peer(&run, &socket, &wait),

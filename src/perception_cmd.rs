@@ -2,14 +2,14 @@
 
 use nalgebra::Point3;
 use std::time::Instant;
-use vantage_motion::{MotionConfig, World};
 use vantage_perception::{synthesize, Fusion, FusionConfig, GraspConfig};
+use vantage_physics::{MotionConfig, World};
 use vantage_runtime::latency::LatencyRecorder;
+use vantage_scene::camera::{CameraConfig, Renderer, Scene, Table};
+use vantage_scene::objects::{self, PoseSampler, Split};
+use vantage_scene::rng::Rng;
+use vantage_scene::viewsphere::{Viewsphere, ViewsphereConfig};
 use vantage_schemas::Direction;
-use vantage_world::camera::{CameraConfig, Renderer, Scene, Table};
-use vantage_world::objects::{self, PoseSampler, Split};
-use vantage_world::rng::Rng;
-use vantage_world::viewsphere::{Viewsphere, ViewsphereConfig};
 
 /// Episodes of an initial view and four random steps on every test object;
 /// times every fusion of a frame and every grasp synthesis on the result.
@@ -42,9 +42,9 @@ pub fn bench(which: &str, json: bool, episodes: usize) -> Result<(), String> {
             for step in 0..5 {
                 let camera = sphere.camera_pose(&view);
                 let frame = renderer.render(&mut scene, &camera, &mut rng)?;
-                let dv = vantage_engine::depth_view(&frame, &renderer);
+                let dv = vantage_episode::depth_view(&frame, &renderer);
                 let t = Instant::now();
-                let fused = fusion.add(&dv)?;
+                let fused = fusion.add(&dv).map_err(|e| e.to_string())?;
                 fuse_rec.record("fusion", t.elapsed().as_nanos() as u64);
                 let t = Instant::now();
                 let g = synthesize(&fused, &GraspConfig::default());

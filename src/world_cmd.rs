@@ -3,13 +3,13 @@
 use nalgebra::Point3;
 use std::path::Path;
 use std::time::Instant;
-use vantage_motion::{MotionConfig, World};
+use vantage_physics::{MotionConfig, World};
 use vantage_runtime::latency::LatencyRecorder;
-use vantage_world::camera::{CameraConfig, Renderer, Scene, Table};
-use vantage_world::export::{self, CloudFile};
-use vantage_world::objects::{self, ObjectModel, PoseSampler, Split};
-use vantage_world::rng::Rng;
-use vantage_world::viewsphere::{Viewsphere, ViewsphereConfig};
+use vantage_scene::camera::{CameraConfig, Renderer, Scene, Table};
+use vantage_scene::export::{self, CloudFile};
+use vantage_scene::objects::{self, ObjectModel, PoseSampler, Split};
+use vantage_scene::rng::Rng;
+use vantage_scene::viewsphere::{Viewsphere, ViewsphereConfig};
 
 pub fn list_objects(json: bool) -> Result<(), String> {
     let lib = objects::library();

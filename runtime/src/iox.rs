@@ -121,7 +121,10 @@ impl IoxError {
 /// Creates this process's node. Its name is the actor name, which makes dead
 /// nodes attributable in logs. iceoryx2's own signal handling is off: the actor
 /// loop and the launcher install theirs.
-pub fn node(name: &str) -> Result<Node<ipc::Service>, IoxError> {
+/// A vantage process's iceoryx2 node.
+pub type IoxNode = Node<ipc::Service>;
+
+pub fn node(name: &str) -> Result<IoxNode, IoxError> {
     let node_name =
         NodeName::new(name).map_err(|e| IoxError::new(format!("node name `{name}`"), e))?;
     NodeBuilder::new()

@@ -74,6 +74,46 @@ pub enum LauncherEvent {
     CleanedDeadNodes { nodes: Vec<(String, u32)> },
 }
 
+impl std::fmt::Display for LauncherEvent {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let text = match self {
+            LauncherEvent::Died {
+                actor,
+                pid,
+                exit,
+                restart_in,
+            } => match restart_in {
+                Some(d) => format!(
+                    "actor `{actor}` (pid {pid}) died ({exit}); restarting in {} ms",
+                    d.as_millis()
+                ),
+                None => format!("actor `{actor}` (pid {pid}) died ({exit})"),
+            },
+            LauncherEvent::Restarted {
+                actor,
+                pid,
+                restarts,
+                downtime,
+            } => format!(
+                "actor `{actor}` restarted as pid {pid} (restart {restarts}, down {:.0} ms)",
+                downtime.as_secs_f64() * 1e3
+            ),
+            LauncherEvent::GaveUp { actor, reason } => {
+                format!("actor `{actor}` {reason}: giving up")
+            }
+            LauncherEvent::Finished { actor } => format!("actor `{actor}` finished"),
+            LauncherEvent::CleanedDeadNodes { nodes } => {
+                let list: Vec<String> = nodes
+                    .iter()
+                    .map(|(n, p)| format!("{n} (pid {p})"))
+                    .collect();
+                format!("removed stale resources of dead nodes: {}", list.join(", "))
+            }
+        };
+        f.write_str(&text)
+    }
+}
+
 #[derive(Debug)]
 pub struct LaunchError(pub String);
 
@@ -256,6 +296,16 @@ impl Launcher {
             .iter()
             .find(|a| a.entry.name == actor)
             .and_then(|a| a.pid)
+    }
+
+    /// Sends SIGKILL to a running actor (fault injection); returns its pid,
+    /// or None when it is not running. The death is then seen and handled
+    /// like any other: reported as [`LauncherEvent::Died`], restarted by policy.
+    pub fn kill(&self, actor: &str) -> Option<u32> {
+        let pid = self.pid(actor)?;
+        // SAFETY: kill(2) on our own child's pid; no memory is involved.
+        unsafe { libc::kill(pid as i32, libc::SIGKILL) };
+        Some(pid)
     }
 
     /// Restarts so far, per actor instance.

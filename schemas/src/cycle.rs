@@ -255,6 +255,8 @@ pub struct GraspReport {
 
 impl Validate for GraspReport {
     fn validate(&self) -> Result<(), ValidationError> {
+        in_range("success", self.success as f64, 0.0, 1.0)?;
+        in_range("made", self.made as f64, 0.0, 7.0)?;
         in_range("quality_deg", self.quality_deg, 0.0, 180.0)?;
         crate::GraspFailure::from_code(self.failure)?;
         self.gripper_pose.validate()?;
@@ -300,5 +302,74 @@ pub struct DirectionReport {
 impl Validate for DirectionReport {
     fn validate(&self) -> Result<(), ValidationError> {
         in_range("direction", self.direction as f64, 0.0, 7.0)
+    }
+}
+
+/// Why an actor could not serve a cycle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u32)]
+pub enum NoticeReason {
+    /// A received cloud failed validation (corrupt or truncated): sending
+    /// the cycle again can fix it.
+    CorruptCloud = 1,
+    /// Fusion found no table plane in the workspace: the same frames give
+    /// the same result, so a replay cannot fix it.
+    NoTablePlane = 2,
+    /// The first view shows no object above the table: deterministic too.
+    NoObject = 3,
+}
+
+impl NoticeReason {
+    /// Decodes a received code.
+    pub fn from_code(code: u32) -> Result<Self, ValidationError> {
+        match code {
+            1 => Ok(NoticeReason::CorruptCloud),
+            2 => Ok(NoticeReason::NoTablePlane),
+            3 => Ok(NoticeReason::NoObject),
+            other => Err(ValidationError::OutOfRange {
+                field: "reason",
+                value: other as f64,
+                min: 1.0,
+                max: 3.0,
+            }),
+        }
+    }
+
+    /// Whether replaying the episode can give another result.
+    pub fn replayable(self) -> bool {
+        matches!(self, NoticeReason::CorruptCloud)
+    }
+
+    /// A short name, as the journal records it.
+    pub fn name(self) -> &'static str {
+        match self {
+            NoticeReason::CorruptCloud => "corrupt cloud",
+            NoticeReason::NoTablePlane => "no table plane",
+            NoticeReason::NoObject => "no object in the first view",
+        }
+    }
+}
+
+/// Fusion to supervisor: a cycle that could not be served, and why.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("vantage.Notice.v1")]
+#[repr(C)]
+pub struct Notice {
+    pub tag: Tag,
+    /// `NoticeReason` as its integer.
+    pub reason: u32,
+    pub _pad: u32,
+}
+
+impl Notice {
+    /// The decoded reason.
+    pub fn reason(&self) -> Result<NoticeReason, ValidationError> {
+        NoticeReason::from_code(self.reason)
+    }
+}
+
+impl Validate for Notice {
+    fn validate(&self) -> Result<(), ValidationError> {
+        self.reason().map(|_| ())
     }
 }

@@ -20,8 +20,8 @@ mod validate;
 
 pub use command::{Command, CommandKind, Direction, DirectionMsg, GraspFailure, GraspResult};
 pub use cycle::{
-    CameraState, CycleRequest, DirectionReport, FrameHeader, FusedHeader, GraspReport, RequestKind,
-    StateMsg, Tag,
+    CameraState, CycleRequest, DirectionReport, FrameHeader, FusedHeader, GraspReport, Notice,
+    NoticeReason, RequestKind, StateMsg, Tag,
 };
 pub use geometry::{CloudHeader, JointState, Point, Pose, StateVector, MAX_JOINTS, STATE_LEN};
 pub use trace::{CloudReceipt, Stage, TraceHeader, MAX_STAGES};

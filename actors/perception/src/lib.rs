@@ -12,7 +12,7 @@ mod hash;
 mod kdtree;
 
 pub use encoder::{encode, HafConfig};
-pub use fusion::{Fusion, FusionConfig, FusionOutput, Plane};
+pub use fusion::{Fusion, FusionConfig, FusionError, FusionOutput, Plane};
 pub use grasp::{synthesize, Grasp, GraspConfig, GraspError};
 
 use nalgebra::Point3;

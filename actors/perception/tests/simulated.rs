@@ -1,13 +1,13 @@
 //! Perception on clouds from the simulated world: settled objects, the depth camera.
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
-use vantage_motion::{MotionConfig, World};
 use vantage_perception::fusion::DepthView;
 use vantage_perception::{synthesize, Fusion, FusionConfig, GraspConfig, GraspError};
-use vantage_world::camera::{CameraConfig, DepthFrame, Renderer, Scene, Table};
-use vantage_world::objects::library;
-use vantage_world::rng::Rng;
-use vantage_world::viewsphere::{View, Viewsphere, ViewsphereConfig};
+use vantage_physics::{MotionConfig, World};
+use vantage_scene::camera::{CameraConfig, DepthFrame, Renderer, Scene, Table};
+use vantage_scene::objects::library;
+use vantage_scene::rng::Rng;
+use vantage_scene::viewsphere::{View, Viewsphere, ViewsphereConfig};
 
 fn view<'a>(frame: &'a DepthFrame, r: &Renderer) -> DepthView<'a> {
     let i = r.intrinsics();

@@ -13,6 +13,61 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use serde::{Deserialize, Serialize};
 use voxel_grid::DenseVoxelGrid;
 
+/// Why a frame could not be fused. The first three mean the frame itself is
+/// invalid (another copy of it may be fine); the last two are what a valid
+/// frame of this scene gives, every time.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FusionError {
+    /// The depth image's length does not match its width and height.
+    #[error("depth image has {got} pixels, {width}x{height} needs {}", *width as usize * *height as usize)]
+    PixelCount {
+        /// Pixels received.
+        got: usize,
+        /// Declared width.
+        width: u32,
+        /// Declared height.
+        height: u32,
+    },
+    /// A depth is not finite or negative.
+    #[error("depth pixel {pixel} is {depth_m}: not a finite non-negative depth")]
+    BadDepth {
+        /// The pixel's index, row-major.
+        pixel: usize,
+        /// Its depth.
+        depth_m: f32,
+    },
+    /// The focal lengths cannot be used.
+    #[error("focal lengths fx {fx} fy {fy} must be positive")]
+    BadFocalLength {
+        /// Horizontal focal length, pixels.
+        fx: f32,
+        /// Vertical focal length, pixels.
+        fy: f32,
+    },
+    /// No plane within the tilt limit was found among the workspace's voxels.
+    #[error("no table plane: too few points in the workspace ({voxels} voxels)")]
+    NoTablePlane {
+        /// Occupied voxels in the workspace.
+        voxels: usize,
+    },
+    /// The first view shows nothing above the table.
+    #[error("the first view shows no object above the table")]
+    NoObject,
+}
+
+impl FusionError {
+    /// Whether the frame itself was invalid (as opposed to a valid frame of
+    /// a scene without a table plane or object).
+    pub fn invalid_frame(&self) -> bool {
+        matches!(
+            self,
+            FusionError::PixelCount { .. }
+                | FusionError::BadDepth { .. }
+                | FusionError::BadFocalLength { .. }
+        )
+    }
+}
+
 /// Fusion settings; defaults are METHOD.md's.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -115,33 +170,32 @@ impl Fusion {
     }
 
     /// Validates a frame before use: sizes agree and depths are finite.
-    pub fn check(view: &DepthView) -> Result<(), String> {
+    pub fn check(view: &DepthView) -> Result<(), FusionError> {
         let n = view.width as usize * view.height as usize;
         if view.depth.len() != n {
-            return Err(format!(
-                "depth image has {} pixels, {}x{} needs {n}",
-                view.depth.len(),
-                view.width,
-                view.height
-            ));
+            return Err(FusionError::PixelCount {
+                got: view.depth.len(),
+                width: view.width,
+                height: view.height,
+            });
         }
         if let Some(i) = view.depth.iter().position(|d| !d.is_finite() || *d < 0.0) {
-            return Err(format!(
-                "depth pixel {i} is {}: not a finite non-negative depth",
-                view.depth[i]
-            ));
+            return Err(FusionError::BadDepth {
+                pixel: i,
+                depth_m: view.depth[i],
+            });
         }
         if !(view.fx > 0.0 && view.fy > 0.0 && view.fx.is_finite() && view.fy.is_finite()) {
-            return Err(format!(
-                "focal lengths fx {} fy {} must be positive",
-                view.fx, view.fy
-            ));
+            return Err(FusionError::BadFocalLength {
+                fx: view.fx,
+                fy: view.fy,
+            });
         }
         Ok(())
     }
 
     /// Fuses one frame; returns the fused state after it.
-    pub fn add(&mut self, view: &DepthView) -> Result<FusionOutput, String> {
+    pub fn add(&mut self, view: &DepthView) -> Result<FusionOutput, FusionError> {
         Self::check(view)?;
         let pose = view.camera_pose.cast::<f32>();
         let eye = Point3::from(pose.translation.vector);
@@ -213,7 +267,9 @@ impl Fusion {
             c.plane_max_tilt_deg,
             7,
         )
-        .ok_or("no table plane: too few points in the workspace")?;
+        .ok_or(FusionError::NoTablePlane {
+            voxels: points.len(),
+        })?;
         self.plane = Some(plane);
         let mut object = Vec::new();
         let mut object_views = Vec::new();
@@ -229,7 +285,7 @@ impl Fusion {
         }
         if self.first_centroid.is_none() {
             if object.is_empty() {
-                return Err("the first view shows no object above the table".to_string());
+                return Err(FusionError::NoObject);
             }
             let centroid = P3::from(
                 object.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / object.len() as f32,

@@ -6,16 +6,9 @@
 
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
 use serde::{Deserialize, Serialize};
-use std::path::Path;
+use vantage_episode::policy::{Policy, TrainingReport, CLASSES, POLICY_FORMAT, POLICY_VERSION};
 use vantage_perception::HafConfig;
-use vantage_schemas::Direction;
-use vantage_world::rng::Rng;
-
-/// The policy file's format name and version.
-pub const POLICY_FORMAT: &str = "vantage.policy";
-pub const POLICY_VERSION: u32 = 1;
-/// The number of classes: the eight directions.
-pub const CLASSES: usize = 8;
+use vantage_scene::rng::Rng;
 
 /// How to fit.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -200,294 +193,152 @@ fn softmax(scores: impl Iterator<Item = f64>) -> Vec<f64> {
     e.into_iter().map(|v| v / sum).collect()
 }
 
-/// What the fit reports.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct TrainingReport {
-    pub samples: usize,
-    /// Samples per label, N..NW.
-    pub label_counts: Vec<usize>,
-    pub pca_components: usize,
-    pub pca_explained: f64,
-    pub lda_dims: usize,
-    pub train_accuracy: f64,
-    /// k-fold cross-validated accuracy (folds drawn with the seed).
-    pub cv_accuracy: f64,
-    pub cv_folds: usize,
-    /// The accuracy of always predicting the most common label, for scale.
-    pub majority_accuracy: f64,
-    pub seed: u64,
-    /// Beyond the paper: "regress" when the scores are ridge regressions of
-    /// each direction's cost (moves to a good grasp) instead of the
-    /// classifier's logits; absent for the paper's classifier.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub objective: Option<String>,
+/// Fits on `states` (rows) and their labels (direction indices).
+pub fn fit(
+    states: &[Vec<f32>],
+    labels: &[usize],
+    haf: HafConfig,
+    opts: &FitOptions,
+    seed: u64,
+) -> Result<Policy, String> {
+    fit_with(states, labels, None, haf, opts, seed)
 }
 
-/// The fitted policy: a small, versioned serde file.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Policy {
-    pub format: String,
-    pub version: u32,
-    /// The encoder the states came from (the policy is only valid with it).
-    pub haf: HafConfig,
-    pub input_dims: usize,
-    /// Standardisation: (x - mean) / scale.
-    pub mean: Vec<f64>,
-    pub scale: Vec<f64>,
-    /// PCA then LDA as one input_dims x dims matrix, row-major.
-    pub projection: Vec<f64>,
-    pub dims: usize,
-    /// CLASSES x (dims + 1), row-major, the last column the bias.
-    pub weights: Vec<f64>,
-    pub report: TrainingReport,
-}
-
-impl Policy {
-    /// Fits on `states` (rows) and their labels (direction indices).
-    pub fn fit(
-        states: &[Vec<f32>],
-        labels: &[usize],
-        haf: HafConfig,
-        opts: &FitOptions,
-        seed: u64,
-    ) -> Result<Policy, String> {
-        Self::fit_with(states, labels, None, haf, opts, seed)
+/// As `fit`; with `costs` (per sample, per direction: lower is better)
+/// the last stage regresses each direction's cost on the discriminant
+/// features and the policy picks the lowest predicted cost, which uses
+/// every direction's outcome rather than only the best one's index.
+pub fn fit_with(
+    states: &[Vec<f32>],
+    labels: &[usize],
+    costs: Option<&[[f64; CLASSES]]>,
+    haf: HafConfig,
+    opts: &FitOptions,
+    seed: u64,
+) -> Result<Policy, String> {
+    if costs.is_some_and(|c| c.len() != states.len()) {
+        return Err("one cost row per sample is needed".into());
     }
-
-    /// As `fit`; with `costs` (per sample, per direction: lower is better)
-    /// the last stage regresses each direction's cost on the discriminant
-    /// features and the policy picks the lowest predicted cost, which uses
-    /// every direction's outcome rather than only the best one's index.
-    pub fn fit_with(
-        states: &[Vec<f32>],
-        labels: &[usize],
-        costs: Option<&[[f64; CLASSES]]>,
-        haf: HafConfig,
-        opts: &FitOptions,
-        seed: u64,
-    ) -> Result<Policy, String> {
-        if costs.is_some_and(|c| c.len() != states.len()) {
-            return Err("one cost row per sample is needed".into());
-        }
-        let mut policy = Self::fit_once(states, labels, costs, haf, opts)?;
-        let n = states.len();
-        let folds = opts.folds.clamp(2, n.max(2));
-        let mut order: Vec<usize> = (0..n).collect();
-        let mut rng = Rng::new(seed);
-        for i in (1..n).rev() {
-            order.swap(i, rng.below(i + 1));
-        }
-        let mut right = 0;
-        for f in 0..folds {
-            let test: Vec<usize> = order.iter().copied().skip(f).step_by(folds).collect();
-            let train: Vec<usize> = order
-                .iter()
-                .copied()
-                .enumerate()
-                .filter(|(k, _)| k % folds != f)
-                .map(|(_, i)| i)
-                .collect();
-            let s: Vec<Vec<f32>> = train.iter().map(|&i| states[i].clone()).collect();
-            let l: Vec<usize> = train.iter().map(|&i| labels[i]).collect();
-            let c: Option<Vec<[f64; CLASSES]>> =
-                costs.map(|c| train.iter().map(|&i| c[i]).collect());
-            let p = Self::fit_once(&s, &l, c.as_deref(), haf, opts)?;
-            right += test
-                .iter()
-                .filter(|&&i| p.predict(&states[i]).index() == labels[i])
-                .count();
-        }
-        policy.report.cv_accuracy = right as f64 / n as f64;
-        policy.report.cv_folds = folds;
-        policy.report.seed = seed;
-        Ok(policy)
+    let mut policy = fit_once(states, labels, costs, haf, opts)?;
+    let n = states.len();
+    let folds = opts.folds.clamp(2, n.max(2));
+    let mut order: Vec<usize> = (0..n).collect();
+    let mut rng = Rng::new(seed);
+    for i in (1..n).rev() {
+        order.swap(i, rng.below(i + 1));
     }
-
-    fn fit_once(
-        states: &[Vec<f32>],
-        labels: &[usize],
-        costs: Option<&[[f64; CLASSES]]>,
-        haf: HafConfig,
-        opts: &FitOptions,
-    ) -> Result<Policy, String> {
-        let n = states.len();
-        if n < 2 || labels.len() != n {
-            return Err(format!(
-                "training needs at least 2 samples with one label each ({n} states, {} labels)",
-                labels.len()
-            ));
-        }
-        let d = states[0].len();
-        if let Some((i, s)) = states.iter().enumerate().find(|(_, s)| s.len() != d) {
-            return Err(format!(
-                "sample {i}: state has {} numbers, expected {d}",
-                s.len()
-            ));
-        }
-        if let Some((i, l)) = labels.iter().enumerate().find(|(_, &l)| l >= CLASSES) {
-            return Err(format!("sample {i}: label {l} is not a direction (0 to 7)"));
-        }
-        let x = DMatrix::from_fn(n, d, |i, j| states[i][j] as f64);
-        let mean: Vec<f64> = (0..d).map(|j| x.column(j).mean()).collect();
-        let scale: Vec<f64> = (0..d)
-            .map(|j| {
-                let v = x
-                    .column(j)
-                    .iter()
-                    .map(|v| (v - mean[j]).powi(2))
-                    .sum::<f64>()
-                    / (n as f64 - 1.0);
-                // A constant feature (a cell never filled) carries nothing.
-                if v.sqrt() > 1e-9 {
-                    v.sqrt()
-                } else {
-                    1.0
-                }
-            })
+    let mut right = 0;
+    for f in 0..folds {
+        let test: Vec<usize> = order.iter().copied().skip(f).step_by(folds).collect();
+        let train: Vec<usize> = order
+            .iter()
+            .copied()
+            .enumerate()
+            .filter(|(k, _)| k % folds != f)
+            .map(|(_, i)| i)
             .collect();
-        let xs = DMatrix::from_fn(n, d, |i, j| (x[(i, j)] - mean[j]) / scale[j]);
-        let p = pca(&xs, opts.variance);
-        let z = &xs * &p.components;
-        let l = lda(&z, labels, opts.lda_ridge);
-        let projection = &p.components * &l;
-        let f = &xs * &projection;
-        let w = match costs {
-            None => logistic(&f, labels, opts),
-            Some(c) => ridge_costs(&f, c, opts.l2),
-        };
-        let dims = projection.ncols();
-        let mut label_counts = vec![0; CLASSES];
-        for &l in labels {
-            label_counts[l] += 1;
-        }
-        let majority = *label_counts.iter().max().unwrap_or(&0) as f64 / n as f64;
-        let mut policy = Policy {
-            format: POLICY_FORMAT.to_string(),
-            version: POLICY_VERSION,
-            haf,
-            input_dims: d,
-            mean,
-            scale,
-            projection: row_major(&projection),
-            dims,
-            weights: row_major(&w),
-            report: TrainingReport {
-                samples: n,
-                label_counts,
-                pca_components: p.components.ncols(),
-                pca_explained: p.explained.iter().sum(),
-                lda_dims: dims,
-                train_accuracy: 0.0,
-                cv_accuracy: 0.0,
-                cv_folds: 0,
-                majority_accuracy: majority,
-                seed: 0,
-                objective: costs.map(|_| "regress".to_string()),
-            },
-        };
-        let right = (0..n)
-            .filter(|&i| policy.predict(&states[i]).index() == labels[i])
+        let s: Vec<Vec<f32>> = train.iter().map(|&i| states[i].clone()).collect();
+        let l: Vec<usize> = train.iter().map(|&i| labels[i]).collect();
+        let c: Option<Vec<[f64; CLASSES]>> = costs.map(|c| train.iter().map(|&i| c[i]).collect());
+        let p = fit_once(&s, &l, c.as_deref(), haf, opts)?;
+        right += test
+            .iter()
+            .filter(|&&i| p.predict(&states[i]).index() == labels[i])
             .count();
-        policy.report.train_accuracy = right as f64 / n as f64;
-        Ok(policy)
     }
+    policy.report.cv_accuracy = right as f64 / n as f64;
+    policy.report.cv_folds = folds;
+    policy.report.seed = seed;
+    Ok(policy)
+}
 
-    /// Class scores of a state (the logistic regression's logits).
-    pub fn scores(&self, state: &[f32]) -> [f64; CLASSES] {
-        let d = self.input_dims;
-        let xs: Vec<f64> = (0..d)
-            .map(|j| (state.get(j).copied().unwrap_or(0.0) as f64 - self.mean[j]) / self.scale[j])
-            .collect();
-        let f: Vec<f64> = (0..self.dims)
-            .map(|k| {
-                (0..d)
-                    .map(|j| xs[j] * self.projection[j * self.dims + k])
-                    .sum()
-            })
-            .collect();
-        let mut out = [0.0; CLASSES];
-        for (c, o) in out.iter_mut().enumerate() {
-            let row = &self.weights[c * (self.dims + 1)..(c + 1) * (self.dims + 1)];
-            *o = row[self.dims] + f.iter().zip(row).map(|(a, b)| a * b).sum::<f64>();
-        }
-        out
+fn fit_once(
+    states: &[Vec<f32>],
+    labels: &[usize],
+    costs: Option<&[[f64; CLASSES]]>,
+    haf: HafConfig,
+    opts: &FitOptions,
+) -> Result<Policy, String> {
+    let n = states.len();
+    if n < 2 || labels.len() != n {
+        return Err(format!(
+            "training needs at least 2 samples with one label each ({n} states, {} labels)",
+            labels.len()
+        ));
     }
-
-    /// The direction with the highest score (ties to the lower index).
-    pub fn predict(&self, state: &[f32]) -> Direction {
-        let s = self.scores(state);
-        let mut best = 0;
-        for c in 1..CLASSES {
-            if s[c] > s[best] {
-                best = c;
+    let d = states[0].len();
+    if let Some((i, s)) = states.iter().enumerate().find(|(_, s)| s.len() != d) {
+        return Err(format!(
+            "sample {i}: state has {} numbers, expected {d}",
+            s.len()
+        ));
+    }
+    if let Some((i, l)) = labels.iter().enumerate().find(|(_, &l)| l >= CLASSES) {
+        return Err(format!("sample {i}: label {l} is not a direction (0 to 7)"));
+    }
+    let x = DMatrix::from_fn(n, d, |i, j| states[i][j] as f64);
+    let mean: Vec<f64> = (0..d).map(|j| x.column(j).mean()).collect();
+    let scale: Vec<f64> = (0..d)
+        .map(|j| {
+            let v = x
+                .column(j)
+                .iter()
+                .map(|v| (v - mean[j]).powi(2))
+                .sum::<f64>()
+                / (n as f64 - 1.0);
+            // A constant feature (a cell never filled) carries nothing.
+            if v.sqrt() > 1e-9 {
+                v.sqrt()
+            } else {
+                1.0
             }
-        }
-        Direction::ALL[best]
+        })
+        .collect();
+    let xs = DMatrix::from_fn(n, d, |i, j| (x[(i, j)] - mean[j]) / scale[j]);
+    let p = pca(&xs, opts.variance);
+    let z = &xs * &p.components;
+    let l = lda(&z, labels, opts.lda_ridge);
+    let projection = &p.components * &l;
+    let f = &xs * &projection;
+    let w = match costs {
+        None => logistic(&f, labels, opts),
+        Some(c) => ridge_costs(&f, c, opts.l2),
+    };
+    let dims = projection.ncols();
+    let mut label_counts = vec![0; CLASSES];
+    for &l in labels {
+        label_counts[l] += 1;
     }
-
-    /// Checks a loaded file's shapes and numbers.
-    fn check(&self) -> Result<(), String> {
-        if self.format != POLICY_FORMAT {
-            return Err(format!(
-                "field `format`: `{}`, expected `{POLICY_FORMAT}`",
-                self.format
-            ));
-        }
-        if self.version != POLICY_VERSION {
-            return Err(format!(
-                "field `version`: {}, this build reads version {POLICY_VERSION}",
-                self.version
-            ));
-        }
-        let d = self.input_dims;
-        let expect = [
-            ("mean", self.mean.len(), d),
-            ("scale", self.scale.len(), d),
-            ("projection", self.projection.len(), d * self.dims),
-            ("weights", self.weights.len(), CLASSES * (self.dims + 1)),
-        ];
-        for (field, got, want) in expect {
-            if got != want {
-                return Err(format!("field `{field}`: {got} numbers, expected {want}"));
-            }
-        }
-        for (field, v) in [
-            ("mean", &self.mean),
-            ("scale", &self.scale),
-            ("projection", &self.projection),
-            ("weights", &self.weights),
-        ] {
-            if let Some(k) = v.iter().position(|x| !x.is_finite()) {
-                return Err(format!("field `{field}`: number {k} is not finite"));
-            }
-        }
-        if let Some(k) = self.scale.iter().position(|&s| s <= 0.0) {
-            return Err(format!("field `scale`: number {k} is not positive"));
-        }
-        Ok(())
-    }
-
-    pub fn load(path: &Path) -> Result<Policy, String> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| format!("policy file {}: {e}", path.display()))?;
-        let p: Policy = serde_json::from_str(&text).map_err(|e| {
-            format!(
-                "policy file {}:{}:{}: {e}",
-                path.display(),
-                e.line(),
-                e.column()
-            )
-        })?;
-        p.check()
-            .map_err(|e| format!("policy file {}: {e}", path.display()))?;
-        Ok(p)
-    }
-
-    pub fn save(&self, path: &Path) -> Result<(), String> {
-        let text = serde_json::to_string_pretty(self).map_err(|e| e.to_string())?;
-        std::fs::write(path, text + "\n").map_err(|e| format!("writing {}: {e}", path.display()))
-    }
+    let majority = *label_counts.iter().max().unwrap_or(&0) as f64 / n as f64;
+    let mut policy = Policy {
+        format: POLICY_FORMAT.to_string(),
+        version: POLICY_VERSION,
+        haf,
+        input_dims: d,
+        mean,
+        scale,
+        projection: row_major(&projection),
+        dims,
+        weights: row_major(&w),
+        report: TrainingReport {
+            samples: n,
+            label_counts,
+            pca_components: p.components.ncols(),
+            pca_explained: p.explained.iter().sum(),
+            lda_dims: dims,
+            train_accuracy: 0.0,
+            cv_accuracy: 0.0,
+            cv_folds: 0,
+            majority_accuracy: majority,
+            seed: 0,
+            objective: costs.map(|_| "regress".to_string()),
+        },
+    };
+    let right = (0..n)
+        .filter(|&i| policy.predict(&states[i]).index() == labels[i])
+        .count();
+    policy.report.train_accuracy = right as f64 / n as f64;
+    Ok(policy)
 }
 
 fn row_major(m: &DMatrix<f64>) -> Vec<f64> {
@@ -586,7 +437,7 @@ mod tests {
             iterations: 500,
             ..FitOptions::default()
         };
-        let p = Policy::fit(&states, &labels, HafConfig::default(), &opts, 9).unwrap();
+        let p = fit(&states, &labels, HafConfig::default(), &opts, 9).unwrap();
         assert!(p.report.train_accuracy > 0.9, "{:?}", p.report);
         assert!(p.report.cv_accuracy > 0.85, "{:?}", p.report);
         assert!(p.dims <= 7);
@@ -600,7 +451,7 @@ mod tests {
             assert_eq!(p.predict(s), q.predict(s));
         }
         // The same data and seed fit the same policy.
-        let again = Policy::fit(&states, &labels, HafConfig::default(), &opts, 9).unwrap();
+        let again = fit(&states, &labels, HafConfig::default(), &opts, 9).unwrap();
         assert_eq!(p, again);
 
         // Cost regression: each blob's own direction is cheap, the rest dear.
@@ -608,7 +459,7 @@ mod tests {
             .iter()
             .map(|&l| std::array::from_fn(|k| if k == l { 1.0 } else { 5.0 }))
             .collect();
-        let r = Policy::fit_with(
+        let r = fit_with(
             &states,
             &labels,
             Some(&costs),
@@ -626,12 +477,14 @@ mod tests {
             serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
         bad["weights"] = serde_json::json!([1.0, 2.0]);
         std::fs::write(&path, bad.to_string()).unwrap();
-        let e = Policy::load(&path).unwrap_err();
+        let e = Policy::load(&path).unwrap_err().to_string();
         assert!(e.contains("field `weights`: 2 numbers"), "{e}");
         std::fs::write(&path, "{\n  \"format\": 3\n}").unwrap();
-        let e = Policy::load(&path).unwrap_err();
+        let e = Policy::load(&path).unwrap_err().to_string();
         assert!(e.contains("p.json:2:"), "{e}");
-        let e = Policy::load(&dir.join("missing.json")).unwrap_err();
+        let e = Policy::load(&dir.join("missing.json"))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("missing.json"), "{e}");
         std::fs::remove_dir_all(&dir).ok();
     }

@@ -1,12 +1,12 @@
 //! The rapier world: kinematics, inverse kinematics, settling, snapshots, grasps.
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
-use vantage_motion::{MotionConfig, World};
+use vantage_physics::{MotionConfig, World};
+use vantage_scene::camera::Table;
+use vantage_scene::objects::{library, ObjectModel, Part, PoseSampler, Split};
+use vantage_scene::rng::Rng;
+use vantage_scene::viewsphere::{View, Viewsphere, ViewsphereConfig};
 use vantage_schemas::Direction;
-use vantage_world::camera::Table;
-use vantage_world::objects::{library, ObjectModel, Part, PoseSampler, Split};
-use vantage_world::rng::Rng;
-use vantage_world::viewsphere::{View, Viewsphere, ViewsphereConfig};
 
 fn world() -> World {
     World::new(MotionConfig::default(), Table::default()).unwrap()
@@ -179,7 +179,7 @@ fn a_pinch_with_contact_normals_outside_the_friction_cone_drops_the_object() {
         name: "rod".into(),
         split: Split::Test,
         description: "rod".into(),
-        mesh: vantage_world::mesh::Mesh::cylinder(0.02, 0.15, 32),
+        mesh: vantage_scene::mesh::Mesh::cylinder(0.02, 0.15, 32),
         parts: vec![Part::Cylinder {
             radius: 0.02,
             half_height: 0.075,
@@ -210,7 +210,7 @@ fn a_pinch_with_contact_normals_outside_the_friction_cone_drops_the_object() {
 #[test]
 fn realtime_paces_steps_to_the_wall_clock_and_lockstep_does_not() {
     let mut config = MotionConfig::default();
-    config.clock = vantage_motion::Clock::Realtime;
+    config.clock = vantage_physics::Clock::Realtime;
     let mut w = World::new(config, Table::default()).unwrap();
     let steps = (0.25 / config.dt_s).round() as u64;
     let t = std::time::Instant::now();

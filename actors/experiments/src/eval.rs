@@ -3,11 +3,11 @@
 //! thread count; optionally each good grasp executed in physics.
 
 use crate::methods::MethodSet;
-use crate::{run_episode, run_oracle, EngineConfig, Episode, Trial};
+use crate::{run_episode, run_oracle, Episode, EpisodeConfig, Trial};
 use serde::Serialize;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
-use vantage_world::objects::ObjectModel;
+use vantage_scene::objects::ObjectModel;
 
 /// Per object and method: the protocol's figures over the hard trials.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -66,11 +66,7 @@ pub struct EvalOptions {
     pub execute: bool,
 }
 
-/// The seed of trial `t` of object `o`: the same for every method.
-pub fn trial_seed(seed: u64, o: usize, t: usize) -> u64 {
-    seed.wrapping_mul(1_000_003)
-        .wrapping_add(o as u64 * 100_000 + t as u64)
-}
+pub use vantage_episode::trial_seed;
 
 /// Runs `trials` episodes of every method on every object, the same trials
 /// (object pose and initial view from the trial's seed) for every method, on
@@ -79,7 +75,7 @@ pub fn evaluate(
     objects: &[ObjectModel],
     methods: &MethodSet,
     opts: EvalOptions,
-    config: &EngineConfig,
+    config: &EpisodeConfig,
     progress: &(dyn Fn(usize) + Sync),
 ) -> Result<Vec<Episode>, String> {
     // One job per (object, trial): settle once, run every method on the same scene.
@@ -137,7 +133,7 @@ fn run_trial(
     seed: u64,
     methods: &MethodSet,
     execute: bool,
-    config: &EngineConfig,
+    config: &EpisodeConfig,
 ) -> Result<Vec<Episode>, String> {
     let mut trial = Trial::new(object, seed, config)?;
     let settled = if execute {
@@ -180,7 +176,7 @@ mod tests {
 
     #[test]
     fn evaluation_is_the_same_on_one_thread_and_on_two() {
-        let config = EngineConfig::new();
+        let config = EpisodeConfig::new();
         let objects = [object("rectangular_prism"), object("glass")];
         let names = vec!["random".to_string(), "heuristic".to_string()];
         let methods = MethodSet::new(&names, None, 3).unwrap();

@@ -2,10 +2,11 @@
 //! policy, random, the fixed heuristic and information gain. The oracle is a
 //! search over moves, not a per-step choice: `crate::run_oracle`.
 
-use crate::learn::Policy;
-use crate::{EngineConfig, Explorer, Look, Trial};
+use crate::{EpisodeConfig, Explorer, Look, Trial};
 use nalgebra::Point3;
 use std::sync::Arc;
+pub use vantage_episode::baselines::{heuristic_direction, random_direction, HEURISTIC};
+use vantage_episode::Policy;
 use vantage_schemas::Direction;
 
 /// What a method sees when it chooses a move.
@@ -17,24 +18,13 @@ pub struct Observation<'a> {
     pub explorer: &'a Explorer,
     pub look: &'a Look,
     pub trial: &'a Trial,
-    pub config: &'a EngineConfig,
+    pub config: &'a EpisodeConfig,
 }
 
 /// A way of choosing the next direction.
 pub trait Method {
     fn name(&self) -> &str;
     fn choose(&mut self, obs: &Observation) -> Direction;
-}
-
-/// The random baseline's draw at move `step` of the trial with `seed`
-/// (stateless, so the policy actor reproduces it after a restart).
-pub fn random_direction(seed: u64, step: usize) -> Direction {
-    Direction::ALL[crate::method_stream(seed, step).below(8)]
-}
-
-/// The heuristic's direction at move `step`.
-pub fn heuristic_direction(step: usize) -> Direction {
-    HEURISTIC[step % HEURISTIC.len()]
 }
 
 /// Uniform among the eight directions.
@@ -51,14 +41,6 @@ impl Method for RandomMethod {
 
 /// The fixed sequence W, N, N, E, E (METHOD.md section 9).
 pub struct HeuristicMethod;
-
-pub const HEURISTIC: [Direction; 5] = [
-    Direction::W,
-    Direction::N,
-    Direction::N,
-    Direction::E,
-    Direction::E,
-];
 
 impl Method for HeuristicMethod {
     fn name(&self) -> &str {
@@ -192,8 +174,12 @@ impl MethodSet {
             }
         }
         let policy = if names.iter().any(|n| n == "policy") {
-            let path = policy.ok_or("method `policy` needs a policy file")?;
-            Some(Arc::new(Policy::load(path)?))
+            // Without a file, the policy that ships inside the binary.
+            let loaded = match policy {
+                Some(path) => Policy::load(path),
+                None => Policy::shipped(),
+            };
+            Some(Arc::new(loaded.map_err(|e| e.to_string())?))
         } else {
             None
         };

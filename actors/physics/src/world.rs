@@ -5,9 +5,9 @@ use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use rapier3d::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::time::{Duration, Instant};
-use vantage_world::camera::Table;
-use vantage_world::convert::{pose_from_glam, pose_to_glam};
-use vantage_world::objects::{ObjectModel, Part};
+use vantage_scene::camera::Table;
+use vantage_scene::convert::{pose_from_glam, pose_to_glam};
+use vantage_scene::objects::{ObjectModel, Part};
 
 /// How physics time relates to the wall clock.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -991,7 +991,7 @@ fn object_shape(object: &ObjectModel) -> Result<SharedShape, String> {
             Part::Hull { points } => {
                 let pts: Vec<Vector> = points
                     .iter()
-                    .map(vantage_world::convert::point_to_glam)
+                    .map(vantage_scene::convert::point_to_glam)
                     .collect();
                 let hull = SharedShape::convex_hull(&pts).ok_or_else(|| {
                     format!("object `{}`: its mesh has no convex hull", object.name)

@@ -5,10 +5,10 @@
 //! state's fused data.
 
 use crate::dataset::{Sample, SampleRecord};
-use crate::{EngineConfig, Explorer, Look, Trial};
+use crate::{EpisodeConfig, Explorer, Look, Trial};
+use vantage_episode::Stream;
+use vantage_scene::objects::ObjectModel;
 use vantage_schemas::Direction;
-use vantage_world::objects::ObjectModel;
-use vantage_world::rng::Rng;
 
 /// Labelling settings.
 #[derive(Debug, Clone)]
@@ -22,7 +22,7 @@ pub struct LabelConfig {
     /// 1 - `epsilon` per move; a random move otherwise) instead of random
     /// ones. The labels then estimate Q of that policy, and training on them
     /// is a second step of policy improvement.
-    pub walk_policy: Option<std::sync::Arc<crate::learn::Policy>>,
+    pub walk_policy: Option<std::sync::Arc<vantage_episode::Policy>>,
     pub epsilon: f64,
 }
 
@@ -70,11 +70,11 @@ pub fn direction_outcome(
     trial: &mut Trial,
     ex: &Explorer,
     k: usize,
-    config: &EngineConfig,
+    config: &EpisodeConfig,
     lc: &LabelConfig,
 ) -> Result<Outcome, String> {
     let max = config.max_steps;
-    let mut rng = Rng::stream(trial.seed, 100 + k as u64);
+    let mut rng = Stream::LabelStart { k }.rng(trial.seed);
     let mut first = ex.clone();
     trial.move_or_replace(&mut first, Direction::ALL[k], &mut rng, config)?;
     let look: Look = trial.look(&mut first, config)?;
@@ -89,7 +89,7 @@ pub fn direction_outcome(
     let mut best_quality = look.quality();
     let mut success_quality = 0.0f32;
     for n in 0..lc.random_searches {
-        let mut walk_rng = Rng::stream(trial.seed, 1_000 + 10 * k as u64 + n as u64);
+        let mut walk_rng = Stream::LabelWalk { k, n }.rng(trial.seed);
         let mut walker = first.clone();
         let mut seen = look.fused.clone();
         for total in 2..=max {
@@ -136,13 +136,13 @@ pub fn label_sample(
     seed: u64,
     o: usize,
     s: usize,
-    config: &EngineConfig,
+    config: &EpisodeConfig,
     lc: &LabelConfig,
 ) -> Result<Sample, String> {
     'attempt: for a in 0..lc.max_attempts {
         let trial_seed = sample_seed(seed, o, s, a);
         let mut trial = Trial::new(object, trial_seed, config)?;
-        let mut rng = crate::view_stream(trial_seed);
+        let mut rng = vantage_episode::Stream::InitialView.rng(trial_seed);
         let mut ex = Explorer::new(&mut rng, config);
         // Samples from every stage of an exploration: 0 to max_steps - 1 earlier moves.
         let moves_before = rng.below(config.max_steps.max(1));
@@ -221,7 +221,7 @@ mod tests {
 
     #[test]
     fn a_sample_is_hard_labelled_and_deterministic() {
-        let config = EngineConfig::new();
+        let config = EpisodeConfig::new();
         let lc = LabelConfig {
             random_searches: 1,
             ..LabelConfig::default()
@@ -254,7 +254,7 @@ mod tests {
             })
             .collect();
         let labels: Vec<usize> = (0..16).map(|i| i % 8).collect();
-        let policy = crate::learn::Policy::fit(
+        let policy = crate::learn::fit(
             &states,
             &labels,
             config.haf,

@@ -1,8 +1,9 @@
-//! The in-process exploration engine: METHOD.md section 2's episode loop
+//! The in-process exploration loop: the episode loop (docs/method.md)
 //! calling the actor cores directly (no IPC), deterministic for a seed, and
-//! on it the paper's experiment: the automated labelling (section 8), the
-//! learned policy (section 9), the baselines and the evaluation protocol
-//! (section 10). The supervisor runs the same loop across processes.
+//! on it the experiments: the automated labelling (`gen-data`), fitting the
+//! policy (`train`), the baselines and the evaluation protocol (`eval`). The
+//! supervisor runs the same episodes across processes, by the same rules
+//! (`vantage-episode`).
 //!
 //! Camera moves are kinematic: the camera is placed at the viewsphere pose
 //! (after the arm's inverse kinematics has confirmed it is reachable), so an
@@ -17,45 +18,16 @@ pub mod methods;
 pub use eval::{evaluate, summarize, EvalOptions, Summary};
 pub use methods::{Method, MethodSet, Observation};
 
-use nalgebra::Point3;
 use serde::Serialize;
-use vantage_motion::{MotionConfig, World};
-use vantage_perception::fusion::DepthView;
-use vantage_perception::{
-    encode, synthesize, Fusion, FusionConfig, FusionOutput, Grasp, GraspConfig, GraspError,
-    HafConfig,
-};
+pub use vantage_episode::EpisodeConfig;
+use vantage_episode::{depth_view, end_after, initial_sphere, scene_at, settle_trial, Stream};
+use vantage_perception::{encode, synthesize, Fusion, FusionOutput, Grasp, GraspError};
+use vantage_physics::World;
+use vantage_scene::camera::{Renderer, Scene};
+use vantage_scene::objects::ObjectModel;
+use vantage_scene::rng::Rng;
+use vantage_scene::viewsphere::{MoveOutcome, View, Viewsphere};
 use vantage_schemas::Direction;
-use vantage_world::camera::{CameraConfig, DepthFrame, Renderer, Scene, Table};
-use vantage_world::objects::{ObjectModel, PoseSampler};
-use vantage_world::rng::Rng;
-use vantage_world::viewsphere::{MoveOutcome, View, Viewsphere, ViewsphereConfig};
-
-/// Every setting of an episode, METHOD.md's defaults.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct EngineConfig {
-    pub max_steps: usize,
-    pub camera: CameraConfig,
-    pub viewsphere: ViewsphereConfig,
-    pub fusion: FusionConfig,
-    pub grasp: GraspConfig,
-    pub haf: HafConfig,
-    pub motion: MotionConfig,
-    pub sampler: PoseSampler,
-    /// Check every move with the arm's inverse kinematics (a view the arm
-    /// cannot reach is refused like one outside the workspace).
-    pub check_reach: bool,
-}
-
-impl EngineConfig {
-    pub fn new() -> Self {
-        Self {
-            max_steps: 5,
-            check_reach: true,
-            ..Default::default()
-        }
-    }
-}
 
 /// A scene ready for episodes: the object settled on the table, and a
 /// renderer for it.
@@ -70,24 +42,30 @@ pub struct Trial {
 
 impl Trial {
     /// Samples the object's pose from `seed` and settles it with physics.
-    pub fn new(object: &ObjectModel, seed: u64, config: &EngineConfig) -> Result<Trial, String> {
-        let (world, rest, rest_name) = settle_trial(object, seed, config)?;
+    pub fn new(object: &ObjectModel, seed: u64, config: &EpisodeConfig) -> Result<Trial, String> {
+        let settled = settle_trial(object, seed, config).map_err(|e| e.to_string())?;
         Ok(Trial {
             object: object.clone(),
             seed,
-            rest: rest_name,
-            scene: scene_at(object, &rest)?,
-            world,
+            rest: settled.rest,
+            scene: scene_at(object, &settled.pose).map_err(|e| e.to_string())?,
+            world: settled.world,
             renderer: Renderer::new(config.camera)?,
         })
     }
 
     /// Renders the explorer's current view, fuses it and synthesises a grasp.
-    pub fn look(&mut self, ex: &mut Explorer, config: &EngineConfig) -> Result<Look, String> {
+    pub fn look(&mut self, ex: &mut Explorer, config: &EpisodeConfig) -> Result<Look, String> {
         let pose = ex.sphere.camera_pose(&ex.view);
-        let mut noise = noise_stream(self.seed, ex.fusion_frames);
+        let mut noise = Stream::Noise {
+            frame: ex.fusion_frames,
+        }
+        .rng(self.seed);
         let frame = self.renderer.render(&mut self.scene, &pose, &mut noise)?;
-        let fused = ex.fusion.add(&depth_view(&frame, &self.renderer))?;
+        let fused = ex
+            .fusion
+            .add(&depth_view(&frame, &self.renderer))
+            .map_err(|e| e.to_string())?;
         if ex.fusion_frames == 0 {
             // Re-centre the sphere on the first view's object centroid
             // (perception never reads the simulator's ground truth).
@@ -99,7 +77,7 @@ impl Trial {
     }
 
     /// Whether `view` is inside the workspace and the arm reaches it.
-    pub fn valid(&self, ex: &Explorer, view: &View, config: &EngineConfig) -> bool {
+    pub fn valid(&self, ex: &Explorer, view: &View, config: &EpisodeConfig) -> bool {
         ex.sphere.in_workspace(view)
             && (!config.check_reach || self.world.reachable(&ex.sphere.camera_pose(view)))
     }
@@ -110,7 +88,7 @@ impl Trial {
         ex: &mut Explorer,
         asked: Direction,
         rng: &mut Rng,
-        config: &EngineConfig,
+        config: &EpisodeConfig,
     ) -> Result<MoveOutcome, String> {
         let world = &self.world;
         let sphere = ex.sphere;
@@ -131,35 +109,6 @@ impl Trial {
     }
 }
 
-/// The physics world of the trial with `seed`: the object's pose sampled
-/// from the seed, dropped and settled. Returns the world, the settled pose
-/// (object into world) and the rest's name. The motion actor calls this too.
-pub fn settle_trial(
-    object: &ObjectModel,
-    seed: u64,
-    config: &EngineConfig,
-) -> Result<(World, nalgebra::Isometry3<f64>, &'static str), String> {
-    let mut rng = Rng::stream(seed, 1);
-    let pose = config.sampler.sample(object, &mut rng)?;
-    let mut world = World::new(config.motion, Table::default())?;
-    let rest = world.spawn_object(object, &pose.iso)?;
-    Ok((world, rest, pose.rest_name))
-}
-
-/// The renderer's scene: the table and the object's mesh at `pose`.
-pub fn scene_at(object: &ObjectModel, pose: &nalgebra::Isometry3<f64>) -> Result<Scene, String> {
-    Scene::new(
-        Table::default(),
-        object.mesh.transformed(&pose.cast::<f32>()),
-    )
-}
-
-/// The initial view of the trial with `seed`, on the sphere before it is
-/// re-centred on the first view's centroid.
-pub fn initial_sphere(config: &EngineConfig) -> Viewsphere {
-    Viewsphere::new(Point3::new(0.0, 0.0, 0.05), config.viewsphere)
-}
-
 /// The state of one exploration: where the camera is and what has been
 /// fused. Cloning it branches the exploration (labelling and the oracle try
 /// every direction from the same state).
@@ -176,7 +125,7 @@ pub struct Explorer {
 
 impl Explorer {
     /// A new exploration: the initial view drawn from `rng`.
-    pub fn new(rng: &mut Rng, config: &EngineConfig) -> Explorer {
+    pub fn new(rng: &mut Rng, config: &EpisodeConfig) -> Explorer {
         // The first view is taken toward where objects are placed; `look`
         // re-centres the sphere on the first view's object centroid.
         let sphere = initial_sphere(config);
@@ -192,7 +141,7 @@ impl Explorer {
     }
 
     /// The 52-number state of `fused` seen from the current view.
-    pub fn state(&self, fused: &FusionOutput, config: &EngineConfig) -> Vec<f32> {
+    pub fn state(&self, fused: &FusionOutput, config: &EpisodeConfig) -> Vec<f32> {
         encode(
             fused,
             self.view.theta_rad - self.start.theta_rad,
@@ -219,47 +168,6 @@ impl Look {
     }
     pub fn good(&self) -> bool {
         self.grasp.is_ok()
-    }
-}
-
-// Every random draw of an episode comes from a stream named by the trial's
-// seed and the cycle, so an actor process can reproduce its own share of the
-// draws from (seed, cycle) alone, also after a restart.
-
-/// The initial view's stream.
-pub fn view_stream(seed: u64) -> Rng {
-    Rng::stream(seed, 2)
-}
-
-/// The depth noise of frame `frame` (0 = the initial view).
-pub fn noise_stream(seed: u64, frame: usize) -> Rng {
-    Rng::stream(seed, 3_000 + frame as u64)
-}
-
-/// The replacement draw when move `k` (0-based) is refused.
-pub fn replace_stream(seed: u64, k: usize) -> Rng {
-    Rng::stream(seed, 10 + k as u64)
-}
-
-/// A method's own draws at move `k` (the random baseline).
-pub fn method_stream(seed: u64, k: usize) -> Rng {
-    Rng::stream(seed, 2_000 + k as u64)
-}
-
-/// A rendered frame as fusion reads it.
-pub fn depth_view<'a>(frame: &'a DepthFrame, r: &Renderer) -> DepthView<'a> {
-    let i = r.intrinsics();
-    DepthView {
-        width: frame.width,
-        height: frame.height,
-        fx: i.fx,
-        fy: i.fy,
-        cx: i.cx,
-        cy: i.cy,
-        depth: &frame.depth_m,
-        camera_pose: frame.camera_pose,
-        min_range_m: r.config.min_range_m,
-        max_range_m: r.config.max_range_m,
     }
 }
 
@@ -316,22 +224,19 @@ impl Episode {
 pub fn run_episode(
     trial: &mut Trial,
     method: &mut dyn Method,
-    config: &EngineConfig,
+    config: &EpisodeConfig,
 ) -> Result<Episode, String> {
-    let mut ex = Explorer::new(&mut view_stream(trial.seed), config);
+    let mut ex = Explorer::new(&mut Stream::InitialView.rng(trial.seed), config);
     let mut episode = Episode::new(method.name(), trial, ex.start);
     for step in 0..=config.max_steps {
         let look = trial.look(&mut ex, config)?;
         episode.qualities.push(look.quality());
-        if let Ok(g) = &look.grasp {
-            // Good from the first view: an easy case, not counted in the protocol.
-            episode.hard = step > 0;
-            episode.success_after = Some(step);
-            episode.grasp_pose = Some(g.pose);
+        if let Some(end) = end_after(step, look.good(), config.max_steps) {
+            // Good from the first view is an easy case, not counted in the protocol.
+            episode.hard = end.hard();
+            episode.success_after = end.success_after();
+            episode.grasp_pose = look.grasp.as_ref().ok().map(|g| g.pose);
             return Ok(episode);
-        }
-        if step == config.max_steps {
-            break;
         }
         let state = ex.state(&look.fused, config);
         let asked = method.choose(&Observation {
@@ -345,7 +250,7 @@ pub fn run_episode(
         let outcome = trial.move_or_replace(
             &mut ex,
             asked,
-            &mut replace_stream(trial.seed, step),
+            &mut Stream::Replace { k: step }.rng(trial.seed),
             config,
         )?;
         episode.asked.push(asked.name().to_string());
@@ -361,9 +266,9 @@ pub fn run_episode(
 pub fn run_oracle(
     trial: &mut Trial,
     depth: usize,
-    config: &EngineConfig,
+    config: &EpisodeConfig,
 ) -> Result<Episode, String> {
-    let mut ex = Explorer::new(&mut view_stream(trial.seed), config);
+    let mut ex = Explorer::new(&mut Stream::InitialView.rng(trial.seed), config);
     let mut episode = Episode::new("oracle", trial, ex.start);
     let look = trial.look(&mut ex, config)?;
     episode.qualities.push(look.quality());
@@ -418,7 +323,7 @@ pub fn run_oracle(
 mod tests {
     use super::*;
     use crate::methods::{HeuristicMethod, RandomMethod, HEURISTIC};
-    use vantage_world::objects::library;
+    use vantage_scene::objects::library;
 
     pub(crate) fn object(name: &str) -> ObjectModel {
         library().into_iter().find(|o| o.name == name).unwrap()
@@ -426,7 +331,7 @@ mod tests {
 
     #[test]
     fn an_episode_is_deterministic_for_its_seed() {
-        let config = EngineConfig::new();
+        let config = EpisodeConfig::new();
         let run = || {
             let mut trial = Trial::new(&object("drill"), 21, &config).unwrap();
             run_episode(&mut trial, &mut RandomMethod, &config).unwrap()
@@ -439,7 +344,7 @@ mod tests {
 
     #[test]
     fn the_heuristic_asks_w_n_n_e_e_and_episodes_end_at_a_good_grasp_or_the_step_limit() {
-        let config = EngineConfig::new();
+        let config = EpisodeConfig::new();
         let mut hard = 0;
         for seed in 0..6 {
             let mut trial = Trial::new(&object("test_square_prism"), seed, &config).unwrap();
@@ -467,7 +372,7 @@ mod tests {
 
     #[test]
     fn the_oracle_is_never_beaten_by_a_method_within_its_depth() {
-        let config = EngineConfig::new();
+        let config = EpisodeConfig::new();
         let mut compared = 0;
         for seed in 0..4 {
             let mut trial = Trial::new(&object("drill"), seed, &config).unwrap();

@@ -13,15 +13,12 @@
 use crate::config_params;
 use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion};
 use std::cell::RefCell;
-use vantage_engine::learn::Policy;
-use vantage_engine::methods::{heuristic_direction, random_direction};
-use vantage_engine::{
-    initial_sphere, noise_stream, replace_stream, scene_at, settle_trial, EngineConfig,
-};
+use vantage_episode::baselines::{heuristic_direction, random_direction};
+use vantage_episode::{initial_sphere, scene_at, settle_trial, EpisodeConfig, Policy, Stream};
 use vantage_perception::fusion::DepthView;
 use vantage_perception::{
-    encode, synthesize, Fusion, FusionConfig, FusionOutput, GraspConfig, GraspError, HafConfig,
-    Plane,
+    encode, synthesize, Fusion, FusionConfig, FusionError, FusionOutput, GraspConfig, GraspError,
+    HafConfig, Plane,
 };
 use vantage_runtime::descriptor::{ActorSpec, ParamKind, ParamSpec, ParamValue, Params};
 use vantage_runtime::event_loop::{self, Flow, Wake};
@@ -29,14 +26,14 @@ use vantage_runtime::port::{
     Publisher, SlicePublisher, SliceSubscriber, Subscriber, TopicOptions, Wakeable,
 };
 use vantage_runtime::{iox, RunId};
+use vantage_scene::camera::{Renderer, Scene};
+use vantage_scene::objects::{library, ObjectModel};
+use vantage_scene::rng::Rng;
+use vantage_scene::viewsphere::{View, Viewsphere};
 use vantage_schemas::{
     CameraState, CycleRequest, DirectionReport, FrameHeader, FusedHeader, GraspFailure,
-    GraspReport, Point, Pose, RequestKind, Stage, StateMsg, Tag, Validate,
+    GraspReport, Notice, NoticeReason, Point, Pose, RequestKind, Stage, StateMsg, Tag, Validate,
 };
-use vantage_world::camera::{Renderer, Scene};
-use vantage_world::objects::{library, ObjectModel};
-use vantage_world::rng::Rng;
-use vantage_world::viewsphere::{View, Viewsphere};
 
 /// The closed loop's topics, shared by the shells and the supervisor.
 pub mod topics {
@@ -91,7 +88,7 @@ fn param(
 }
 
 pub fn specs() -> Vec<ActorSpec> {
-    let mut sensor = config_params::specs::<vantage_world::camera::CameraConfig>("depth camera");
+    let mut sensor = config_params::specs::<vantage_scene::camera::CameraConfig>("depth camera");
     sensor.push(param(
         "corrupt_rate",
         ParamKind::Float,
@@ -145,9 +142,9 @@ pub fn specs() -> Vec<ActorSpec> {
                 param(
                     "policy_file",
                     ParamKind::Str,
-                    ParamValue::Str("policies/default.json".into()),
+                    ParamValue::Str(String::new()),
                     None,
-                    "the policy file for method `policy`",
+                    "the policy file for method `policy` (empty: the shipped policy, built in)",
                 ),
             ],
         },
@@ -195,7 +192,7 @@ fn run_loop(
 
 struct MotionEpisode {
     key: (u64, u32, u32, u64),
-    world: vantage_motion::World,
+    world: vantage_physics::World,
     object_id: u32,
     object_pose: Isometry3<f64>,
     start: View,
@@ -212,7 +209,7 @@ pub fn run_motion(run: &RunId, name: &str, params: &Params) -> Result<(), String
     let camera: Publisher<CameraState> =
         Publisher::new(&node, run, topics::CAMERA, small_topic()).map_err(err)?;
     vantage_runtime::announce_ready();
-    let config = EngineConfig::new();
+    let config = EpisodeConfig::new();
     let mut episode: Option<MotionEpisode> = None;
     let inputs: [&dyn Wakeable; 1] = [&requests];
     run_loop(&inputs, |_| {
@@ -239,7 +236,7 @@ pub fn run_motion(run: &RunId, name: &str, params: &Params) -> Result<(), String
 fn serve_motion(
     req: &CycleRequest,
     episode: &mut Option<MotionEpisode>,
-    config: &EngineConfig,
+    config: &EpisodeConfig,
     check_reach: bool,
 ) -> Result<CameraState, String> {
     let t = req.tag;
@@ -259,7 +256,8 @@ fn serve_motion(
     match kind {
         RequestKind::Start => {
             let object = object_by_id(req.object_id)?;
-            let (world, pose, _) = settle_trial(&object, t.seed, config)?;
+            let settled = settle_trial(&object, t.seed, config).map_err(err)?;
+            let (world, pose) = (settled.world, settled.pose);
             let start = View {
                 theta_rad: req.initial_theta_rad,
                 phi_rad: req.initial_phi_rad,
@@ -277,7 +275,7 @@ fn serve_motion(
                 // Settled as fast as the machine steps (as in lockstep, so the
                 // object rests where the evaluator's does); from here on
                 // physics is paced by the wall clock.
-                ep.world.config.clock = vantage_motion::Clock::Realtime;
+                ep.world.config.clock = vantage_physics::Clock::Realtime;
                 // The first view is placed: driving there from home would
                 // sweep the arm past its base for 10 to 19 s.
                 let camera = initial_sphere(config).camera_pose(&start);
@@ -300,11 +298,14 @@ fn serve_motion(
                     || world
                         .solve_ik_from(
                             &world.flange_for_camera(&sphere.camera_pose(v)),
-                            &vantage_motion::HOME,
+                            &vantage_physics::HOME,
                         )
                         .is_ok()
             };
-            let mut rng = replace_stream(t.seed, t.cycle as usize - 1);
+            let mut rng = Stream::Replace {
+                k: t.cycle as usize - 1,
+            }
+            .rng(t.seed);
             let outcome = sphere
                 .move_or_replace(&ep.view, d, &mut rng, reach)
                 .ok_or("no valid move from this view")?;
@@ -358,7 +359,7 @@ fn serve_motion(
 // ---------------------------------------------------------------- sensor
 
 pub fn run_sensor(run: &RunId, name: &str, params: &Params) -> Result<(), String> {
-    let camera_config: vantage_world::camera::CameraConfig = config_params::config(params)?;
+    let camera_config: vantage_scene::camera::CameraConfig = config_params::config(params)?;
     let corrupt_rate = params.float("corrupt_rate")?;
     let node = iox::node(name).map_err(err)?;
     let camera: Subscriber<CameraState> =
@@ -399,12 +400,16 @@ pub fn run_sensor(run: &RunId, name: &str, params: &Params) -> Result<(), String
         });
         if scene.as_ref().is_none_or(|(k, _)| *k != pose_key) {
             let object = object_by_id(cam.object_id)?;
-            scene = Some((pose_key, scene_at(&object, &from_pose(&cam.object_pose))?));
+            let at = scene_at(&object, &from_pose(&cam.object_pose)).map_err(err)?;
+            scene = Some((pose_key, at));
         }
         let Some((_, s)) = scene.as_mut() else {
             return Ok(Flow::Continue);
         };
-        let mut noise = noise_stream(cam.tag.seed, cam.tag.cycle as usize);
+        let mut noise = Stream::Noise {
+            frame: cam.tag.cycle as usize,
+        }
+        .rng(cam.tag.seed);
         let frame = renderer.render(s, &from_pose(&cam.camera_pose), &mut noise)?;
         let mut tag = cam.tag;
         tag.stamp(Stage::Capture);
@@ -478,8 +483,13 @@ pub fn run_fusion(run: &RunId, name: &str, params: &Params) -> Result<(), String
     let fused_out: SlicePublisher<FusedHeader, Point> =
         SlicePublisher::new(&node, run, topics::FUSED, FUSED_CAPACITY, cloud_topic())
             .map_err(err)?;
-    let notices: Publisher<Tag> =
+    let notices: Publisher<Notice> =
         Publisher::new(&node, run, topics::NOTICE, small_topic()).map_err(err)?;
+    let notice = |tag: Tag, reason: NoticeReason| Notice {
+        tag,
+        reason: reason as u32,
+        _pad: 0,
+    };
     vantage_runtime::announce_ready();
     let mut fusion: Option<((u64, u32, u32), Fusion)> = None;
     let mut last: Option<(Tag, FusionOutput)> = None;
@@ -494,7 +504,9 @@ pub fn run_fusion(run: &RunId, name: &str, params: &Params) -> Result<(), String
                     "[{name}] rejected cloud {}/{} (attempt {}): {e}",
                     h.tag.episode, h.tag.cycle, h.tag.attempt
                 );
-                notices.send(h.tag).map_err(err)?;
+                notices
+                    .send(notice(h.tag, NoticeReason::CorruptCloud))
+                    .map_err(err)?;
                 continue;
             }
             let key = (h.tag.run, h.tag.episode, h.tag.attempt);
@@ -531,7 +543,14 @@ pub fn run_fusion(run: &RunId, name: &str, params: &Params) -> Result<(), String
                         Ok(out) => out,
                         Err(e) => {
                             eprintln!("[{name}] cloud {}/{}: {e}", h.tag.episode, h.tag.cycle);
-                            notices.send(h.tag).map_err(err)?;
+                            // An invalid frame may come right next time; a
+                            // valid frame without a table or object never will.
+                            let reason = match e {
+                                e if e.invalid_frame() => NoticeReason::CorruptCloud,
+                                FusionError::NoObject => NoticeReason::NoObject,
+                                _ => NoticeReason::NoTablePlane,
+                            };
+                            notices.send(notice(h.tag, reason)).map_err(err)?;
                             continue;
                         }
                     }
@@ -692,9 +711,16 @@ pub fn run_encoder(run: &RunId, name: &str, params: &Params) -> Result<(), Strin
 pub fn run_policy(run: &RunId, name: &str, params: &Params) -> Result<(), String> {
     let method = params.string("method")?;
     let policy = match method.as_str() {
-        "policy" => Some(Policy::load(std::path::Path::new(
-            &params.string("policy_file")?,
-        ))?),
+        "policy" => {
+            // An empty file name means the policy built into the binary.
+            let file = params.string("policy_file")?;
+            let loaded = if file.is_empty() {
+                Policy::shipped()
+            } else {
+                Policy::load(std::path::Path::new(&file))
+            };
+            Some(loaded.map_err(err)?)
+        }
         "random" | "heuristic" => None,
         other => {
             return Err(format!(

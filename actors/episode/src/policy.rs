@@ -1,0 +1,258 @@
+//! The fitted policy model: a small, versioned JSON file that maps the
+//! 52-number HAF state to a direction (standardise, one linear projection
+//! that is PCA then LDA, then one linear score per direction). Fitting it is
+//! the experiments' job (`vantage train`); the policy actor and the
+//! in-process loop only load it and predict.
+
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use vantage_perception::HafConfig;
+use vantage_schemas::Direction;
+
+/// The policy file's format name.
+pub const POLICY_FORMAT: &str = "vantage.policy";
+/// The policy file's version this build reads and writes.
+pub const POLICY_VERSION: u32 = 1;
+/// The number of classes: the eight directions.
+pub const CLASSES: usize = 8;
+
+/// The shipped policy (policies/default.json), built into the binary so it
+/// works from any directory; docs/results.md says how it was made.
+pub const SHIPPED: &str = include_str!("../../../policies/default.json");
+
+/// A policy file that could not be used.
+#[derive(Debug, thiserror::Error)]
+pub enum PolicyError {
+    /// The file could not be read.
+    #[error("policy file {path}: {source}")]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// Why it could not be read.
+        source: std::io::Error,
+    },
+    /// The file is not valid JSON for a policy.
+    #[error("policy file {origin}:{line}:{column}: {message}")]
+    Parse {
+        /// The file (or "the shipped policy").
+        origin: String,
+        /// Where in the file.
+        line: usize,
+        /// Where in the line.
+        column: usize,
+        /// What serde reported.
+        message: String,
+    },
+    /// A field has the wrong shape or a number that cannot be used.
+    #[error("policy file {origin}: field `{field}`: {problem}")]
+    Field {
+        /// The file (or "the shipped policy").
+        origin: String,
+        /// The field.
+        field: &'static str,
+        /// What is wrong with it.
+        problem: String,
+    },
+    /// The policy could not be written.
+    #[error("writing {path}: {source}")]
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// Why it could not be written.
+        source: std::io::Error,
+    },
+}
+
+/// What the fit reports.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainingReport {
+    /// Samples fitted on.
+    pub samples: usize,
+    /// Samples per label, N..NW.
+    pub label_counts: Vec<usize>,
+    /// Principal components kept.
+    pub pca_components: usize,
+    /// Share of the variance they explain.
+    pub pca_explained: f64,
+    /// Discriminant dimensions.
+    pub lda_dims: usize,
+    /// Accuracy on the training samples.
+    pub train_accuracy: f64,
+    /// k-fold cross-validated accuracy (folds drawn with the seed).
+    pub cv_accuracy: f64,
+    /// Folds of the cross-validation.
+    pub cv_folds: usize,
+    /// The accuracy of always predicting the most common label, for scale.
+    pub majority_accuracy: f64,
+    /// The seed that drew the folds.
+    pub seed: u64,
+    /// Beyond the paper: "regress" when the scores are ridge regressions of
+    /// each direction's cost (moves to a good grasp) instead of the
+    /// classifier's logits; absent for the paper's classifier.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub objective: Option<String>,
+}
+
+/// The fitted policy: a small, versioned serde file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Policy {
+    /// Always [`POLICY_FORMAT`].
+    pub format: String,
+    /// Always [`POLICY_VERSION`].
+    pub version: u32,
+    /// The encoder the states came from (the policy is only valid with it).
+    pub haf: HafConfig,
+    /// Numbers in a state (52).
+    pub input_dims: usize,
+    /// Standardisation: (x - mean) / scale.
+    /// Per feature mean.
+    pub mean: Vec<f64>,
+    /// Per feature scale.
+    pub scale: Vec<f64>,
+    /// PCA then LDA as one input_dims x dims matrix, row-major.
+    pub projection: Vec<f64>,
+    /// Columns of the projection.
+    pub dims: usize,
+    /// CLASSES x (dims + 1), row-major, the last column the bias.
+    pub weights: Vec<f64>,
+    /// How the fit went.
+    pub report: TrainingReport,
+}
+
+impl Policy {
+    /// Class scores of a state (the logistic regression's logits).
+    /// Class scores of a state.
+    pub fn scores(&self, state: &[f32]) -> [f64; CLASSES] {
+        let d = self.input_dims;
+        let xs: Vec<f64> = (0..d)
+            .map(|j| (state.get(j).copied().unwrap_or(0.0) as f64 - self.mean[j]) / self.scale[j])
+            .collect();
+        let f: Vec<f64> = (0..self.dims)
+            .map(|k| {
+                (0..d)
+                    .map(|j| xs[j] * self.projection[j * self.dims + k])
+                    .sum()
+            })
+            .collect();
+        let mut out = [0.0; CLASSES];
+        for (c, o) in out.iter_mut().enumerate() {
+            let row = &self.weights[c * (self.dims + 1)..(c + 1) * (self.dims + 1)];
+            *o = row[self.dims] + f.iter().zip(row).map(|(a, b)| a * b).sum::<f64>();
+        }
+        out
+    }
+
+    /// The direction with the highest score (ties to the lower index).
+    pub fn predict(&self, state: &[f32]) -> Direction {
+        let s = self.scores(state);
+        let mut best = 0;
+        for c in 1..CLASSES {
+            if s[c] > s[best] {
+                best = c;
+            }
+        }
+        Direction::ALL[best]
+    }
+
+    /// Checks a loaded file's shapes and numbers; `origin` names it in errors.
+    fn check(&self, origin: &str) -> Result<(), PolicyError> {
+        let field = |field: &'static str, problem: String| PolicyError::Field {
+            origin: origin.to_string(),
+            field,
+            problem,
+        };
+        if self.format != POLICY_FORMAT {
+            let got = format!("`{}`, expected `{POLICY_FORMAT}`", self.format);
+            return Err(field("format", got));
+        }
+        if self.version != POLICY_VERSION {
+            let got = format!(
+                "{}, this build reads version {POLICY_VERSION}",
+                self.version
+            );
+            return Err(field("version", got));
+        }
+        let d = self.input_dims;
+        let expect = [
+            ("mean", self.mean.len(), d),
+            ("scale", self.scale.len(), d),
+            ("projection", self.projection.len(), d * self.dims),
+            ("weights", self.weights.len(), CLASSES * (self.dims + 1)),
+        ];
+        for (name, got, want) in expect {
+            if got != want {
+                return Err(field(name, format!("{got} numbers, expected {want}")));
+            }
+        }
+        for (name, v) in [
+            ("mean", &self.mean),
+            ("scale", &self.scale),
+            ("projection", &self.projection),
+            ("weights", &self.weights),
+        ] {
+            if let Some(k) = v.iter().position(|x| !x.is_finite()) {
+                return Err(field(name, format!("number {k} is not finite")));
+            }
+        }
+        if let Some(k) = self.scale.iter().position(|&s| s <= 0.0) {
+            return Err(field("scale", format!("number {k} is not positive")));
+        }
+        Ok(())
+    }
+
+    /// Parses and checks a policy from its JSON text; `origin` names it in errors.
+    pub fn from_json(text: &str, origin: &str) -> Result<Policy, PolicyError> {
+        let p: Policy = serde_json::from_str(text).map_err(|e| PolicyError::Parse {
+            origin: origin.to_string(),
+            line: e.line(),
+            column: e.column(),
+            message: e.to_string(),
+        })?;
+        p.check(origin)?;
+        Ok(p)
+    }
+
+    /// Loads and checks a policy file.
+    pub fn load(path: &Path) -> Result<Policy, PolicyError> {
+        let text = std::fs::read_to_string(path).map_err(|source| PolicyError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_json(&text, &path.display().to_string())
+    }
+
+    /// The policy that ships with vantage (built into the binary).
+    pub fn shipped() -> Result<Policy, PolicyError> {
+        Self::from_json(SHIPPED, "(shipped) policies/default.json")
+    }
+
+    /// Writes the policy as pretty JSON.
+    pub fn save(&self, path: &Path) -> Result<(), PolicyError> {
+        let write = |source| PolicyError::Write {
+            path: path.to_path_buf(),
+            source,
+        };
+        let text =
+            serde_json::to_string_pretty(self).map_err(|e| write(std::io::Error::other(e)))?;
+        std::fs::write(path, text + "\n").map_err(write)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_shipped_policy_loads_and_a_damaged_one_names_its_field() {
+        let p = Policy::shipped().unwrap();
+        assert_eq!(p.input_dims, 52);
+        let mut doc: serde_json::Value = serde_json::from_str(SHIPPED).unwrap();
+        doc["scale"][3] = serde_json::json!(0.0);
+        let e = Policy::from_json(&doc.to_string(), "x.json").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "policy file x.json: field `scale`: number 3 is not positive"
+        );
+    }
+}

@@ -1,0 +1,252 @@
+//! Fault injection: the `--chaos` spec and its kill schedule.
+//!
+//! `kill=NAME|random|each,every=DUR|at=DUR` and `corrupt=sensor,rate=R`,
+//! clauses separated by `;`. Kills go through the launcher, which then sees
+//! the death as it sees any other.
+
+use std::collections::BTreeMap;
+use std::time::{Duration, Instant};
+use vantage_episode::Stream;
+use vantage_runtime::descriptor::ParamValue;
+use vantage_scene::rng::Rng;
+
+/// Whom to kill.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum KillTarget {
+    /// This actor.
+    Actor(String),
+    /// An actor drawn at random for each kill.
+    Random,
+    /// Every actor in turn, in the descriptor's order.
+    Each,
+}
+
+/// A parsed chaos spec.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ChaosSpec {
+    /// Whom to kill, if anyone.
+    pub kill: Option<KillTarget>,
+    /// Kill again this long after the previous kill was recovered from.
+    pub every: Option<Duration>,
+    /// The first kill this long after the start.
+    pub at: Option<Duration>,
+    /// Share of the sensor's clouds sent corrupt.
+    pub corrupt_rate: f64,
+}
+
+/// A duration such as `500ms` or `2s` (a bare number is seconds).
+pub fn duration(s: &str) -> Result<Duration, String> {
+    let s = s.trim();
+    let (num, scale) = if let Some(v) = s.strip_suffix("ms") {
+        (v, 1e-3)
+    } else if let Some(v) = s.strip_suffix('s') {
+        (v, 1.0)
+    } else {
+        (s, 1.0)
+    };
+    let v: f64 = num
+        .parse()
+        .map_err(|_| format!("`{s}` is not a duration (e.g. 500ms, 2s)"))?;
+    if !(v.is_finite() && v > 0.0) {
+        return Err(format!("`{s}`: a duration must be positive"));
+    }
+    Ok(Duration::from_secs_f64(v * scale))
+}
+
+impl ChaosSpec {
+    /// Parses `spec` against the descriptor's actor names.
+    pub fn parse(spec: &str, actors: &[String]) -> Result<ChaosSpec, String> {
+        let mut c = ChaosSpec::default();
+        for clause in spec.split(';').filter(|c| !c.trim().is_empty()) {
+            c.clause(clause, actors)?;
+        }
+        Ok(c)
+    }
+
+    fn clause(&mut self, clause: &str, actors: &[String]) -> Result<(), String> {
+        let (mut kills, mut corrupts) = (false, false);
+        for kv in clause.split(',') {
+            let (k, v) = kv
+                .split_once('=')
+                .ok_or_else(|| format!("chaos `{kv}`: expected key=value"))?;
+            let (k, v) = (k.trim(), v.trim());
+            match k {
+                "kill" => {
+                    self.kill = Some(match v {
+                        "random" => KillTarget::Random,
+                        "each" => KillTarget::Each,
+                        name if actors.iter().any(|a| a == name) => {
+                            KillTarget::Actor(name.to_string())
+                        }
+                        _ => {
+                            return Err(format!(
+                                "chaos kill={v}: no such actor (actors: {}, or random, or each in turn)",
+                                actors.join(", ")
+                            ))
+                        }
+                    });
+                    kills = true;
+                }
+                "corrupt" if v == "sensor" => corrupts = true,
+                "corrupt" => {
+                    return Err(format!(
+                        "chaos corrupt={v}: only the sensor's clouds can be corrupted"
+                    ))
+                }
+                "every" => self.every = Some(duration(v).map_err(|e| format!("chaos every: {e}"))?),
+                "at" => self.at = Some(duration(v).map_err(|e| format!("chaos at: {e}"))?),
+                "rate" => {
+                    let r: f64 = v
+                        .parse()
+                        .map_err(|_| format!("chaos rate={v}: not a number"))?;
+                    if !(0.0..=1.0).contains(&r) {
+                        return Err(format!("chaos rate={v}: use 0 to 1"));
+                    }
+                    self.corrupt_rate = r;
+                }
+                other => {
+                    return Err(format!(
+                        "chaos: unknown key `{other}` (kill, every, at, corrupt, rate)"
+                    ))
+                }
+            }
+        }
+        if kills && self.every.is_none() && self.at.is_none() {
+            return Err(format!("chaos `{clause}`: kill needs every=DUR or at=DUR"));
+        }
+        if !kills && !corrupts {
+            return Err(format!("chaos `{clause}`: needs kill=... or corrupt=..."));
+        }
+        Ok(())
+    }
+}
+
+/// A descriptor's `[chaos]` table as a spec string.
+pub fn from_table(table: &BTreeMap<String, ParamValue>) -> String {
+    table
+        .iter()
+        .map(|(k, v)| match v {
+            ParamValue::Str(s) => format!("{k}={s}"),
+            ParamValue::Int(i) => format!("{k}={i}"),
+            ParamValue::Float(f) => format!("{k}={f}"),
+            ParamValue::Bool(b) => format!("{k}={b}"),
+        })
+        .collect::<Vec<_>>()
+        .join(",")
+}
+
+/// When to kill whom. The next kill is scheduled only once the previous one
+/// was recovered from, so that every kill is followed by progress.
+#[derive(Debug)]
+pub struct KillSchedule {
+    spec: ChaosSpec,
+    actors: Vec<String>,
+    next: Option<Instant>,
+    awaiting_recovery: bool,
+    rng: Rng,
+    kills: usize,
+}
+
+impl KillSchedule {
+    /// The schedule of `spec` over `actors`, starting at `t0`; random targets
+    /// are drawn from the run seed's chaos stream.
+    pub fn new(spec: &ChaosSpec, actors: Vec<String>, seed: u64, t0: Instant) -> Self {
+        Self {
+            next: spec
+                .kill
+                .as_ref()
+                .and(spec.at.or(spec.every))
+                .map(|d| t0 + d),
+            spec: spec.clone(),
+            actors,
+            awaiting_recovery: false,
+            rng: Stream::Chaos.rng(seed),
+            kills: 0,
+        }
+    }
+
+    /// The actor to kill now, if a kill is due.
+    pub fn due(&mut self, now: Instant) -> Option<String> {
+        if self.next.is_none_or(|t| now < t) || self.actors.is_empty() {
+            return None;
+        }
+        self.next = None;
+        self.awaiting_recovery = self.spec.every.is_some();
+        self.kills += 1;
+        match self.spec.kill.as_ref()? {
+            KillTarget::Actor(name) => Some(name.clone()),
+            KillTarget::Random => Some(self.actors[self.rng.below(self.actors.len())].clone()),
+            KillTarget::Each => Some(self.actors[(self.kills - 1) % self.actors.len()].clone()),
+        }
+    }
+
+    /// The loop made progress with no actor down: schedule the next kill.
+    pub fn progressed(&mut self, now: Instant) {
+        if std::mem::take(&mut self.awaiting_recovery) {
+            self.next = self.spec.every.map(|d| now + d);
+        }
+    }
+
+    /// When the next kill is due, if one is scheduled.
+    pub fn next(&self) -> Option<Instant> {
+        self.next
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn actors() -> Vec<String> {
+        ["motion", "sensor", "fusion"].map(String::from).to_vec()
+    }
+
+    #[test]
+    fn specs_parse_and_bad_ones_say_what_is_wrong() {
+        let c =
+            ChaosSpec::parse("kill=each,every=50ms;corrupt=sensor,rate=0.3", &actors()).unwrap();
+        assert_eq!(c.kill, Some(KillTarget::Each));
+        assert_eq!(c.every, Some(Duration::from_millis(50)));
+        assert_eq!(c.corrupt_rate, 0.3);
+        for (spec, says) in [
+            (
+                "kill=arm,every=1s",
+                "no such actor (actors: motion, sensor, fusion",
+            ),
+            ("kill=sensor", "kill needs every=DUR or at=DUR"),
+            ("corrupt=fusion", "only the sensor's clouds"),
+            ("rate=2", "use 0 to 1"),
+            ("every=-1s", "must be positive"),
+            ("kil=sensor", "unknown key `kil`"),
+            ("every=1s", "needs kill=... or corrupt=..."),
+        ] {
+            let e = ChaosSpec::parse(spec, &actors()).unwrap_err();
+            assert!(e.contains(says), "{spec}: {e}");
+        }
+    }
+
+    #[test]
+    fn kills_come_in_turn_and_each_waits_for_progress() {
+        let spec = ChaosSpec::parse("kill=each,every=10ms", &actors()).unwrap();
+        let t0 = Instant::now();
+        let mut s = KillSchedule::new(&spec, actors(), 1, t0);
+        assert_eq!(s.due(t0), None, "not before `every`");
+        let t1 = t0 + Duration::from_millis(10);
+        assert_eq!(s.due(t1).as_deref(), Some("motion"));
+        assert_eq!(s.due(t1 + Duration::from_secs(1)), None, "no progress yet");
+        s.progressed(t1 + Duration::from_secs(1));
+        let t2 = t1 + Duration::from_millis(1010);
+        assert_eq!(s.due(t2).as_deref(), Some("sensor"));
+    }
+
+    #[test]
+    fn a_one_off_kill_at_a_time_happens_once() {
+        let spec = ChaosSpec::parse("kill=fusion,at=1s", &actors()).unwrap();
+        let t0 = Instant::now();
+        let mut s = KillSchedule::new(&spec, actors(), 1, t0);
+        let t = t0 + Duration::from_secs(2);
+        assert_eq!(s.due(t).as_deref(), Some("fusion"));
+        s.progressed(t);
+        assert_eq!(s.due(t + Duration::from_secs(60)), None);
+    }
+}

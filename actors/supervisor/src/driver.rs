@@ -1,0 +1,607 @@
+//! The driver: the episode machine bound to the runtime's ports and the
+//! launcher. It sleeps on the ports' events (the runtime's event loop); a
+//! 10 ms tick reads the launcher's process events, fires due kills and
+//! checks the cycle timeout.
+
+use crate::chaos::{self, ChaosSpec, KillSchedule};
+use crate::journal::{self, Journal, RunEpisode};
+use crate::machine::{Action, EpisodeMachine, EpisodeSpec, Event, MachineConfig};
+use crate::plan::{Clock, Plan, PlanSource};
+use crate::stages::{record_cycle, FRAME_NS};
+use crate::summary::{RunSummary, StageStats};
+use crate::SupervisorError;
+use std::collections::{BTreeMap, VecDeque};
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+use vantage_episode::{initial_sphere, EpisodeConfig, Stream};
+use vantage_runtime::descriptor::{Descriptor, ParamValue};
+use vantage_runtime::event_loop::{self, Exit, Flow, Wake};
+use vantage_runtime::latency::{ChromeTrace, LatencyRecorder};
+use vantage_runtime::launcher::{LaunchOptions, Launcher, LauncherEvent};
+use vantage_runtime::port::{Publisher, Subscriber, Wakeable};
+use vantage_runtime::{iox, RunId};
+use vantage_scene::objects::{self, Split};
+use vantage_schemas::{CycleRequest, DirectionReport, GraspReport, Notice, Stage, Validate};
+use vantage_shells::cycle::{small_topic, topics};
+use vantage_shells::ActorKind;
+
+/// Attempts at one episode before the run gives up on it.
+pub const MAX_ATTEMPTS: u32 = 50;
+
+/// How often the driver looks at the launcher, the kill schedule and the
+/// cycle timeout while it sleeps on the ports.
+const TICK: Duration = Duration::from_millis(10);
+
+/// What `vantage run` was asked.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    /// The launch descriptor.
+    pub launch: PlanSource,
+    /// Episodes (default: two per object).
+    pub episodes: Option<usize>,
+    /// Built-in object names (default: the test objects).
+    pub objects: Option<Vec<String>>,
+    /// The run's seed.
+    pub seed: u64,
+    /// Overrides the descriptor's clock.
+    pub clock: Option<Clock>,
+    /// Overrides the descriptor's `[chaos]` table.
+    pub chaos: Option<String>,
+    /// The run folder (default: runs/run-ID).
+    pub out: Option<PathBuf>,
+    /// Continue the run in this folder instead.
+    pub resume: Option<PathBuf>,
+    /// A cycle without an answer for this long is replayed.
+    pub cycle_timeout: Duration,
+}
+
+/// A finished run: its summary and the latencies behind it.
+pub struct RunReport {
+    /// The summary.
+    pub summary: RunSummary,
+    /// Every stage's samples.
+    pub latency: LatencyRecorder,
+    /// Every stage as a span, for Perfetto.
+    pub trace: ChromeTrace,
+    /// The run folder.
+    pub out: PathBuf,
+}
+
+impl RunReport {
+    /// Writes latency/*.hgrm, trace.json and summary.json into the run folder.
+    pub fn write(&self) -> Result<(), SupervisorError> {
+        let out = &self.out;
+        self.latency
+            .write_histograms(&out.join("latency"))
+            .map_err(SupervisorError::file(out.join("latency")))?;
+        self.trace
+            .write(&out.join("trace.json"))
+            .map_err(SupervisorError::file(out.join("trace.json")))?;
+        let path = out.join("summary.json");
+        let text =
+            serde_json::to_string_pretty(&self.summary).map_err(|e| SupervisorError::File {
+                path: path.clone(),
+                source: std::io::Error::other(e),
+            })?;
+        std::fs::write(&path, text).map_err(SupervisorError::file(&path))
+    }
+}
+
+/// A plan checked and ready to launch.
+struct Prepared {
+    plan: Plan,
+    desc: Descriptor,
+    out: PathBuf,
+    done: BTreeMap<usize, RunEpisode>,
+    ids: Vec<u32>,
+    chaos: ChaosSpec,
+    method: String,
+}
+
+/// Runs the closed loop: launches the descriptor's actors, runs every
+/// planned episode not yet in the journal, shuts the actors down.
+pub fn run(opts: &RunOptions) -> Result<RunReport, SupervisorError> {
+    let run = RunId::generate();
+    let p = prepare(opts, &run)?;
+    let exe = std::env::current_exe()
+        .map_err(|e| SupervisorError::Plan(format!("cannot find the vantage executable: {e}")))?;
+    let started = Instant::now();
+    let actors: Vec<(String, String)> = p
+        .desc
+        .actors
+        .iter()
+        .map(|a| (a.name.clone(), a.kind.clone()))
+        .collect();
+    let mut launcher = Launcher::start(
+        p.desc.clone(),
+        LaunchOptions {
+            exe,
+            run: run.clone(),
+            extra_args: Vec::new(),
+        },
+    )?;
+    eprintln!(
+        "run {run}: {} actors ready after {:.0} ms; {} episodes ({} done before), {} clock, method {}, journal {}",
+        actors.len(),
+        started.elapsed().as_secs_f64() * 1e3,
+        p.plan.episodes,
+        p.done.len(),
+        p.plan.clock.name(),
+        p.method,
+        Journal::path_in(&p.out).display()
+    );
+    // The node outlives its ports (they are dropped first, in reverse order).
+    let node = iox::node("supervisor")?;
+    let result = Ports::open(&node, &run).and_then(|ports| {
+        Supervise::new(&mut launcher, &run, &p, actors, opts.cycle_timeout)?.run_all(&ports)
+    });
+    let restarts: BTreeMap<String, u32> = launcher.restarts().into_iter().collect();
+    launcher.shutdown();
+    let mut acc = result?;
+    acc.episodes.sort_by_key(|e| e.index);
+    Ok(acc.report(&p, &run, restarts, started.elapsed().as_secs_f64()))
+}
+
+/// Checks everything a run needs before anything is launched or written.
+fn prepare(opts: &RunOptions, run: &RunId) -> Result<Prepared, SupervisorError> {
+    let config = EpisodeConfig::new();
+    let (plan, out, done) = match &opts.resume {
+        Some(dir) => {
+            let plan = Plan::load(dir)?;
+            let done = journal::read(&Journal::path_in(dir))?;
+            (plan, dir.clone(), done)
+        }
+        None => {
+            let objects = opts.objects.clone().unwrap_or_else(|| {
+                objects::library()
+                    .into_iter()
+                    .filter(|o| o.split == Split::Test)
+                    .map(|o| o.name)
+                    .collect()
+            });
+            let desc = opts.launch.load()?;
+            let chaos = opts
+                .chaos
+                .clone()
+                .or_else(|| (!desc.chaos.is_empty()).then(|| chaos::from_table(&desc.chaos)));
+            let plan = Plan {
+                launch: opts.launch.clone(),
+                episodes: opts.episodes.unwrap_or(2 * objects.len()),
+                objects,
+                seed: opts.seed,
+                clock: opts.clock.unwrap_or(match desc.clock {
+                    vantage_runtime::descriptor::ClockMode::Realtime => Clock::Realtime,
+                    vantage_runtime::descriptor::ClockMode::Lockstep => Clock::Lockstep,
+                }),
+                chaos,
+                max_steps: config.max_steps,
+            };
+            let out = match &opts.out {
+                Some(d) => d.clone(),
+                None => PathBuf::from("runs").join(format!("run-{}", run.as_str())),
+            };
+            (plan, out, BTreeMap::new())
+        }
+    };
+    // The killed run's own descriptor on resume, so the plan continues unchanged.
+    let mut desc = plan.launch.load()?;
+    let ids = object_ids(&plan)?;
+    for kind in ActorKind::CLOSED_LOOP {
+        if !desc.actors.iter().any(|a| a.kind == kind.name()) {
+            return Err(SupervisorError::Plan(format!(
+                "{}: the closed loop needs an actor of kind `{}`",
+                plan.launch.shown().display(),
+                kind.name()
+            )));
+        }
+    }
+    let names: Vec<String> = desc.actors.iter().map(|a| a.name.clone()).collect();
+    let chaos = match &plan.chaos {
+        Some(spec) => ChaosSpec::parse(spec, &names).map_err(SupervisorError::Plan)?,
+        None => ChaosSpec::default(),
+    };
+    if chaos.corrupt_rate > 0.0 {
+        for a in desc
+            .actors
+            .iter_mut()
+            .filter(|a| a.kind == ActorKind::Sensor.name())
+        {
+            a.params
+                .0
+                .insert("corrupt_rate".into(), ParamValue::Float(chaos.corrupt_rate));
+        }
+    }
+    if opts.resume.is_none() {
+        // Only a plan that passed every check gets a run folder.
+        std::fs::create_dir_all(&out).map_err(SupervisorError::file(&out))?;
+        plan.save(&out)?;
+    }
+    let method = desc
+        .actors
+        .iter()
+        .find(|a| a.kind == ActorKind::Policy.name())
+        .and_then(|a| a.params.string("method").ok())
+        .unwrap_or_else(|| "policy".into());
+    Ok(Prepared {
+        plan,
+        desc,
+        out,
+        done,
+        ids,
+        chaos,
+        method,
+    })
+}
+
+/// The library index of each planned object (actors find objects by index).
+fn object_ids(plan: &Plan) -> Result<Vec<u32>, SupervisorError> {
+    let library = objects::library();
+    plan.objects
+        .iter()
+        .map(|name| {
+            library.iter().position(|o| &o.name == name).map(|i| i as u32).ok_or_else(|| {
+                SupervisorError::Plan(format!(
+                    "object `{name}`: `vantage run` takes built-in objects (`vantage objects`); meshes work in `vantage eval`"
+                ))
+            })
+        })
+        .collect()
+}
+
+/// The supervisor's ports.
+struct Ports {
+    requests: Publisher<CycleRequest>,
+    grasps: Subscriber<GraspReport>,
+    directions: Subscriber<DirectionReport>,
+    notices: Subscriber<Notice>,
+}
+
+/// What the run has gathered.
+#[derive(Default)]
+struct Accum {
+    episodes: Vec<RunEpisode>,
+    latency: LatencyRecorder,
+    trace: ChromeTrace,
+    overruns: usize,
+    reissued: usize,
+    rejected: usize,
+    kills: usize,
+}
+
+impl Accum {
+    fn report(
+        self,
+        p: &Prepared,
+        run: &RunId,
+        restarts: BTreeMap<String, u32>,
+        elapsed_s: f64,
+    ) -> RunReport {
+        let count = |f: &dyn Fn(&RunEpisode) -> bool| self.episodes.iter().filter(|e| f(e)).count();
+        let summaries = self.latency.summaries();
+        let summary = RunSummary {
+            episodes: self.episodes.len(),
+            succeeded: count(&|e| e.success_after.is_some()),
+            hard: count(&|e| e.hard),
+            hard_succeeded: count(&|e| e.hard && e.success_after.is_some()),
+            failed: count(&|e| e.failure.is_some()),
+            lost: p.plan.episodes.saturating_sub(self.episodes.len()),
+            restarts,
+            latency_ms: summaries
+                .iter()
+                .filter(|(k, _)| k.as_str() != "cycle")
+                .map(|(k, s)| (k.clone(), StageStats::from(s)))
+                .collect(),
+            cycle_ms: summaries.get("cycle").map(StageStats::from),
+            overruns: self.overruns,
+            reissued: self.reissued,
+            rejected: self.rejected,
+            kills: self.kills,
+            run: run.as_str().to_string(),
+            clock: p.plan.clock.name().to_string(),
+            method: p.method.clone(),
+            out: p.out.display().to_string(),
+            elapsed_s,
+        };
+        RunReport {
+            summary,
+            latency: self.latency,
+            trace: self.trace,
+            out: p.out.clone(),
+        }
+    }
+}
+
+/// The run in progress.
+struct Supervise<'a> {
+    launcher: &'a mut Launcher,
+    p: &'a Prepared,
+    machine_config: MachineConfig,
+    /// Actor name to kind.
+    kinds: BTreeMap<String, String>,
+    journal: Journal,
+    todo: VecDeque<usize>,
+    current: Option<(EpisodeMachine, Instant)>,
+    issued: Instant,
+    died_at: Option<Instant>,
+    kill_schedule: KillSchedule,
+    cycle_timeout: Duration,
+    acc: Accum,
+}
+
+impl Ports {
+    fn open(node: &iox::IoxNode, run: &RunId) -> Result<Ports, SupervisorError> {
+        Ok(Ports {
+            requests: Publisher::new(node, run, topics::REQUEST, small_topic())?,
+            grasps: Subscriber::new(node, run, topics::GRASP, small_topic())?,
+            directions: Subscriber::new(node, run, topics::DIRECTION, small_topic())?,
+            notices: Subscriber::new(node, run, topics::NOTICE, small_topic())?,
+        })
+    }
+}
+
+impl<'a> Supervise<'a> {
+    fn new(
+        launcher: &'a mut Launcher,
+        run: &RunId,
+        p: &'a Prepared,
+        actors: Vec<(String, String)>,
+        cycle_timeout: Duration,
+    ) -> Result<Self, SupervisorError> {
+        let names: Vec<String> = actors.iter().map(|(n, _)| n.clone()).collect();
+        Ok(Supervise {
+            launcher,
+            machine_config: MachineConfig {
+                run: run.as_u64(),
+                max_steps: p.plan.max_steps,
+                driven: p.plan.clock == Clock::Realtime,
+                max_attempts: MAX_ATTEMPTS,
+            },
+            kinds: actors.into_iter().collect(),
+            journal: Journal::open(&p.out)?,
+            todo: (0..p.plan.episodes)
+                .filter(|i| !p.done.contains_key(i))
+                .collect(),
+            current: None,
+            issued: Instant::now(),
+            died_at: None,
+            kill_schedule: KillSchedule::new(&p.chaos, names, p.plan.seed, Instant::now()),
+            cycle_timeout,
+            acc: Accum {
+                episodes: p.done.values().cloned().collect(),
+                ..Default::default()
+            },
+            p,
+        })
+    }
+
+    /// Runs the episodes still to do, sleeping on the ports between events.
+    fn run_all(mut self, ports: &Ports) -> Result<Accum, SupervisorError> {
+        if !self.next_episode(ports)? {
+            return Ok(self.acc);
+        }
+        let inputs: [&dyn Wakeable; 3] = [&ports.grasps, &ports.directions, &ports.notices];
+        let exit = event_loop::run(&inputs, Some(TICK), |wake| self.on_wake(wake, ports));
+        match exit {
+            Ok(Exit::Stopped) => Ok(self.acc),
+            Ok(Exit::Signalled) => Err(SupervisorError::Interrupted),
+            Err(event_loop::LoopError::Handler(e)) => Err(e),
+            Err(event_loop::LoopError::Port(e)) => Err(e.into()),
+            Err(event_loop::LoopError::Wait(e)) => Err(SupervisorError::Wait(e)),
+        }
+    }
+
+    fn on_wake(&mut self, wake: Wake, ports: &Ports) -> Result<Flow, SupervisorError> {
+        match wake {
+            Wake::Input(0) => {
+                while let Some(g) = ports.grasps.receive()? {
+                    if let Some(g) = checked("grasp report", g) {
+                        self.feed(Event::Grasp(g), ports)?;
+                        if self.died_at.is_none() {
+                            self.kill_schedule.progressed(Instant::now());
+                        }
+                    }
+                }
+            }
+            Wake::Input(1) => {
+                while let Some(d) = ports.directions.receive()? {
+                    if let Some(d) = checked("direction", d) {
+                        self.feed(Event::Direction(d), ports)?;
+                    }
+                }
+            }
+            Wake::Input(_) => {
+                while let Some(n) = ports.notices.receive()? {
+                    if let Some(n) = checked("notice", n) {
+                        self.feed(Event::Notice(n), ports)?;
+                    }
+                }
+            }
+            Wake::Tick => self.tick(ports)?,
+        }
+        Ok(if self.current.is_some() {
+            Flow::Continue
+        } else {
+            Flow::Stop
+        })
+    }
+
+    /// The launcher's process events, due kills and the cycle timeout.
+    fn tick(&mut self, ports: &Ports) -> Result<(), SupervisorError> {
+        let now = Instant::now();
+        if let Some(target) = self.kill_schedule.due(now) {
+            if let Some(pid) = self.launcher.kill(&target) {
+                self.acc.kills += 1;
+                eprintln!("chaos: SIGKILL to `{target}` (pid {pid})");
+            }
+        }
+        for event in self.launcher.poll(Duration::ZERO) {
+            eprintln!("run {}: {}", self.launcher.run_id(), event);
+            match event {
+                LauncherEvent::Died { actor, .. } => {
+                    self.died_at.get_or_insert_with(Instant::now);
+                    self.feed(Event::Died { actor }, ports)?;
+                }
+                LauncherEvent::Restarted { actor, .. } => {
+                    let stateful = self
+                        .kinds
+                        .get(&actor)
+                        .and_then(|k| ActorKind::from_name(k))
+                        .is_some_and(ActorKind::stateful);
+                    self.feed(Event::Restarted { actor, stateful }, ports)?;
+                }
+                LauncherEvent::GaveUp { actor, reason } => {
+                    return Err(SupervisorError::GaveUp { actor, reason })
+                }
+                _ => {}
+            }
+        }
+        let waiting = self.current.as_ref().is_some_and(|(m, _)| m.waiting());
+        if !waiting && self.current.is_some() && self.issued.elapsed() > self.cycle_timeout {
+            eprintln!(
+                "cycle: no answer in {:.1} s; replaying the episode from its start",
+                self.cycle_timeout.as_secs_f64()
+            );
+            self.feed(Event::Timeout, ports)?;
+        }
+        Ok(())
+    }
+
+    fn feed(&mut self, event: Event, ports: &Ports) -> Result<(), SupervisorError> {
+        let Some((machine, _)) = self.current.as_mut() else {
+            return Ok(());
+        };
+        let actions = machine.handle(event);
+        self.perform(actions, ports)
+    }
+
+    fn perform(&mut self, actions: Vec<Action>, ports: &Ports) -> Result<(), SupervisorError> {
+        for action in actions {
+            match action {
+                Action::Issue(mut req) => {
+                    req.tag.stamp(Stage::Request);
+                    ports.requests.send(req)?;
+                    self.issued = Instant::now();
+                }
+                Action::CycleDone { grasp, direction } => {
+                    let ns = record_cycle(
+                        &mut self.acc.latency,
+                        &mut self.acc.trace,
+                        &grasp,
+                        direction.as_ref(),
+                    );
+                    if ns > FRAME_NS {
+                        self.acc.overruns += 1;
+                    }
+                }
+                Action::Recovered => {
+                    if let Some(d) = self.died_at.take() {
+                        self.acc
+                            .latency
+                            .record("recovery", d.elapsed().as_nanos() as u64);
+                    }
+                }
+                Action::Finish(outcome) => {
+                    let Some((machine, started)) = self.current.take() else {
+                        continue;
+                    };
+                    self.acc.reissued += machine.counters.reissued;
+                    self.acc.rejected += machine.counters.rejected;
+                    let e = RunEpisode::new(
+                        machine.spec(),
+                        &self.p.method,
+                        outcome,
+                        started.elapsed().as_secs_f64(),
+                    );
+                    print_episode(&e);
+                    self.journal.append(&e)?;
+                    self.acc.episodes.push(e);
+                    self.died_at = None;
+                    self.next_episode(ports)?;
+                }
+                Action::GiveUp(why) => return Err(SupervisorError::Episode(why)),
+            }
+        }
+        Ok(())
+    }
+
+    /// Starts the next planned episode; false when none is left.
+    fn next_episode(&mut self, ports: &Ports) -> Result<bool, SupervisorError> {
+        let Some(index) = self.todo.pop_front() else {
+            return Ok(false);
+        };
+        let (o, _, seed) = self.p.plan.episode(index);
+        let start =
+            initial_sphere(&EpisodeConfig::new()).initial_view(&mut Stream::InitialView.rng(seed));
+        let spec = EpisodeSpec {
+            index,
+            object_id: self.p.ids[o],
+            object: self.p.plan.objects[o].clone(),
+            seed,
+            start: [start.theta_rad, start.phi_rad],
+        };
+        let mut machine = EpisodeMachine::new(spec, self.machine_config);
+        let first = machine.start();
+        self.current = Some((machine, Instant::now()));
+        self.perform(first, ports)?;
+        Ok(true)
+    }
+}
+
+/// A received message, or None (logged) when it fails validation.
+fn checked<T: Validate + HasTag>(what: &str, msg: T) -> Option<T> {
+    match msg.validate() {
+        Ok(()) => Some(msg),
+        Err(e) => {
+            let t = msg.tag();
+            eprintln!(
+                "[supervisor] rejected {what} {}/{}: {e}",
+                t.episode, t.cycle
+            );
+            None
+        }
+    }
+}
+
+/// Messages that carry a cycle's tag.
+trait HasTag {
+    fn tag(&self) -> &vantage_schemas::Tag;
+}
+
+impl HasTag for GraspReport {
+    fn tag(&self) -> &vantage_schemas::Tag {
+        &self.tag
+    }
+}
+impl HasTag for DirectionReport {
+    fn tag(&self) -> &vantage_schemas::Tag {
+        &self.tag
+    }
+}
+impl HasTag for Notice {
+    fn tag(&self) -> &vantage_schemas::Tag {
+        &self.tag
+    }
+}
+
+fn print_episode(e: &RunEpisode) {
+    let verdict = match (e.hard, e.success_after, &e.failure) {
+        (_, _, Some(_)) => "failed",
+        (false, _, _) => "easy",
+        (true, Some(_), _) => "success",
+        (true, None, _) => "failure",
+    };
+    let mut notes = String::new();
+    if e.attempts > 1 {
+        notes += &format!(" ({} attempts)", e.attempts);
+    }
+    if let Some(why) = &e.failure {
+        notes += &format!(" ({why})");
+    }
+    eprintln!(
+        "episode {:>3} {:<18} {verdict:<9} moves {} quality {:>5.1}{notes}",
+        e.index,
+        e.object,
+        e.made.len(),
+        e.qualities.last().copied().unwrap_or(0.0),
+    );
+}

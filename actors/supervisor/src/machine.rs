@@ -1,0 +1,392 @@
+//! One episode of the closed loop as a pure state machine.
+//!
+//! The machine issues cycle requests and takes the answers that come back.
+//! Recovery rules, each a unit test below:
+//! - a stateless actor (sensor, grasp, encoder, policy) died and restarted:
+//!   the current cycle is issued again (motion and fusion answer a repeat
+//!   from memory);
+//! - a stateful actor (motion, fusion) restarted: its world or cloud is
+//!   gone, so the episode is replayed from its start under a new attempt,
+//!   with the directions already chosen;
+//! - a cycle timed out, or fusion rejected a corrupt cloud: replay;
+//! - fusion found no table plane or no object (a valid frame that gives the
+//!   same result every time): the episode ends as a recorded failure;
+//! - answers to older attempts or cycles, and answers while an actor is
+//!   down, are dropped (the re-issue brings fresh ones);
+//! - after `max_attempts` attempts the machine gives up on the episode.
+//!
+//! It reads no clock: the driver stamps requests and times cycles.
+
+use vantage_episode::{end_after, EpisodeEnd};
+use vantage_schemas::{
+    CycleRequest, Direction, DirectionReport, GraspReport, Notice, RequestKind, Tag,
+};
+
+/// The episode to run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EpisodeSpec {
+    /// Index in the run's plan.
+    pub index: usize,
+    /// The built-in object's index in the library.
+    pub object_id: u32,
+    /// Its name, for records.
+    pub object: String,
+    /// The trial's seed.
+    pub seed: u64,
+    /// The initial view (theta, phi), radians.
+    pub start: [f64; 2],
+}
+
+/// Settings the machine needs from the run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MachineConfig {
+    /// The run's id as a number (every tag carries it).
+    pub run: u64,
+    /// Moves before the episode counts as a failure.
+    pub max_steps: usize,
+    /// Drive the arm (realtime) rather than place the camera (lockstep).
+    pub driven: bool,
+    /// Attempts at one episode before giving up.
+    pub max_attempts: u32,
+}
+
+/// What happened.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Event {
+    /// The grasp planner's answer (validated by the driver).
+    Grasp(GraspReport),
+    /// The policy's direction (validated by the driver).
+    Direction(DirectionReport),
+    /// An actor could not serve a cycle (validated by the driver).
+    Notice(Notice),
+    /// An actor process died.
+    Died {
+        /// Its name.
+        actor: String,
+    },
+    /// A dead actor is running again.
+    Restarted {
+        /// Its name.
+        actor: String,
+        /// Whether it holds episode state (motion's world, fusion's cloud).
+        stateful: bool,
+    },
+    /// The current request got no answer in time.
+    Timeout,
+}
+
+/// What the driver must do.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Action {
+    /// Send this request (the driver stamps its send time).
+    Issue(CycleRequest),
+    /// A cycle is complete: the stamps of its grasp report and, when a move
+    /// follows, of its direction.
+    CycleDone {
+        /// The grasp report's tag.
+        grasp: Tag,
+        /// The direction's tag, None for the episode's last cycle.
+        direction: Option<Tag>,
+    },
+    /// The first answer after a death: the recovery is over.
+    Recovered,
+    /// The episode is over.
+    Finish(Outcome),
+    /// The episode cannot be finished.
+    GiveUp(String),
+}
+
+/// How an episode went.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Outcome {
+    /// The initial view had no good grasp.
+    pub hard: bool,
+    /// Moves until a good grasp; None when none came.
+    pub success_after: Option<usize>,
+    /// Best quality after the initial view and after each move, degrees.
+    pub qualities: Vec<f32>,
+    /// Directions asked for.
+    pub asked: Vec<Direction>,
+    /// Directions made (a refused move is replaced).
+    pub made: Vec<Direction>,
+    /// Attempts it took (1 without faults).
+    pub attempts: u32,
+    /// Why the episode ended without the loop's verdict, if it did.
+    pub failure: Option<String>,
+}
+
+/// Counts over the episode, for the run's summary.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Counters {
+    /// Requests sent again after a death, timeout or rejection.
+    pub reissued: usize,
+    /// Corrupt clouds rejected by fusion.
+    pub rejected: usize,
+}
+
+/// One episode in flight.
+#[derive(Debug, Clone)]
+pub struct EpisodeMachine {
+    spec: EpisodeSpec,
+    config: MachineConfig,
+    attempt: u32,
+    cycle: u32,
+    /// Directions asked at cycles 0, 1, ... (kept across attempts).
+    asked: Vec<Direction>,
+    qualities: Vec<f32>,
+    made: Vec<Direction>,
+    centre_m: [f64; 3],
+    grasp: Option<GraspReport>,
+    direction: Option<DirectionReport>,
+    /// Dead actors not yet back.
+    waiting_for: Vec<String>,
+    /// A stateful actor restarted since the last issue.
+    lost_state: bool,
+    /// A death was seen and no answer has come since.
+    recovering: bool,
+    finished: bool,
+    /// What the episode has counted so far.
+    pub counters: Counters,
+}
+
+impl EpisodeMachine {
+    /// A new episode; `start` gives its first actions.
+    pub fn new(spec: EpisodeSpec, config: MachineConfig) -> Self {
+        Self {
+            spec,
+            config,
+            attempt: 1,
+            cycle: 0,
+            asked: Vec::new(),
+            qualities: Vec::new(),
+            made: Vec::new(),
+            centre_m: [0.0; 3],
+            grasp: None,
+            direction: None,
+            waiting_for: Vec::new(),
+            lost_state: false,
+            recovering: false,
+            finished: false,
+            counters: Counters::default(),
+        }
+    }
+
+    /// The episode being run.
+    pub fn spec(&self) -> &EpisodeSpec {
+        &self.spec
+    }
+
+    /// Whether an actor is down (the driver stops timing the cycle).
+    pub fn waiting(&self) -> bool {
+        !self.waiting_for.is_empty()
+    }
+
+    /// The first request.
+    pub fn start(&mut self) -> Vec<Action> {
+        self.issue()
+    }
+
+    /// Takes one event; returns what to do.
+    pub fn handle(&mut self, event: Event) -> Vec<Action> {
+        if self.finished {
+            return Vec::new();
+        }
+        match event {
+            Event::Died { actor } => {
+                if !self.waiting_for.contains(&actor) {
+                    self.waiting_for.push(actor);
+                }
+                self.recovering = true;
+                Vec::new()
+            }
+            Event::Restarted { actor, stateful } => self.restarted(&actor, stateful),
+            // Answers while an actor is down are dropped: the re-issue after
+            // its restart brings fresh ones.
+            _ if self.waiting() => Vec::new(),
+            Event::Timeout => self.replay(),
+            Event::Notice(n) => self.notice(&n),
+            Event::Grasp(g) if self.current(&g.tag) => {
+                self.grasp = Some(g);
+                let mut actions = Vec::new();
+                if std::mem::take(&mut self.recovering) {
+                    actions.push(Action::Recovered);
+                }
+                actions.extend(self.advance());
+                actions
+            }
+            Event::Direction(d) if self.current(&d.tag) => {
+                self.direction = Some(d);
+                self.advance()
+            }
+            Event::Grasp(_) | Event::Direction(_) => Vec::new(),
+        }
+    }
+
+    fn restarted(&mut self, actor: &str, stateful: bool) -> Vec<Action> {
+        self.waiting_for.retain(|a| a != actor);
+        self.lost_state |= stateful;
+        if self.waiting() {
+            return Vec::new();
+        }
+        if std::mem::take(&mut self.lost_state) {
+            // Motion's world or fusion's cloud is gone: rebuild it by
+            // replaying the episode.
+            return self.replay();
+        }
+        self.counters.reissued += 1;
+        self.issue()
+    }
+
+    fn notice(&mut self, n: &Notice) -> Vec<Action> {
+        let t = &n.tag;
+        let this_attempt = (t.run, t.episode, t.attempt)
+            == (self.config.run, self.spec.index as u32, self.attempt);
+        let Ok(reason) = n.reason() else {
+            return Vec::new();
+        };
+        if !this_attempt {
+            return Vec::new();
+        }
+        if reason.replayable() {
+            self.counters.rejected += 1;
+            return self.replay();
+        }
+        // The same frames give the same answer: replaying cannot help.
+        self.finished = true;
+        vec![Action::Finish(self.outcome(
+            EpisodeEnd::Failure,
+            Some(format!("cycle {}: {}", t.cycle, reason.name())),
+        ))]
+    }
+
+    fn current(&self, t: &Tag) -> bool {
+        (t.run, t.episode, t.cycle, t.attempt)
+            == (
+                self.config.run,
+                self.spec.index as u32,
+                self.cycle,
+                self.attempt,
+            )
+    }
+
+    /// Moves on once the cycle's grasp report (and, unless it ends the
+    /// episode, its direction) is in.
+    fn advance(&mut self) -> Vec<Action> {
+        let Some(g) = self.grasp else {
+            return Vec::new();
+        };
+        let c = self.cycle as usize;
+        self.record(c, &g);
+        let replaying = c < self.asked.len();
+        if !replaying {
+            if let Some(end) = end_after(c, g.success == 1, self.config.max_steps) {
+                self.finished = true;
+                let done = Action::CycleDone {
+                    grasp: g.tag,
+                    direction: None,
+                };
+                return vec![done, Action::Finish(self.outcome(end, None))];
+            }
+        }
+        let mut actions = Vec::new();
+        if !replaying {
+            let Some(d) = self.direction else {
+                return actions;
+            };
+            let Ok(dir) = Direction::from_index(d.direction) else {
+                return actions;
+            };
+            actions.push(Action::CycleDone {
+                grasp: g.tag,
+                direction: Some(d.tag),
+            });
+            self.asked.push(dir);
+        }
+        self.cycle += 1;
+        actions.extend(self.issue());
+        actions
+    }
+
+    /// Keeps cycle `c`'s quality, the first view's centroid and the move made.
+    fn record(&mut self, c: usize, g: &GraspReport) {
+        put(&mut self.qualities, c, g.quality_deg as f32);
+        if c == 0 {
+            self.centre_m = g.first_centroid;
+        } else if let Ok(made) = Direction::from_index(g.made) {
+            put(&mut self.made, c - 1, made);
+        }
+    }
+
+    /// The episode again from its start, under a new attempt.
+    fn replay(&mut self) -> Vec<Action> {
+        self.counters.reissued += 1;
+        self.attempt += 1;
+        self.cycle = 0;
+        self.issue()
+    }
+
+    fn issue(&mut self) -> Vec<Action> {
+        if self.attempt > self.config.max_attempts {
+            // A request that fails the same way every time (an actor
+            // reporting an error, not dying) must not loop forever.
+            self.finished = true;
+            let s = &self.spec;
+            return vec![Action::GiveUp(format!(
+                "episode {} ({}, seed {}): no answer after {} attempts; the actors' messages above say why",
+                s.index, s.object, s.seed, self.config.max_attempts
+            ))];
+        }
+        let tag = Tag {
+            run: self.config.run,
+            episode: self.spec.index as u32,
+            cycle: self.cycle,
+            attempt: self.attempt,
+            seed: self.spec.seed,
+            ..Default::default()
+        };
+        let c = self.cycle as usize;
+        let (kind, direction) = match c {
+            0 => (RequestKind::Start, 0),
+            _ => (RequestKind::Step, self.asked[c - 1].index() as u32),
+        };
+        self.grasp = None;
+        self.direction = None;
+        vec![Action::Issue(CycleRequest {
+            tag,
+            kind: kind as u32,
+            object_id: self.spec.object_id,
+            initial_theta_rad: self.spec.start[0],
+            initial_phi_rad: self.spec.start[1],
+            direction,
+            // A replayed move (recovery) is placed, not driven again: the
+            // arm got there before, and re-driving would take seconds.
+            driven: (self.config.driven && c >= self.asked.len()) as u32,
+            centre_m: self.centre_m,
+        })]
+    }
+
+    fn outcome(&self, end: EpisodeEnd, failure: Option<String>) -> Outcome {
+        Outcome {
+            hard: end.hard(),
+            success_after: end.success_after(),
+            qualities: self.qualities.clone(),
+            asked: self.asked.iter().take(self.made.len()).copied().collect(),
+            made: self.made.clone(),
+            attempts: self.attempt,
+            failure,
+        }
+    }
+}
+
+/// Sets element `i`, appending when it is the next one (cycles run in order,
+/// and a replay writes the same values again).
+fn put<T>(v: &mut Vec<T>, i: usize, value: T) {
+    if i < v.len() {
+        v[i] = value;
+    } else {
+        v.push(value);
+    }
+}
+
+#[cfg(test)]
+mod tests;
