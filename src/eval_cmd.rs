@@ -1,4 +1,4 @@
-//! `vantage eval`: the paper's protocol (METHOD.md section 10) in process.
+//! `vantage eval`: the paper's protocol (docs/method.md section 10) in process.
 
 use std::collections::BTreeMap;
 use std::io::Write;

@@ -2,17 +2,21 @@
 
 use std::path::Path;
 use std::time::{Duration, Instant};
-use vantage_runtime::descriptor;
 use vantage_runtime::launcher::{clean_leftovers, LaunchOptions, Launcher, LauncherEvent};
 use vantage_runtime::RunId;
 
 pub fn launch(
-    path: &Path,
+    path: Option<&Path>,
     run: Option<&str>,
     duration: Option<f64>,
     json: bool,
 ) -> Result<(), String> {
-    let desc = descriptor::load(path, &vantage_shells::catalog()).map_err(|e| e.to_string())?;
+    // Without a file, the built-in probe descriptor.
+    let source = match path {
+        Some(p) => vantage_supervisor::PlanSource::file(p),
+        None => Ok(vantage_supervisor::PlanSource::Builtin("probe")),
+    };
+    let desc = source.and_then(|s| s.load()).map_err(|e| e.to_string())?;
     let run = match run {
         Some(r) => RunId::new(r)?,
         None => RunId::generate(),

@@ -1,4 +1,4 @@
-//! `vantage gen-data` (the automated labelling, METHOD.md section 8) and
+//! `vantage gen-data` (the automated labelling, docs/method.md section 8) and
 //! `vantage train` (the policy, section 9).
 
 use crate::eval_cmd::{objects_or, progress_bar, threads};

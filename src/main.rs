@@ -61,9 +61,8 @@ enum Cmd {
     },
     /// Launch a dataflow descriptor and supervise it until SIGINT/SIGTERM or --for.
     Launch {
-        /// Descriptor file (TOML).
-        #[arg(default_value = "launch/probe.toml")]
-        descriptor: PathBuf,
+        /// Descriptor file (TOML; default: the built-in launch/probe.toml).
+        descriptor: Option<PathBuf>,
         /// Run id; every service of the run is named under it (default: generated).
         #[arg(long)]
         run: Option<String>,
@@ -111,7 +110,7 @@ enum Cmd {
         #[arg(long, default_value_t = 3)]
         oracle_depth: usize,
     },
-    /// Generate labelled training data (METHOD.md section 8).
+    /// Generate labelled training data (docs/method.md section 8).
     GenData {
         /// Objects: built-in names or mesh files with a scale (default: the training objects).
         #[arg(long)]
@@ -136,7 +135,7 @@ enum Cmd {
         #[arg(long, default_value_t = 0.2)]
         epsilon: f64,
     },
-    /// Fit the policy to labelled data (METHOD.md section 9).
+    /// Fit the policy to labelled data (docs/method.md section 9).
     Train {
         #[arg(long)]
         data: PathBuf,
@@ -308,7 +307,7 @@ fn main() -> ExitCode {
             run,
             duration,
             json,
-        } => launch_cmd::launch(&descriptor, run.as_deref(), duration, json),
+        } => launch_cmd::launch(descriptor.as_deref(), run.as_deref(), duration, json),
         Cmd::Bench { what } => match what {
             BenchCmd::Ipc {
                 json,

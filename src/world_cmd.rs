@@ -79,7 +79,7 @@ fn setup(object: &str, seed: u64) -> Result<Setup, String> {
     let settled = world.spawn_object(&object, &pose.iso)?;
     let placed = object.mesh.transformed(&settled.cast::<f32>());
     let (lo, hi) = placed.aabb().ok_or("empty mesh")?;
-    // The viewsphere's centre is the middle of the object (METHOD.md uses the
+    // The viewsphere's centre is the middle of the object (docs/method.md uses the
     // first view's segmented centroid; rendering alone has no segmentation).
     let centre = nalgebra::center(&lo, &hi).cast::<f64>();
     let sphere = Viewsphere::new(Point3::from(centre), ViewsphereConfig::default());

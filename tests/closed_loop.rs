@@ -2,7 +2,7 @@
 //! `vantage eval`, SIGKILLs of every actor kind change nothing, corrupt
 //! clouds are rejected, a killed supervisor resumes, bad inputs are refused.
 
-mod common;
+use crate::common;
 
 use serde_json::Value;
 use std::path::Path;
@@ -245,7 +245,10 @@ fn bad_descriptors_and_a_missing_policy_file_are_refused_clearly() {
     let missing = common::write(
         &dir,
         "nopolicy.toml",
-        &text.replace("policies/default.json", "policies/none.json"),
+        &text.replace(
+            "method = \"policy\"\n",
+            "method = \"policy\"\npolicy_file = \"policies/none.json\"\n",
+        ),
     );
     let out = vantage(&[
         "run",
@@ -271,5 +274,81 @@ fn bad_descriptors_and_a_missing_policy_file_are_refused_clearly() {
     ]);
     let e = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && e.contains("kill=fusoin"), "{e}");
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn a_scene_without_a_table_plane_ends_each_episode_as_a_recorded_failure_not_in_replays() {
+    let dir = common::temp_dir("noplane");
+    let text = std::fs::read_to_string("launch/default.toml").unwrap();
+    // No RANSAC hypotheses: fusion never finds the plane, deterministically.
+    let blind = common::write(
+        &dir,
+        "blind.toml",
+        &text.replace(
+            "voxel_size_m = 0.0075\n",
+            "voxel_size_m = 0.0075\nplane_iterations = 0\n",
+        ),
+    );
+    let out_dir = dir.join("r");
+    let out = vantage(&[
+        "run",
+        "--clock",
+        "lockstep",
+        "--episodes",
+        "3",
+        "--json",
+        "--launch",
+        blind.to_str().unwrap(),
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
+    let doc = ok(&out);
+    assert_eq!(
+        (doc["episodes"].as_u64(), doc["failed"].as_u64()),
+        (Some(3), Some(3)),
+        "{doc}"
+    );
+    assert_eq!(
+        doc["reissued"], 0,
+        "a deterministic failure is not replayed"
+    );
+    for e in journal(&out_dir) {
+        assert_eq!(e["failure"], "cycle 0: no table plane", "{e}");
+        assert_eq!(e["attempts"], 1);
+    }
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn the_binary_runs_from_any_directory_with_the_built_in_policy_and_descriptor() {
+    let dir = common::temp_dir("anywhere");
+    let out = Command::new(common::EXE)
+        .current_dir(&dir)
+        .args(["run", "--clock", "lockstep", "--episodes", "2", "--json"])
+        .output()
+        .unwrap();
+    let doc = ok(&out);
+    assert_eq!(doc["episodes"], 2);
+    let folder = std::path::PathBuf::from(doc["out"].as_str().unwrap());
+    let plan: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join(&folder).join("run.json")).unwrap())
+            .unwrap();
+    assert_eq!(plan["launch"], "builtin:default");
+    let out = Command::new(common::EXE)
+        .current_dir(&dir)
+        .args([
+            "eval",
+            "--trials",
+            "1",
+            "--objects",
+            "glass",
+            "--methods",
+            "policy",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(ok(&out)["methods"]["policy"].is_object());
     std::fs::remove_dir_all(dir).ok();
 }

@@ -1,7 +1,7 @@
 //! `vantage launch` on malformed descriptors: a message naming file, line and
 //! field, a suggestion where one is near, a non-zero exit, and no process left.
 
-mod common;
+use crate::common;
 
 use std::process::Command;
 

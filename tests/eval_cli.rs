@@ -1,6 +1,6 @@
-//! `vantage eval` as a user runs it: the JSON contract of ARCHITECTURE.md.
+//! `vantage eval` as a user runs it: its JSON fields, figures and files.
 
-mod common;
+use crate::common;
 
 use std::process::Command;
 

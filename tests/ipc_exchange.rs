@@ -1,7 +1,7 @@
 //! Two processes exchange clouds over shared memory: the test process publishes,
 //! a `vantage actor cloud-sink` process reads every point and sends a receipt.
 
-mod common;
+use crate::common;
 
 use std::process::{Command, Stdio};
 use std::time::Duration;

@@ -1,7 +1,7 @@
 //! SIGKILL of the launcher: no child survives it, and the next start removes
 //! what the killed run left in shared memory.
 
-mod common;
+use crate::common;
 
 use common::{alive, children_of, probe_descriptor, temp_dir, write, Launch};
 use std::time::{Duration, Instant};

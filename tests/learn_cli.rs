@@ -2,7 +2,7 @@
 //! does not depend on the thread count, training is reproducible, the
 //! policy drives `vantage eval`, and damaged inputs give clear errors.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 use std::process::{Command, Output};

@@ -1,6 +1,6 @@
 //! SIGKILL of actors under restart policies `always` and `never`, with real processes.
 
-mod common;
+use crate::common;
 
 use common::{alive, children_of, probe_descriptor, temp_dir, write, Launch};
 use iceoryx2::prelude::{ipc, Node};

@@ -1,6 +1,6 @@
 //! `vantage objects` and `vantage render` as a user runs them.
 
-mod common;
+use crate::common;
 
 use std::process::Command;
 

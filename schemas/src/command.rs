@@ -8,7 +8,7 @@ use crate::geometry::Pose;
 use crate::validate::ValidationError;
 use iceoryx2::prelude::ZeroCopySend;
 
-/// One of the eight viewsphere moves (METHOD.md section 3), N = 0 clockwise to NW = 7.
+/// One of the eight viewsphere moves (docs/method.md section 3), N = 0 clockwise to NW = 7.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 #[repr(u8)]
 pub enum Direction {
@@ -184,7 +184,7 @@ impl GraspFailure {
     }
 }
 
-/// The grasp planner's answer for one fused cloud (METHOD.md section 6).
+/// The grasp planner's answer for one fused cloud (docs/method.md section 6).
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
 #[type_name("vantage.GraspResult.v1")]
 #[repr(C)]

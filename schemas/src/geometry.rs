@@ -89,7 +89,7 @@ pub struct CloudHeader {
     pub organized: u32,
 }
 
-/// Length of the Height Accumulated Features state (METHOD.md section 7).
+/// Length of the Height Accumulated Features state (docs/method.md section 7).
 pub const STATE_LEN: usize = 52;
 
 /// The 52-number state: 25 object heights, 25 unexplored heights (both divided by

@@ -1,4 +1,4 @@
-//! The paper's protocol (METHOD.md section 10): every method on the same
+//! The paper's protocol (docs/method.md section 10): every method on the same
 //! trials, in parallel over scoped threads, results independent of the
 //! thread count; optionally each good grasp executed in physics.
 
@@ -205,6 +205,8 @@ mod tests {
             s.success_at
         );
         assert!(MethodSet::new(&["greedy".to_string()], None, 3).is_err());
-        assert!(MethodSet::new(&["policy".to_string()], None, 3).is_err());
+        // Without a file, method `policy` uses the shipped policy.
+        let shipped = MethodSet::new(&["policy".to_string()], None, 3).unwrap();
+        assert!(shipped.make("policy").is_some());
     }
 }

@@ -1,4 +1,4 @@
-//! The automated labelling (METHOD.md section 8), with the published
+//! The automated labelling (docs/method.md section 8), with the published
 //! pseudo-code's slips fixed: the walk loop runs over the walk index, the
 //! record of the fewest steps starts at max_steps + 1 (never read unset),
 //! and every walk restarts from the state after the first step, with that
@@ -130,7 +130,7 @@ pub fn direction_outcome(
     })
 }
 
-/// One labelled sample of `object` (METHOD.md section 8, steps 1 to 4).
+/// One labelled sample of `object` (docs/method.md section 8, steps 1 to 4).
 pub fn label_sample(
     object: &ObjectModel,
     seed: u64,

@@ -1,4 +1,4 @@
-//! The policy (METHOD.md section 9): one greedy improvement over the random
+//! The policy (docs/method.md section 9): one greedy improvement over the random
 //! policy, approximated by supervised learning on the labels: standardise,
 //! principal component analysis (85% of the variance), linear discriminant
 //! analysis (at most 7 dimensions for 8 classes), then multinomial logistic

@@ -82,7 +82,7 @@ impl Trial {
             && (!config.check_reach || self.world.reachable(&ex.sphere.camera_pose(view)))
     }
 
-    /// One move in `asked`, or a random valid replacement (METHOD.md section 3).
+    /// One move in `asked`, or a random valid replacement (docs/method.md section 3).
     pub fn move_or_replace(
         &self,
         ex: &mut Explorer,
@@ -220,7 +220,7 @@ impl Episode {
     }
 }
 
-/// Runs one episode of `method` on `trial` (METHOD.md section 2).
+/// Runs one episode of `method` on `trial` (docs/method.md section 2).
 pub fn run_episode(
     trial: &mut Trial,
     method: &mut dyn Method,
@@ -259,7 +259,7 @@ pub fn run_episode(
     Ok(episode)
 }
 
-/// The oracle (METHOD.md section 9): breadth-first search over every
+/// The oracle (docs/method.md section 9): breadth-first search over every
 /// sequence of valid moves up to `depth`; the episode succeeds after the
 /// fewest moves any sequence needs. The bound on what any policy can reach
 /// in 1 to `depth` moves with this grasp planner.

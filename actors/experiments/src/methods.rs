@@ -1,4 +1,4 @@
-//! The ways of choosing the next move (METHOD.md section 9): the learned
+//! The ways of choosing the next move (docs/method.md section 9): the learned
 //! policy, random, the fixed heuristic and information gain. The oracle is a
 //! search over moves, not a per-step choice: `crate::run_oracle`.
 
@@ -39,7 +39,7 @@ impl Method for RandomMethod {
     }
 }
 
-/// The fixed sequence W, N, N, E, E (METHOD.md section 9).
+/// The fixed sequence W, N, N, E, E (docs/method.md section 9).
 pub struct HeuristicMethod;
 
 impl Method for HeuristicMethod {

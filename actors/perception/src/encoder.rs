@@ -1,4 +1,4 @@
-//! The state vector (METHOD.md section 7): Height Accumulated Features.
+//! The state vector (docs/method.md section 7): Height Accumulated Features.
 
 use crate::fusion::FusionOutput;
 use crate::P3;

@@ -1,9 +1,9 @@
-//! The three cores between the camera and the policy (METHOD.md sections 5
+//! The three cores between the camera and the policy (docs/method.md sections 5
 //! to 7): fusion with the unexplored region, antipodal grasp synthesis, and
 //! the Height Accumulated Features state. Pure libraries: plain data in,
 //! plain data out, so the in-process evaluator and the actor processes run
 //! the same code. Every parameter lives in one serde config per core, with
-//! METHOD.md's defaults.
+//! the defaults of docs/method.md.
 
 pub mod encoder;
 pub mod fusion;

@@ -74,7 +74,7 @@ pub struct ArmDesign {
     pub config: ArmConfig,
 }
 
-/// Palm 100 x 20 x 20 mm, fingers 20 wide, 40 deep, 10 thick (METHOD.md section 6).
+/// Palm 100 x 20 x 20 mm, fingers 20 wide, 40 deep, 10 thick (docs/method.md section 6).
 pub const PALM_HALF_M: [f64; 3] = [0.05, 0.01, 0.01];
 pub const FINGER_HALF_M: [f64; 3] = [0.005, 0.01, 0.02];
 /// Largest finger travel from the centre line: a full opening of 80 mm.

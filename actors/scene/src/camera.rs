@@ -1,4 +1,4 @@
-//! The eye-in-hand depth camera (METHOD.md section 4): a pinhole model that
+//! The eye-in-hand depth camera (docs/method.md section 4): a pinhole model that
 //! casts one ray per pixel against the table and the object.
 //!
 //! Each pixel's depth is the exact intersection of that pixel's ray with the
@@ -43,7 +43,7 @@ impl Default for NoiseModel {
     }
 }
 
-/// Camera settings; defaults are METHOD.md's.
+/// Camera settings; defaults are docs/method.md's.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct CameraConfig {

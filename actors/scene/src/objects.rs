@@ -1,4 +1,4 @@
-//! The object library of METHOD.md section 10, built procedurally, plus any
+//! The object library of docs/method.md section 10, built procedurally, plus any
 //! OBJ/STL mesh by path and scale; and the pose sampler.
 //!
 //! Object frame: z up when the object stands, origin at the centre of its base.
@@ -10,7 +10,7 @@ use serde::Serialize;
 use std::f32::consts::{FRAC_PI_2, TAU};
 use std::path::Path;
 
-/// Training or test object (METHOD.md section 10).
+/// Training or test object (docs/method.md section 10).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Split {
@@ -81,7 +81,7 @@ pub struct ObjectModel {
     pub mass_kg: f32,
 }
 
-/// The gripper's largest opening (METHOD.md section 6).
+/// The gripper's largest opening (docs/method.md section 6).
 pub const MAX_GRIPPER_WIDTH_M: f32 = 0.08;
 
 fn standing() -> Rest {

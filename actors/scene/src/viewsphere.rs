@@ -1,4 +1,4 @@
-//! The viewsphere (METHOD.md section 3): camera positions on a sphere around
+//! The viewsphere (docs/method.md section 3): camera positions on a sphere around
 //! the object, eight compass moves along great circles, no camera roll.
 
 use crate::rng::Rng;
@@ -6,7 +6,7 @@ use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 use vantage_schemas::Direction;
 
-/// Viewsphere settings; defaults are METHOD.md's.
+/// Viewsphere settings; defaults are docs/method.md's.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ViewsphereConfig {
@@ -148,7 +148,7 @@ impl Viewsphere {
 
     /// Moves one step, or, when that leaves the workspace or `reachable`
     /// refuses it, one step in a random other direction among the valid ones
-    /// (METHOD.md section 3). `None` when no direction is valid.
+    /// (docs/method.md section 3). `None` when no direction is valid.
     pub fn move_or_replace(
         &self,
         view: &View,

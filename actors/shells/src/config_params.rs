@@ -2,7 +2,7 @@
 //! parameter: nested fields are joined with `_` (grasp's
 //! `gripper.finger_width_m` is `gripper_finger_width_m`), array elements get
 //! their index (`crop_centre_m_0`). Defaults come from the struct's
-//! `Default`, which holds METHOD.md's values, so the descriptor and the code
+//! `Default`, which holds the values of docs/method.md, so the descriptor and the code
 //! cannot disagree about them.
 
 use serde::{de::DeserializeOwned, Serialize};

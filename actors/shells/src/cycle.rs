@@ -116,17 +116,19 @@ pub fn specs() -> Vec<ActorSpec> {
         ActorSpec {
             kind: "fusion",
             doc: "fuses each cloud into the episode's object, table and unexplored clouds",
-            params: config_params::specs::<FusionConfig>("fusion (METHOD.md section 5)"),
+            params: config_params::specs::<FusionConfig>("fusion (docs/method.md section 5)"),
         },
         ActorSpec {
             kind: "grasp",
             doc: "antipodal grasp synthesis on the fused cloud",
-            params: config_params::specs::<GraspConfig>("grasp synthesis (METHOD.md section 6)"),
+            params: config_params::specs::<GraspConfig>(
+                "grasp synthesis (docs/method.md section 6)",
+            ),
         },
         ActorSpec {
             kind: "encoder",
             doc: "the 52-number HAF state of the fused cloud",
-            params: config_params::specs::<HafConfig>("HAF encoder (METHOD.md section 7)"),
+            params: config_params::specs::<HafConfig>("HAF encoder (docs/method.md section 7)"),
         },
         ActorSpec {
             kind: "policy",

@@ -1,4 +1,4 @@
-//! Fusion (METHOD.md section 5): world-frame stitching of depth frames, a
+//! Fusion (docs/method.md section 5): world-frame stitching of depth frames, a
 //! voxel grid, the table plane by RANSAC, the object crop, and the unexplored
 //! region carved by every view.
 
@@ -68,7 +68,7 @@ impl FusionError {
     }
 }
 
-/// Fusion settings; defaults are METHOD.md's.
+/// Fusion settings; defaults are docs/method.md's.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct FusionConfig {

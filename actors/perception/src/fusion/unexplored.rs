@@ -1,4 +1,4 @@
-//! The unexplored region (METHOD.md section 5): virtual points on a grid in a
+//! The unexplored region (docs/method.md section 5): virtual points on a grid in a
 //! box around the object, removed once a camera has shown them free or on a
 //! surface. What remains is hidden behind the object or never seen.
 

@@ -7,7 +7,7 @@ use crate::P3;
 use nalgebra::{Isometry3, Point3, Vector3};
 use serde::{Deserialize, Serialize};
 
-/// Gripper geometry, metres (METHOD.md section 6 defaults).
+/// Gripper geometry, metres (docs/method.md section 6 defaults).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct GripperModel {
@@ -247,7 +247,7 @@ mod tests {
             check(&pose, 0.04, &contacts, &[in_finger]),
             Err(Collision::Unexplored)
         );
-        // Between the pads is no box of the gripper: METHOD.md only forbids
+        // Between the pads is no box of the gripper: docs/method.md only forbids
         // unexplored points inside the palm and the fingers.
         assert_eq!(
             check(&pose, 0.04, &contacts, &[Point3::new(0.0, 0.0, 0.08)]),

@@ -1,4 +1,4 @@
-//! Antipodal grasp synthesis (METHOD.md section 6): normals from the k nearest
+//! Antipodal grasp synthesis (docs/method.md section 6): normals from the k nearest
 //! neighbours, candidate pairs within the gripper's width found through the
 //! kd-tree, the antipodal quality, contact patch and curvature checks, and the
 //! gripper's collision check over sampled approach directions.
@@ -18,7 +18,7 @@ use nalgebra::{
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
-/// Grasp synthesis settings; defaults are METHOD.md's.
+/// Grasp synthesis settings; defaults are docs/method.md's.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct GraspConfig {

@@ -1,4 +1,4 @@
-//! The antipodal quality of a contact pair (METHOD.md section 6): the 3D
+//! The antipodal quality of a contact pair (docs/method.md section 6): the 3D
 //! gradient-angle metric. With d the unit vector from p_i to p_j, a_i the
 //! angle between the outward normal n_i and -d and a_j the angle between n_j
 //! and d (both 0 for a perfect antipodal pair), q = 180 - (a_i + a_j) degrees,

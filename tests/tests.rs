@@ -1,0 +1,13 @@
+//! The end-to-end tests, linked as one test binary (one link instead of
+//! eight): real `vantage` processes, real shared memory. Helpers are in
+//! `common`.
+
+mod closed_loop;
+mod common;
+mod descriptors;
+mod eval_cli;
+mod ipc_exchange;
+mod launcher_kill;
+mod learn_cli;
+mod supervision;
+mod world_cli;
