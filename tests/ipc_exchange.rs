@@ -158,8 +158,12 @@ fn a_process_built_from_other_schemas_is_refused() {
     let node = iox::node("test-schema").unwrap();
     let _first: Publisher<CloudReceipt> =
         Publisher::new(&node, &run, "x", TopicOptions::default()).unwrap();
-    let second =
-        Publisher::<vantage_schemas::DirectionMsg>::new(&node, &run, "x", TopicOptions::default());
+    let second = Publisher::<vantage_schemas::DirectionReport>::new(
+        &node,
+        &run,
+        "x",
+        TopicOptions::default(),
+    );
     let err = second
         .err()
         .expect("incompatible types must be refused")

@@ -47,22 +47,6 @@ impl Pose {
     };
 }
 
-/// Most joints a joint-state message carries: six arm joints and two fingers.
-pub const MAX_JOINTS: usize = 8;
-
-/// Arm and gripper joint state. Revolute joints in radians and rad/s,
-/// prismatic joints (fingers) in metres and m/s; only the first `count` are used.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("vantage.JointState.v1")]
-#[repr(C)]
-pub struct JointState {
-    pub stamp_ns: u64,
-    pub count: u32,
-    pub _pad: u32,
-    pub positions: [f64; MAX_JOINTS],
-    pub velocities: [f64; MAX_JOINTS],
-}
-
 /// Header of a point cloud sample; the points follow as the sample's slice payload.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
 #[type_name("vantage.CloudHeader.v1")]
@@ -91,26 +75,3 @@ pub struct CloudHeader {
 
 /// Length of the Height Accumulated Features state (docs/method.md section 7).
 pub const STATE_LEN: usize = 52;
-
-/// The 52-number state: 25 object heights, 25 unexplored heights (both divided by
-/// their grid's side, so dimensionless), then delta theta and delta phi in radians.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("vantage.StateVector.v1")]
-#[repr(C)]
-pub struct StateVector {
-    pub run: u64,
-    pub episode: u32,
-    pub cycle: u32,
-    pub values: [f32; STATE_LEN],
-}
-
-impl Default for StateVector {
-    fn default() -> Self {
-        Self {
-            run: 0,
-            episode: 0,
-            cycle: 0,
-            values: [0.0; STATE_LEN],
-        }
-    }
-}

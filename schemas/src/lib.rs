@@ -18,13 +18,13 @@ mod geometry;
 mod trace;
 mod validate;
 
-pub use command::{Command, CommandKind, Direction, DirectionMsg, GraspFailure, GraspResult};
+pub use command::{Direction, GraspFailure};
 pub use cycle::{
     CameraState, CycleRequest, DirectionReport, FrameHeader, FusedHeader, GraspReport, Notice,
     NoticeReason, RequestKind, StateMsg, Tag,
 };
-pub use geometry::{CloudHeader, JointState, Point, Pose, StateVector, MAX_JOINTS, STATE_LEN};
-pub use trace::{CloudReceipt, Stage, TraceHeader, MAX_STAGES};
+pub use geometry::{CloudHeader, Point, Pose, STATE_LEN};
+pub use trace::{CloudReceipt, Stage, MAX_STAGES};
 pub use validate::{validate_cloud, Validate, ValidationError};
 
 /// Re-exported so that users of the schemas derive the same trait version.

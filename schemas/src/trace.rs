@@ -22,12 +22,10 @@ pub enum Stage {
     Grasp = 5,
     Encoder = 6,
     Policy = 7,
-    /// Supervisor received the direction (end of the cycle).
-    Done = 8,
 }
 
 impl Stage {
-    pub const ALL: [Stage; 9] = [
+    pub const ALL: [Stage; 8] = [
         Stage::Request,
         Stage::Motion,
         Stage::Capture,
@@ -36,7 +34,6 @@ impl Stage {
         Stage::Grasp,
         Stage::Encoder,
         Stage::Policy,
-        Stage::Done,
     ];
 
     pub fn name(self) -> &'static str {
@@ -49,44 +46,7 @@ impl Stage {
             Stage::Grasp => "grasp",
             Stage::Encoder => "encoder",
             Stage::Policy => "policy",
-            Stage::Done => "done",
         }
-    }
-}
-
-/// Stamps carried along a message's path through the dataflow; zero means the
-/// stage has not stamped (yet).
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("vantage.TraceHeader.v1")]
-#[repr(C)]
-pub struct TraceHeader {
-    pub run: u64,
-    pub episode: u32,
-    pub cycle: u32,
-    pub sequence: u64,
-    pub stamps_ns: [u64; MAX_STAGES],
-}
-
-impl TraceHeader {
-    pub fn stamp(&mut self, stage: Stage, now_ns: u64) {
-        self.stamps_ns[stage as usize] = now_ns;
-    }
-
-    pub fn stamp_now(&mut self, stage: Stage) {
-        self.stamp(stage, crate::monotonic_ns());
-    }
-
-    pub fn get(&self, stage: Stage) -> Option<u64> {
-        match self.stamps_ns[stage as usize] {
-            0 => None,
-            t => Some(t),
-        }
-    }
-
-    /// Time from `from` to `to` in nanoseconds, when both are stamped and in order.
-    pub fn span_ns(&self, from: Stage, to: Stage) -> Option<u64> {
-        let (a, b) = (self.get(from)?, self.get(to)?);
-        b.checked_sub(a)
     }
 }
 

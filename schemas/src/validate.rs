@@ -4,8 +4,7 @@
 //! injection corrupts messages on purpose: a receiver validates lengths, ranges
 //! and finiteness first and rejects the message with a reason it can log.
 
-use crate::command::{Command, DirectionMsg, GraspResult};
-use crate::geometry::{CloudHeader, JointState, Point, Pose, StateVector, MAX_JOINTS};
+use crate::geometry::{CloudHeader, Point, Pose};
 use std::fmt;
 
 /// Why a received message was rejected.
@@ -100,15 +99,6 @@ impl Validate for Pose {
     }
 }
 
-impl Validate for JointState {
-    fn validate(&self) -> Result<(), ValidationError> {
-        in_range("count", self.count as f64, 0.0, MAX_JOINTS as f64)?;
-        let n = self.count as usize;
-        finite("positions", &self.positions[..n])?;
-        finite("velocities", &self.velocities[..n])
-    }
-}
-
 impl Validate for CloudHeader {
     fn validate(&self) -> Result<(), ValidationError> {
         self.camera_pose.validate()?;
@@ -144,47 +134,6 @@ pub fn validate_cloud(header: &CloudHeader, points: &[Point]) -> Result<(), Vali
             index,
         }),
         None => Ok(()),
-    }
-}
-
-impl Validate for StateVector {
-    fn validate(&self) -> Result<(), ValidationError> {
-        let values: Vec<f64> = self.values.iter().map(|&v| v as f64).collect();
-        finite("values", &values)
-    }
-}
-
-impl Validate for GraspResult {
-    fn validate(&self) -> Result<(), ValidationError> {
-        in_range("success", self.success as f64, 0.0, 1.0)?;
-        self.failure()?;
-        in_range("quality_deg", self.quality_deg, 0.0, 180.0)?;
-        finite("contacts_m", self.contacts_m.as_flattened())?;
-        in_range("width_m", self.width_m, 0.0, 10.0)?;
-        self.gripper_pose.validate()
-    }
-}
-
-impl Validate for Command {
-    fn validate(&self) -> Result<(), ValidationError> {
-        let kind = self.kind()?;
-        finite(
-            "initial view",
-            &[self.initial_theta_rad, self.initial_phi_rad, self.scale],
-        )?;
-        if kind == crate::command::CommandKind::StartEpisode {
-            in_range("scale", self.scale, 1e-6, 1e6)?;
-        }
-        if kind == crate::command::CommandKind::Step {
-            crate::command::Direction::from_index(self.direction)?;
-        }
-        Ok(())
-    }
-}
-
-impl Validate for DirectionMsg {
-    fn validate(&self) -> Result<(), ValidationError> {
-        self.direction().map(|_| ())
     }
 }
 
@@ -237,17 +186,6 @@ mod tests {
         };
         assert!(pose.validate().is_err());
         assert!(Pose::IDENTITY.validate().is_ok());
-    }
-
-    #[test]
-    fn unknown_command_kind_and_direction_are_errors() {
-        let mut cmd = Command::new(crate::CommandKind::Step);
-        cmd.direction = 9;
-        assert!(cmd.validate().is_err());
-        cmd.direction = 2;
-        assert!(cmd.validate().is_ok());
-        cmd.kind = 77;
-        assert!(cmd.validate().is_err());
     }
 
     #[test]
