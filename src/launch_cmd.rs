@@ -12,11 +12,9 @@ pub fn launch(
     json: bool,
 ) -> Result<(), String> {
     // Without a file, the built-in probe descriptor.
-    let source = match path {
-        Some(p) => vantage_supervisor::PlanSource::file(p),
-        None => Ok(vantage_supervisor::PlanSource::Builtin("probe")),
-    };
-    let desc = source.and_then(|s| s.load()).map_err(|e| e.to_string())?;
+    let desc = vantage_supervisor::PlanSource::named(path, "probe")
+        .and_then(|s| s.load())
+        .map_err(|e| e.to_string())?;
     let run = match run {
         Some(r) => RunId::new(r)?,
         None => RunId::generate(),

@@ -40,14 +40,6 @@ pub struct RunArgs<'a> {
     pub cycle_timeout_s: f64,
 }
 
-/// The descriptor named on the command line, or the built-in default.
-pub fn launch_source(launch: Option<&Path>) -> Result<PlanSource, String> {
-    match launch {
-        Some(path) => PlanSource::file(path).map_err(|e| e.to_string()),
-        None => Ok(PlanSource::Builtin("default")),
-    }
-}
-
 pub fn run(args: RunArgs) -> Result<(), String> {
     if !(args.cycle_timeout_s.is_finite() && args.cycle_timeout_s > 0.0) {
         return Err(format!(
@@ -56,7 +48,7 @@ pub fn run(args: RunArgs) -> Result<(), String> {
         ));
     }
     let opts = RunOptions {
-        launch: launch_source(args.launch)?,
+        launch: PlanSource::named(args.launch, "default").map_err(|e| e.to_string())?,
         episodes: args.episodes,
         objects: args
             .objects

@@ -142,7 +142,7 @@ pub fn label_sample(
     'attempt: for a in 0..lc.max_attempts {
         let trial_seed = sample_seed(seed, o, s, a);
         let mut trial = Trial::new(object, trial_seed, config)?;
-        let mut rng = vantage_episode::Stream::InitialView.rng(trial_seed);
+        let mut rng = Stream::InitialView.rng(trial_seed);
         let mut ex = Explorer::new(&mut rng, config);
         // Samples from every stage of an exploration: 0 to max_steps - 1 earlier moves.
         let moves_before = rng.below(config.max_steps.max(1));

@@ -186,11 +186,6 @@ impl KillSchedule {
             self.next = self.spec.every.map(|d| now + d);
         }
     }
-
-    /// When the next kill is due, if one is scheduled.
-    pub fn next(&self) -> Option<Instant> {
-        self.next
-    }
 }
 
 #[cfg(test)]

@@ -4,13 +4,14 @@
 //! checks the cycle timeout.
 
 use crate::chaos::{self, ChaosSpec, KillSchedule};
+use crate::error::write_json;
 use crate::journal::{self, Journal, RunEpisode};
 use crate::machine::{Action, EpisodeMachine, EpisodeSpec, Event, MachineConfig};
 use crate::plan::{Clock, Plan, PlanSource};
 use crate::stages::{record_cycle, FRAME_NS};
 use crate::summary::{RunSummary, StageStats};
 use crate::SupervisorError;
-use std::collections::{BTreeMap, VecDeque};
+use std::collections::{BTreeMap, BTreeSet, VecDeque};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 use vantage_episode::{initial_sphere, EpisodeConfig, Stream};
@@ -21,7 +22,7 @@ use vantage_runtime::launcher::{LaunchOptions, Launcher, LauncherEvent};
 use vantage_runtime::port::{Publisher, Subscriber, Wakeable};
 use vantage_runtime::{iox, RunId};
 use vantage_scene::objects::{self, Split};
-use vantage_schemas::{CycleRequest, DirectionReport, GraspReport, Notice, Stage, Validate};
+use vantage_schemas::{CycleRequest, DirectionReport, GraspReport, Notice, Stage, Tag, Validate};
 use vantage_shells::cycle::{small_topic, topics};
 use vantage_shells::ActorKind;
 
@@ -77,13 +78,7 @@ impl RunReport {
         self.trace
             .write(&out.join("trace.json"))
             .map_err(SupervisorError::file(out.join("trace.json")))?;
-        let path = out.join("summary.json");
-        let text =
-            serde_json::to_string_pretty(&self.summary).map_err(|e| SupervisorError::File {
-                path: path.clone(),
-                source: std::io::Error::other(e),
-            })?;
-        std::fs::write(&path, text).map_err(SupervisorError::file(&path))
+        write_json(&out.join("summary.json"), &self.summary)
     }
 }
 
@@ -106,12 +101,6 @@ pub fn run(opts: &RunOptions) -> Result<RunReport, SupervisorError> {
     let exe = std::env::current_exe()
         .map_err(|e| SupervisorError::Plan(format!("cannot find the vantage executable: {e}")))?;
     let started = Instant::now();
-    let actors: Vec<(String, String)> = p
-        .desc
-        .actors
-        .iter()
-        .map(|a| (a.name.clone(), a.kind.clone()))
-        .collect();
     let mut launcher = Launcher::start(
         p.desc.clone(),
         LaunchOptions {
@@ -122,7 +111,7 @@ pub fn run(opts: &RunOptions) -> Result<RunReport, SupervisorError> {
     )?;
     eprintln!(
         "run {run}: {} actors ready after {:.0} ms; {} episodes ({} done before), {} clock, method {}, journal {}",
-        actors.len(),
+        p.desc.actors.len(),
         started.elapsed().as_secs_f64() * 1e3,
         p.plan.episodes,
         p.done.len(),
@@ -133,7 +122,7 @@ pub fn run(opts: &RunOptions) -> Result<RunReport, SupervisorError> {
     // The node outlives its ports (they are dropped first, in reverse order).
     let node = iox::node("supervisor")?;
     let result = Ports::open(&node, &run).and_then(|ports| {
-        Supervise::new(&mut launcher, &run, &p, actors, opts.cycle_timeout)?.run_all(&ports)
+        Supervise::new(&mut launcher, &run, &p, opts.cycle_timeout)?.run_all(&ports)
     });
     let restarts: BTreeMap<String, u32> = launcher.restarts().into_iter().collect();
     launcher.shutdown();
@@ -145,11 +134,13 @@ pub fn run(opts: &RunOptions) -> Result<RunReport, SupervisorError> {
 /// Checks everything a run needs before anything is launched or written.
 fn prepare(opts: &RunOptions, run: &RunId) -> Result<Prepared, SupervisorError> {
     let config = EpisodeConfig::new();
-    let (plan, out, done) = match &opts.resume {
+    let (plan, mut desc, out, done) = match &opts.resume {
         Some(dir) => {
             let plan = Plan::load(dir)?;
             let done = journal::read(&Journal::path_in(dir))?;
-            (plan, dir.clone(), done)
+            // The killed run's own descriptor, so the plan continues unchanged.
+            let desc = plan.launch.load()?;
+            (plan, desc, dir.clone(), done)
         }
         None => {
             let objects = opts.objects.clone().unwrap_or_else(|| {
@@ -169,10 +160,7 @@ fn prepare(opts: &RunOptions, run: &RunId) -> Result<Prepared, SupervisorError> 
                 episodes: opts.episodes.unwrap_or(2 * objects.len()),
                 objects,
                 seed: opts.seed,
-                clock: opts.clock.unwrap_or(match desc.clock {
-                    vantage_runtime::descriptor::ClockMode::Realtime => Clock::Realtime,
-                    vantage_runtime::descriptor::ClockMode::Lockstep => Clock::Lockstep,
-                }),
+                clock: opts.clock.unwrap_or(desc.clock.into()),
                 chaos,
                 max_steps: config.max_steps,
             };
@@ -180,11 +168,9 @@ fn prepare(opts: &RunOptions, run: &RunId) -> Result<Prepared, SupervisorError> 
                 Some(d) => d.clone(),
                 None => PathBuf::from("runs").join(format!("run-{}", run.as_str())),
             };
-            (plan, out, BTreeMap::new())
+            (plan, desc, out, BTreeMap::new())
         }
     };
-    // The killed run's own descriptor on resume, so the plan continues unchanged.
-    let mut desc = plan.launch.load()?;
     let ids = object_ids(&plan)?;
     for kind in ActorKind::CLOSED_LOOP {
         if !desc.actors.iter().any(|a| a.kind == kind.name()) {
@@ -248,12 +234,27 @@ fn object_ids(plan: &Plan) -> Result<Vec<u32>, SupervisorError> {
         .collect()
 }
 
+/// Indices of the supervisor's inputs in its event loop.
+const GRASPS: usize = 0;
+const DIRECTIONS: usize = 1;
+
 /// The supervisor's ports.
 struct Ports {
     requests: Publisher<CycleRequest>,
     grasps: Subscriber<GraspReport>,
     directions: Subscriber<DirectionReport>,
     notices: Subscriber<Notice>,
+}
+
+impl Ports {
+    fn open(node: &iox::IoxNode, run: &RunId) -> Result<Ports, SupervisorError> {
+        Ok(Ports {
+            requests: Publisher::new(node, run, topics::REQUEST, small_topic())?,
+            grasps: Subscriber::new(node, run, topics::GRASP, small_topic())?,
+            directions: Subscriber::new(node, run, topics::DIRECTION, small_topic())?,
+            notices: Subscriber::new(node, run, topics::NOTICE, small_topic())?,
+        })
+    }
 }
 
 /// What the run has gathered.
@@ -316,8 +317,8 @@ struct Supervise<'a> {
     launcher: &'a mut Launcher,
     p: &'a Prepared,
     machine_config: MachineConfig,
-    /// Actor name to kind.
-    kinds: BTreeMap<String, String>,
+    /// Actors whose restart loses episode state.
+    stateful: BTreeSet<String>,
     journal: Journal,
     todo: VecDeque<usize>,
     current: Option<(EpisodeMachine, Instant)>,
@@ -328,26 +329,20 @@ struct Supervise<'a> {
     acc: Accum,
 }
 
-impl Ports {
-    fn open(node: &iox::IoxNode, run: &RunId) -> Result<Ports, SupervisorError> {
-        Ok(Ports {
-            requests: Publisher::new(node, run, topics::REQUEST, small_topic())?,
-            grasps: Subscriber::new(node, run, topics::GRASP, small_topic())?,
-            directions: Subscriber::new(node, run, topics::DIRECTION, small_topic())?,
-            notices: Subscriber::new(node, run, topics::NOTICE, small_topic())?,
-        })
-    }
-}
-
 impl<'a> Supervise<'a> {
     fn new(
         launcher: &'a mut Launcher,
         run: &RunId,
         p: &'a Prepared,
-        actors: Vec<(String, String)>,
         cycle_timeout: Duration,
     ) -> Result<Self, SupervisorError> {
-        let names: Vec<String> = actors.iter().map(|(n, _)| n.clone()).collect();
+        let actors = &p.desc.actors;
+        let names: Vec<String> = actors.iter().map(|a| a.name.clone()).collect();
+        let stateful = actors
+            .iter()
+            .filter(|a| ActorKind::from_name(&a.kind).is_some_and(ActorKind::stateful))
+            .map(|a| a.name.clone())
+            .collect();
         Ok(Supervise {
             launcher,
             machine_config: MachineConfig {
@@ -356,7 +351,7 @@ impl<'a> Supervise<'a> {
                 driven: p.plan.clock == Clock::Realtime,
                 max_attempts: MAX_ATTEMPTS,
             },
-            kinds: actors.into_iter().collect(),
+            stateful,
             journal: Journal::open(&p.out)?,
             todo: (0..p.plan.episodes)
                 .filter(|i| !p.done.contains_key(i))
@@ -379,6 +374,7 @@ impl<'a> Supervise<'a> {
         if !self.next_episode(ports)? {
             return Ok(self.acc);
         }
+        // In the order of the GRASPS, DIRECTIONS and NOTICES indices.
         let inputs: [&dyn Wakeable; 3] = [&ports.grasps, &ports.directions, &ports.notices];
         let exit = event_loop::run(&inputs, Some(TICK), |wake| self.on_wake(wake, ports));
         match exit {
@@ -392,9 +388,9 @@ impl<'a> Supervise<'a> {
 
     fn on_wake(&mut self, wake: Wake, ports: &Ports) -> Result<Flow, SupervisorError> {
         match wake {
-            Wake::Input(0) => {
+            Wake::Input(GRASPS) => {
                 while let Some(g) = ports.grasps.receive()? {
-                    if let Some(g) = checked("grasp report", g) {
+                    if let Some(g) = checked("grasp report", g.tag, g) {
                         self.feed(Event::Grasp(g), ports)?;
                         if self.died_at.is_none() {
                             self.kill_schedule.progressed(Instant::now());
@@ -402,16 +398,16 @@ impl<'a> Supervise<'a> {
                     }
                 }
             }
-            Wake::Input(1) => {
+            Wake::Input(DIRECTIONS) => {
                 while let Some(d) = ports.directions.receive()? {
-                    if let Some(d) = checked("direction", d) {
+                    if let Some(d) = checked("direction", d.tag, d) {
                         self.feed(Event::Direction(d), ports)?;
                     }
                 }
             }
             Wake::Input(_) => {
                 while let Some(n) = ports.notices.receive()? {
-                    if let Some(n) = checked("notice", n) {
+                    if let Some(n) = checked("notice", n.tag, n) {
                         self.feed(Event::Notice(n), ports)?;
                     }
                 }
@@ -442,11 +438,7 @@ impl<'a> Supervise<'a> {
                     self.feed(Event::Died { actor }, ports)?;
                 }
                 LauncherEvent::Restarted { actor, .. } => {
-                    let stateful = self
-                        .kinds
-                        .get(&actor)
-                        .and_then(|k| ActorKind::from_name(k))
-                        .is_some_and(ActorKind::stateful);
+                    let stateful = self.stateful.contains(&actor);
                     self.feed(Event::Restarted { actor, stateful }, ports)?;
                 }
                 LauncherEvent::GaveUp { actor, reason } => {
@@ -455,8 +447,8 @@ impl<'a> Supervise<'a> {
                 _ => {}
             }
         }
-        let waiting = self.current.as_ref().is_some_and(|(m, _)| m.waiting());
-        if !waiting && self.current.is_some() && self.issued.elapsed() > self.cycle_timeout {
+        let answering = self.current.as_ref().is_some_and(|(m, _)| !m.waiting());
+        if answering && self.issued.elapsed() > self.cycle_timeout {
             eprintln!(
                 "cycle: no answer in {:.1} s; replaying the episode from its start",
                 self.cycle_timeout.as_secs_f64()
@@ -548,38 +540,14 @@ impl<'a> Supervise<'a> {
 }
 
 /// A received message, or None (logged) when it fails validation.
-fn checked<T: Validate + HasTag>(what: &str, msg: T) -> Option<T> {
+fn checked<T: Validate>(what: &str, tag: Tag, msg: T) -> Option<T> {
     match msg.validate() {
         Ok(()) => Some(msg),
         Err(e) => {
-            let t = msg.tag();
-            eprintln!(
-                "[supervisor] rejected {what} {}/{}: {e}",
-                t.episode, t.cycle
-            );
+            let (episode, cycle) = (tag.episode, tag.cycle);
+            eprintln!("[supervisor] rejected {what} {episode}/{cycle}: {e}");
             None
         }
-    }
-}
-
-/// Messages that carry a cycle's tag.
-trait HasTag {
-    fn tag(&self) -> &vantage_schemas::Tag;
-}
-
-impl HasTag for GraspReport {
-    fn tag(&self) -> &vantage_schemas::Tag {
-        &self.tag
-    }
-}
-impl HasTag for DirectionReport {
-    fn tag(&self) -> &vantage_schemas::Tag {
-        &self.tag
-    }
-}
-impl HasTag for Notice {
-    fn tag(&self) -> &vantage_schemas::Tag {
-        &self.tag
     }
 }
 

@@ -32,10 +32,10 @@ pub enum SupervisorError {
         /// What failed.
         source: std::io::Error,
     },
-    /// A journal line cannot be read.
+    /// A line of a run folder's file (journal, run.json) cannot be read.
     #[error("{path}:{line}: {message}")]
-    Journal {
-        /// The journal.
+    Parse {
+        /// The file.
         path: PathBuf,
         /// 1-based line.
         line: usize,
@@ -66,4 +66,14 @@ impl SupervisorError {
         let path = path.into();
         move |source| SupervisorError::File { path, source }
     }
+}
+
+/// Writes `value` as pretty JSON to `path`.
+pub(crate) fn write_json(
+    path: &std::path::Path,
+    value: &impl serde::Serialize,
+) -> Result<(), SupervisorError> {
+    let text = serde_json::to_string_pretty(value).map_err(std::io::Error::other);
+    text.and_then(|t| std::fs::write(path, t))
+        .map_err(SupervisorError::file(path))
 }

@@ -124,7 +124,7 @@ pub fn read(path: &Path) -> Result<BTreeMap<usize, RunEpisode>, SupervisorError>
                 eprintln!("{}:{}: ignoring a torn last line", path.display(), n + 1);
             }
             Err(e) => {
-                return Err(SupervisorError::Journal {
+                return Err(SupervisorError::Parse {
                     path: path.to_path_buf(),
                     line: n + 1,
                     message: e.to_string(),

@@ -1,11 +1,13 @@
 //! What a run was asked to do, stored in its folder (run.json) so that
 //! `--resume` continues the same plan from any directory.
 
+use crate::error::write_json;
 use crate::SupervisorError;
 use std::path::{Path, PathBuf};
-use vantage_runtime::descriptor::{self, Descriptor};
+use vantage_runtime::descriptor::{self, ClockMode, Descriptor};
 
-/// Where the launch descriptor comes from.
+/// Where the launch descriptor comes from; run.json stores it as
+/// `builtin:NAME` or the file's absolute path.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum PlanSource {
     /// One of the descriptors built into the binary, by name.
@@ -15,6 +17,17 @@ pub enum PlanSource {
 }
 
 impl PlanSource {
+    /// The file given on the command line, else the built-in descriptor `builtin`.
+    pub fn named(
+        path: Option<&Path>,
+        builtin: &'static str,
+    ) -> Result<PlanSource, SupervisorError> {
+        match path {
+            Some(p) => PlanSource::file(p),
+            None => Ok(PlanSource::Builtin(builtin)),
+        }
+    }
+
     /// A file, made absolute against the current directory.
     pub fn file(path: &Path) -> Result<PlanSource, SupervisorError> {
         let abs = std::path::absolute(path).map_err(SupervisorError::file(path))?;
@@ -42,23 +55,42 @@ impl PlanSource {
             PlanSource::File(path) => path.clone(),
         }
     }
+}
 
-    fn to_record(&self) -> String {
-        match self {
+impl From<PlanSource> for String {
+    fn from(source: PlanSource) -> String {
+        match source {
             PlanSource::Builtin(name) => format!("builtin:{name}"),
             PlanSource::File(path) => path.display().to_string(),
         }
     }
+}
 
-    fn from_record(s: &str) -> Result<PlanSource, SupervisorError> {
+// By hand rather than `#[serde(try_from)]`: the derive would tie the
+// `&'static str` of `Builtin` to the deserializer's lifetime.
+impl serde::Serialize for PlanSource {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(&String::from(self.clone()))
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for PlanSource {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let s = String::deserialize(d)?;
+        PlanSource::try_from(s).map_err(serde::de::Error::custom)
+    }
+}
+
+impl TryFrom<String> for PlanSource {
+    type Error = String;
+
+    fn try_from(s: String) -> Result<PlanSource, String> {
         match s.strip_prefix("builtin:") {
             Some(name) => vantage_shells::BUILTIN_DESCRIPTORS
                 .iter()
                 .find(|(n, _)| *n == name)
                 .map(|(n, _)| PlanSource::Builtin(n))
-                .ok_or_else(|| {
-                    SupervisorError::Plan(format!("run.json: no built-in descriptor `{name}`"))
-                }),
+                .ok_or_else(|| format!("no built-in descriptor `{name}`")),
             None => Ok(PlanSource::File(PathBuf::from(s))),
         }
     }
@@ -74,6 +106,15 @@ pub enum Clock {
     Lockstep,
 }
 
+impl From<ClockMode> for Clock {
+    fn from(mode: ClockMode) -> Clock {
+        match mode {
+            ClockMode::Realtime => Clock::Realtime,
+            ClockMode::Lockstep => Clock::Lockstep,
+        }
+    }
+}
+
 impl Clock {
     /// Its name, as the CLI and run.json spell it.
     pub fn name(self) -> &'static str {
@@ -84,8 +125,8 @@ impl Clock {
     }
 }
 
-/// A run's plan.
-#[derive(Debug, Clone, PartialEq)]
+/// A run's plan, stored as run.json.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Plan {
     /// The launch descriptor.
     pub launch: PlanSource,
@@ -103,18 +144,6 @@ pub struct Plan {
     pub max_steps: usize,
 }
 
-/// run.json as stored.
-#[derive(serde::Serialize, serde::Deserialize)]
-struct PlanRecord {
-    launch: String,
-    objects: Vec<String>,
-    episodes: usize,
-    seed: u64,
-    clock: Clock,
-    chaos: Option<String>,
-    max_steps: usize,
-}
-
 impl Plan {
     /// Planned episode `i`: (object index, trial index, trial seed), the
     /// same trial `vantage eval` runs as (object, trial).
@@ -126,21 +155,7 @@ impl Plan {
 
     /// Writes run.json into `dir`.
     pub fn save(&self, dir: &Path) -> Result<(), SupervisorError> {
-        let record = PlanRecord {
-            launch: self.launch.to_record(),
-            objects: self.objects.clone(),
-            episodes: self.episodes,
-            seed: self.seed,
-            clock: self.clock,
-            chaos: self.chaos.clone(),
-            max_steps: self.max_steps,
-        };
-        let path = dir.join("run.json");
-        let text = serde_json::to_string_pretty(&record).map_err(|e| SupervisorError::File {
-            path: path.clone(),
-            source: std::io::Error::other(e),
-        })?;
-        std::fs::write(&path, text).map_err(SupervisorError::file(&path))
+        write_json(&dir.join("run.json"), self)
     }
 
     /// Reads run.json from run folder `dir`.
@@ -152,19 +167,51 @@ impl Plan {
                 dir.display()
             ))
         })?;
-        let r: PlanRecord = serde_json::from_str(&text).map_err(|e| SupervisorError::Journal {
-            path: path.clone(),
+        serde_json::from_str(&text).map_err(|e| SupervisorError::Parse {
+            path,
             line: e.line(),
             message: e.to_string(),
-        })?;
-        Ok(Plan {
-            launch: PlanSource::from_record(&r.launch)?,
-            objects: r.objects,
-            episodes: r.episodes,
-            seed: r.seed,
-            clock: r.clock,
-            chaos: r.chaos,
-            max_steps: r.max_steps,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn run_json_round_trips_and_names_its_descriptor_and_clock_as_written() {
+        let dir = std::env::temp_dir().join(format!("vantage-plan-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut plan = Plan {
+            launch: PlanSource::Builtin("default"),
+            objects: vec!["drill".into()],
+            episodes: 3,
+            seed: 7,
+            clock: Clock::Lockstep,
+            chaos: Some("kill=each,every=1s".into()),
+            max_steps: 5,
+        };
+        plan.save(&dir).unwrap();
+        let text = std::fs::read_to_string(dir.join("run.json")).unwrap();
+        assert!(text.contains("\"launch\": \"builtin:default\""), "{text}");
+        assert!(text.contains("\"clock\": \"lockstep\""), "{text}");
+        assert_eq!(Plan::load(&dir).unwrap(), plan);
+        plan.launch = PlanSource::file(Path::new("some/where.toml")).unwrap();
+        plan.save(&dir).unwrap();
+        let back = Plan::load(&dir).unwrap();
+        assert!(matches!(&back.launch, PlanSource::File(p) if p.is_absolute()));
+        assert_eq!(back, plan);
+        std::fs::write(
+            dir.join("run.json"),
+            text.replace("builtin:default", "builtin:nope"),
+        )
+        .unwrap();
+        let e = Plan::load(&dir).unwrap_err().to_string();
+        assert!(
+            e.contains("run.json:") && e.contains("no built-in descriptor `nope`"),
+            "{e}"
+        );
+        std::fs::remove_dir_all(&dir).ok();
     }
 }

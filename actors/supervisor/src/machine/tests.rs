@@ -207,7 +207,7 @@ fn a_stateful_actor_restart_replays_the_episode_with_the_chosen_directions() {
     let r0 = issued(&m.start());
     assert_eq!(r0.driven, 1);
     let r1 = step(&mut m, &r0, Direction::N);
-    let r2 = step(&mut m, &r1, Direction::W);
+    step(&mut m, &r1, Direction::W);
     m.handle(Event::Died {
         actor: "motion".into(),
     });
@@ -237,7 +237,6 @@ fn a_stateful_actor_restart_replays_the_episode_with_the_chosen_directions() {
     assert_eq!(o.asked, vec![Direction::N, Direction::W, Direction::E]);
     assert_eq!((o.attempts, o.success_after), (2, Some(3)));
     assert_eq!(m.counters.reissued, 1);
-    let _ = r2;
 }
 
 #[test]
