@@ -2,6 +2,7 @@
 //! last move per object and method, and per object success against moves.
 
 use plotters::prelude::*;
+use vantage_experiments::EvalReport;
 
 const COLOURS: [RGBColor; 6] = [
     RGBColor(31, 119, 180),
@@ -12,25 +13,18 @@ const COLOURS: [RGBColor; 6] = [
     RGBColor(140, 86, 75),
 ];
 
-fn success(doc: &serde_json::Value, method: &str, object: &str) -> Vec<f64> {
-    doc["methods"][method]["objects"][object]["success_at"]
-        .as_array()
-        .into_iter()
-        .flatten()
-        .map(|v| v.as_f64().unwrap_or(0.0) * 100.0)
-        .collect()
+fn success(report: &EvalReport, method: &str, object: &str) -> Vec<f64> {
+    let s = report.summary(method, object);
+    s.success_at.iter().map(|v| v * 100.0).collect()
 }
 
-fn err(e: impl std::fmt::Display) -> String {
-    format!("drawing a figure: {e}")
+fn err(e: impl std::fmt::Display) -> anyhow::Error {
+    anyhow::anyhow!("drawing a figure: {e}")
 }
 
 /// Grouped bars: per object, each method's cumulative success after the last move.
-pub fn success_bars(
-    doc: &serde_json::Value,
-    objects: &[String],
-    methods: &[String],
-) -> Result<String, String> {
+pub fn success_bars(report: &EvalReport) -> anyhow::Result<String> {
+    let (objects, methods) = (&report.object_order, &report.method_order);
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (160 + 130 * objects.len() as u32, 420))
@@ -69,7 +63,10 @@ pub fn success_bars(
                 .iter()
                 .enumerate()
                 .map(|(o, object)| {
-                    let v = success(doc, method, object).last().copied().unwrap_or(0.0);
+                    let v = success(report, method, object)
+                        .last()
+                        .copied()
+                        .unwrap_or(0.0);
                     let x0 = o as f64 + 0.1 + m as f64 * width;
                     Rectangle::new([(x0, 0.0), (x0 + width * 0.9, v)], colour.filled())
                 })
@@ -95,12 +92,9 @@ pub fn success_bars(
 }
 
 /// One panel per object: cumulative success of each method against moves.
-pub fn success_curves(
-    doc: &serde_json::Value,
-    objects: &[String],
-    methods: &[String],
-    max_steps: usize,
-) -> Result<String, String> {
+pub fn success_curves(report: &EvalReport) -> anyhow::Result<String> {
+    let (objects, methods) = (&report.object_order, &report.method_order);
+    let max_steps = report.setup.max_steps;
     let mut svg = String::new();
     {
         let cols = objects.len().clamp(1, 3);
@@ -130,7 +124,7 @@ pub fn success_curves(
                 // A hard case has no grasp after 0 moves.
                 let points: Vec<(f64, f64)> = std::iter::once((0.0, 0.0))
                     .chain(
-                        success(doc, method, object)
+                        success(report, method, object)
                             .into_iter()
                             .enumerate()
                             .map(|(k, v)| ((k + 1) as f64, v)),
@@ -160,7 +154,7 @@ pub fn success_curves(
 /// Horizontal bars: p50 and p99 of every stage of the closed loop, ms.
 pub fn latency_bars(
     summaries: &std::collections::BTreeMap<String, vantage_runtime::latency::Summary>,
-) -> Result<String, String> {
+) -> anyhow::Result<String> {
     let mut svg = String::new();
     {
         let n = summaries.len().max(1);

@@ -94,6 +94,7 @@ fn eval_on_two_objects_and_five_trials_has_the_contract_fields() {
         .output()
         .unwrap();
     assert!(!bad.status.success());
-    assert!(String::from_utf8_lossy(&bad.stderr).contains("unknown method `oracel`"));
+    let says = String::from_utf8_lossy(&bad.stderr);
+    assert!(says.contains("invalid value 'oracel'") && says.contains("oracle"), "{says}");
     std::fs::remove_dir_all(dir).ok();
 }

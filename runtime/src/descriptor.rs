@@ -74,55 +74,64 @@ impl Params {
         )
     }
 
-    pub fn int(&self, name: &str) -> Result<i64, String> {
-        match self.0.get(name) {
-            Some(ParamValue::Int(v)) => Ok(*v),
-            other => Err(format!(
-                "parameter `{name}`: expected an integer, got {other:?}"
-            )),
+    fn get(&self, name: &str, expected: &'static str) -> ParamError {
+        ParamError::WrongType {
+            name: name.to_string(),
+            expected,
+            found: self.0.get(name).cloned(),
         }
     }
 
-    pub fn float(&self, name: &str) -> Result<f64, String> {
+    /// An integer parameter.
+    pub fn int(&self, name: &str) -> Result<i64, ParamError> {
+        match self.0.get(name) {
+            Some(ParamValue::Int(v)) => Ok(*v),
+            _ => Err(self.get(name, "an integer")),
+        }
+    }
+
+    /// A number parameter (an integer is accepted).
+    pub fn float(&self, name: &str) -> Result<f64, ParamError> {
         match self.0.get(name) {
             Some(ParamValue::Float(v)) => Ok(*v),
             Some(ParamValue::Int(v)) => Ok(*v as f64),
-            other => Err(format!(
-                "parameter `{name}`: expected a number, got {other:?}"
-            )),
+            _ => Err(self.get(name, "a number")),
         }
     }
 
-    pub fn string(&self, name: &str) -> Result<String, String> {
+    /// A string parameter.
+    pub fn string(&self, name: &str) -> Result<String, ParamError> {
         match self.0.get(name) {
             Some(ParamValue::Str(v)) => Ok(v.clone()),
-            other => Err(format!(
-                "parameter `{name}`: expected a string, got {other:?}"
-            )),
+            _ => Err(self.get(name, "a string")),
         }
     }
 
-    pub fn boolean(&self, name: &str) -> Result<bool, String> {
+    /// A boolean parameter.
+    pub fn boolean(&self, name: &str) -> Result<bool, ParamError> {
         match self.0.get(name) {
             Some(ParamValue::Bool(v)) => Ok(*v),
-            other => Err(format!(
-                "parameter `{name}`: expected a boolean, got {other:?}"
-            )),
+            _ => Err(self.get(name, "a boolean")),
         }
     }
 
     /// Parameters as passed to a child process (`--params JSON`), re-checked
     /// against the spec on arrival.
-    pub fn from_json(spec: &ActorSpec, json: &str) -> Result<Self, String> {
+    pub fn from_json(spec: &ActorSpec, json: &str) -> Result<Self, ParamError> {
         let given: BTreeMap<String, ParamValue> =
-            serde_json::from_str(json).map_err(|e| format!("--params is not valid JSON: {e}"))?;
+            serde_json::from_str(json).map_err(ParamError::Json)?;
         let mut params = Params::defaults(spec);
         for (name, value) in given {
-            let p =
-                spec.params.iter().find(|p| p.name == name).ok_or_else(|| {
-                    format!("actor kind `{}` has no parameter `{name}`", spec.kind)
-                })?;
-            let value = coerce(p, value).map_err(|e| format!("parameter `{name}`: {e}"))?;
+            let Some(p) = spec.params.iter().find(|p| p.name == name) else {
+                return Err(ParamError::Unknown {
+                    kind: spec.kind.to_string(),
+                    name,
+                });
+            };
+            let value = coerce(p, value).map_err(|reason| ParamError::Value {
+                name: name.clone(),
+                reason,
+            })?;
             params.0.insert(name, value);
         }
         Ok(params)
@@ -130,6 +139,50 @@ impl Params {
 
     pub fn to_json(&self) -> String {
         serde_json::to_string(&self.0).unwrap_or_else(|_| "{}".to_string())
+    }
+}
+
+/// A parameter that cannot be read.
+#[derive(Debug)]
+pub enum ParamError {
+    /// `--params` is not a JSON object of parameter values.
+    Json(serde_json::Error),
+    /// The kind has no parameter of this name.
+    Unknown { kind: String, name: String },
+    /// The value has the wrong type or lies outside the allowed range.
+    Value { name: String, reason: String },
+    /// An actor read a parameter as a type its spec does not give it (a bug
+    /// in the actor, not in the input).
+    WrongType {
+        name: String,
+        expected: &'static str,
+        found: Option<ParamValue>,
+    },
+}
+
+impl fmt::Display for ParamError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ParamError::Json(e) => write!(f, "--params is not valid JSON: {e}"),
+            ParamError::Unknown { kind, name } => {
+                write!(f, "actor kind `{kind}` has no parameter `{name}`")
+            }
+            ParamError::Value { name, reason } => write!(f, "parameter `{name}`: {reason}"),
+            ParamError::WrongType {
+                name,
+                expected,
+                found,
+            } => write!(f, "parameter `{name}`: expected {expected}, got {found:?}"),
+        }
+    }
+}
+
+impl std::error::Error for ParamError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            ParamError::Json(e) => Some(e),
+            _ => None,
+        }
     }
 }
 

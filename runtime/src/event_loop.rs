@@ -1,5 +1,6 @@
 //! The actor loop: block on the inputs' events (an iceoryx2 WaitSet), never poll.
 
+use crate::iox::IoxError;
 use crate::port::{drain, PortError, Wakeable};
 use iceoryx2::prelude::*;
 use std::time::Duration;
@@ -29,9 +30,11 @@ pub enum Exit {
     Signalled,
 }
 
+/// Why the loop failed: its wait set, a port, or the handler.
 #[derive(Debug)]
 pub enum LoopError<E> {
-    Wait(String),
+    /// Setting up or waiting on the wait set failed.
+    Wait(IoxError),
     Port(PortError),
     Handler(E),
 }
@@ -39,7 +42,7 @@ pub enum LoopError<E> {
 impl<E: std::fmt::Display> std::fmt::Display for LoopError<E> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            LoopError::Wait(d) => write!(f, "actor loop: waiting failed: {d}"),
+            LoopError::Wait(e) => write!(f, "actor loop: {e}"),
             LoopError::Port(e) => write!(f, "actor loop: {e}"),
             LoopError::Handler(e) => write!(f, "{e}"),
         }
@@ -60,20 +63,18 @@ pub fn run<E>(
     let waitset = WaitSetBuilder::new()
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<ipc::Service>()
-        .map_err(|e| LoopError::Wait(format!("{e:?}")))?;
+        .map_err(|e| LoopError::Wait(IoxError::new("creating the wait set", e)))?;
     let mut guards = Vec::with_capacity(inputs.len());
     for input in inputs {
-        guards.push(
-            waitset
-                .attach_notification(input.listener())
-                .map_err(|e| LoopError::Wait(format!("attaching `{}`: {e:?}", input.topic())))?,
-        );
+        guards.push(waitset.attach_notification(input.listener()).map_err(|e| {
+            LoopError::Wait(IoxError::new(format!("attaching `{}`", input.topic()), e))
+        })?);
     }
     let tick_guard = match tick {
         Some(period) => Some(
             waitset
                 .attach_interval(period)
-                .map_err(|e| LoopError::Wait(format!("{e:?}")))?,
+                .map_err(|e| LoopError::Wait(IoxError::new("attaching the tick", e)))?,
         ),
         None => None,
     };
@@ -129,7 +130,7 @@ pub fn run<E>(
             slice,
         );
         if let Err(e) = result {
-            return Err(LoopError::Wait(format!("{e:?}")));
+            return Err(LoopError::Wait(IoxError::new("waiting for events", e)));
         }
     }
     outcome

@@ -13,6 +13,34 @@ const FILE_PREFIX: &[u8] = b"vantage_";
 /// Root of all service names: `vantage/<run>/<topic>`.
 pub const SERVICE_ROOT: &str = "vantage";
 
+/// A run id that cannot name shared-memory services.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum RunIdError {
+    /// Empty or longer than 32 characters.
+    Length { name: String, len: usize },
+    /// A character other than a letter, digit, `-` or `_`.
+    Character { name: String, character: char },
+}
+
+impl fmt::Display for RunIdError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            RunIdError::Length { name, len } => {
+                write!(
+                    f,
+                    "run id `{name}` must have 1 to 32 characters, it has {len}"
+                )
+            }
+            RunIdError::Character { name, character } => write!(
+                f,
+                "run id `{name}` has `{character}`: use letters, digits, `-` and `_` only"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for RunIdError {}
+
 /// Identifies one run. Every service of a run is named under it, so two runs on
 /// one machine never cross-talk and one run's leftovers can be found.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
@@ -20,20 +48,21 @@ pub struct RunId(String);
 
 impl RunId {
     /// A run id from a user-given name: letters, digits, `-` and `_` only, at most 32.
-    pub fn new(name: &str) -> Result<Self, String> {
+    pub fn new(name: &str) -> Result<Self, RunIdError> {
         if name.is_empty() || name.len() > 32 {
-            return Err(format!(
-                "run id `{name}` must have 1 to 32 characters, it has {}",
-                name.len()
-            ));
+            return Err(RunIdError::Length {
+                name: name.to_string(),
+                len: name.len(),
+            });
         }
         if let Some(c) = name
             .chars()
             .find(|c| !(c.is_ascii_alphanumeric() || *c == '-' || *c == '_'))
         {
-            return Err(format!(
-                "run id `{name}` has `{c}`: use letters, digits, `-` and `_` only"
-            ));
+            return Err(RunIdError::Character {
+                name: name.to_string(),
+                character: c,
+            });
         }
         Ok(Self(name.to_string()))
     }
@@ -94,26 +123,37 @@ pub fn config() -> &'static Config {
     })
 }
 
-/// Errors from setting up iceoryx2 entities, with the service they concern.
+/// Errors from setting up iceoryx2 entities: the service or node they
+/// concern and iceoryx2's own error as the source.
 #[derive(Debug)]
 pub struct IoxError {
+    /// What was being set up (`opening topic \`run/frame\``).
     pub what: String,
-    pub detail: String,
+    /// iceoryx2's error.
+    pub source: Box<dyn std::error::Error + Send + Sync>,
 }
 
 impl fmt::Display for IoxError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}: {}", self.what, self.detail)
+        write!(f, "{}: {}", self.what, self.source)
     }
 }
 
-impl std::error::Error for IoxError {}
+impl std::error::Error for IoxError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        Some(self.source.as_ref())
+    }
+}
 
 impl IoxError {
-    pub fn new(what: impl Into<String>, detail: impl fmt::Debug) -> Self {
+    /// `what` failed because of `source`.
+    pub fn new(
+        what: impl Into<String>,
+        source: impl std::error::Error + Send + Sync + 'static,
+    ) -> Self {
         Self {
             what: what.into(),
-            detail: format!("{detail:?}"),
+            source: Box::new(source),
         }
     }
 }

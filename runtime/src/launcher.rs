@@ -9,7 +9,7 @@
 //! it); it is deliberately not `Send`.
 
 use crate::descriptor::{ActorEntry, Descriptor, RestartMode};
-use crate::iox::{self, RunId};
+use crate::iox::{self, IoxError, RunId};
 use crossbeam_channel::{Receiver, Sender};
 use std::collections::VecDeque;
 use std::io::BufRead;
@@ -114,16 +114,57 @@ impl std::fmt::Display for LauncherEvent {
     }
 }
 
+/// Why a dataflow could not be started.
 #[derive(Debug)]
-pub struct LaunchError(pub String);
+pub enum LaunchError {
+    /// Cleaning the shared memory of earlier runs failed.
+    Cleanup(IoxError),
+    /// The actor's process could not be spawned.
+    Spawn {
+        actor: String,
+        command: String,
+        source: std::io::Error,
+    },
+    /// An actor exited before it announced it was ready.
+    EndedEarly { actor: String, exit: ExitInfo },
+    /// Actors did not announce readiness within the descriptor's timeout.
+    NotReady { actors: Vec<String>, timeout_s: f64 },
+}
 
 impl std::fmt::Display for LaunchError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
+        match self {
+            LaunchError::Cleanup(e) => write!(f, "cleaning up earlier runs: {e}"),
+            LaunchError::Spawn {
+                actor,
+                command,
+                source,
+            } => write!(f, "cannot start actor `{actor}` ({command}): {source}"),
+            LaunchError::EndedEarly { actor, exit } => write!(
+                f,
+                "actor `{actor}` ended before it was ready ({exit}); its messages are above"
+            ),
+            LaunchError::NotReady { actors, timeout_s } => {
+                let names: Vec<String> = actors.iter().map(|a| format!("`{a}`")).collect();
+                write!(
+                    f,
+                    "{} not ready after {timeout_s:.1} s (ready_timeout_s in [run])",
+                    names.join(", ")
+                )
+            }
+        }
     }
 }
 
-impl std::error::Error for LaunchError {}
+impl std::error::Error for LaunchError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            LaunchError::Cleanup(e) => Some(e),
+            LaunchError::Spawn { source, .. } => Some(source),
+            _ => None,
+        }
+    }
+}
 
 enum Msg {
     Ready {
@@ -187,10 +228,9 @@ pub struct Leftovers {
 /// Removes what killed runs left behind: dead nodes' resources, then services
 /// of other runs that no living process uses. Returns what it removed.
 pub fn clean_leftovers(keep: Option<&RunId>) -> Result<Leftovers, LaunchError> {
-    let report = iox::remove_dead_nodes().map_err(|e| LaunchError(e.to_string()))?;
-    let node = iox::node("vantage-cleaner").map_err(|e| LaunchError(e.to_string()))?;
-    let services =
-        iox::remove_orphan_services(&node, keep).map_err(|e| LaunchError(e.to_string()))?;
+    let report = iox::remove_dead_nodes().map_err(LaunchError::Cleanup)?;
+    let node = iox::node("vantage-cleaner").map_err(LaunchError::Cleanup)?;
+    let services = iox::remove_orphan_services(&node, keep).map_err(LaunchError::Cleanup)?;
     Ok(Leftovers {
         nodes: report.removed,
         services,
@@ -258,24 +298,19 @@ impl Launcher {
                     let name = launcher.actors[idx].entry.name.clone();
                     launcher.actors[idx].pid = None;
                     launcher.shutdown();
-                    return Err(LaunchError(format!(
-                        "actor `{name}` ended before it was ready ({exit}); its messages are above"
-                    )));
+                    return Err(LaunchError::EndedEarly { actor: name, exit });
                 }
                 Some(_) => {}
                 None => {
-                    let waiting: Vec<String> = launcher
+                    let actors: Vec<String> = launcher
                         .actors
                         .iter()
                         .filter(|a| !a.ready)
-                        .map(|a| format!("`{}`", a.entry.name))
+                        .map(|a| a.entry.name.clone())
                         .collect();
                     launcher.shutdown();
-                    return Err(LaunchError(format!(
-                        "{} not ready after {:.1} s (ready_timeout_s in [run])",
-                        waiting.join(", "),
-                        launcher.desc.ready_timeout.as_secs_f64()
-                    )));
+                    let timeout_s = launcher.desc.ready_timeout.as_secs_f64();
+                    return Err(LaunchError::NotReady { actors, timeout_s });
                 }
             }
         }
@@ -357,13 +392,10 @@ impl Launcher {
                 Ok(())
             });
         }
-        let mut child = cmd.spawn().map_err(|e| {
-            LaunchError(format!(
-                "cannot start actor `{}` ({} actor {}): {e}",
-                a.entry.name,
-                self.opts.exe.display(),
-                a.entry.kind
-            ))
+        let mut child = cmd.spawn().map_err(|source| LaunchError::Spawn {
+            actor: a.entry.name.clone(),
+            command: format!("{} actor {}", self.opts.exe.display(), a.entry.kind),
+            source,
         })?;
         a.pid = Some(child.id());
         let stdout = child.stdout.take();
@@ -549,7 +581,7 @@ impl Launcher {
                     a.gave_up = true;
                     events.push(LauncherEvent::GaveUp {
                         actor: a.entry.name.clone(),
-                        reason: e.0,
+                        reason: e.to_string(),
                     });
                 }
             }

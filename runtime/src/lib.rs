@@ -13,7 +13,7 @@ pub mod launcher;
 pub mod port;
 pub mod signal;
 
-pub use iox::RunId;
+pub use iox::{RunId, RunIdError};
 
 /// What an actor process prints on stdout, on a line of its own, once its ports
 /// exist: the launcher waits for it before it calls a dataflow started.

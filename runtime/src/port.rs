@@ -52,13 +52,15 @@ pub enum PortError {
         requested: usize,
         capacity: usize,
     },
+    /// Loaning, sending or notifying failed.
     Send {
         topic: String,
-        detail: String,
+        source: Box<dyn std::error::Error + Send + Sync>,
     },
+    /// Receiving or waiting for a notification failed.
     Receive {
         topic: String,
-        detail: String,
+        source: Box<dyn std::error::Error + Send + Sync>,
     },
 }
 
@@ -74,15 +76,25 @@ impl fmt::Display for PortError {
                 f,
                 "topic `{topic}`: payload of {requested} elements exceeds the configured capacity of {capacity}; raise the capacity in the descriptor"
             ),
-            PortError::Send { topic, detail } => write!(f, "topic `{topic}`: send failed: {detail}"),
-            PortError::Receive { topic, detail } => {
-                write!(f, "topic `{topic}`: receive failed: {detail}")
+            PortError::Send { topic, source } => write!(f, "topic `{topic}`: send failed: {source}"),
+            PortError::Receive { topic, source } => {
+                write!(f, "topic `{topic}`: receive failed: {source}")
             }
         }
     }
 }
 
-impl std::error::Error for PortError {}
+impl std::error::Error for PortError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            PortError::Setup(e) => Some(e),
+            PortError::ExceedsCapacity { .. } => None,
+            PortError::Send { source, .. } | PortError::Receive { source, .. } => {
+                Some(source.as_ref())
+            }
+        }
+    }
+}
 
 impl From<IoxError> for PortError {
     fn from(e: IoxError) -> Self {
@@ -104,7 +116,7 @@ fn event_service(
 fn notify(notifier: &Notifier<ipc::Service>, topic: &str) -> Result<(), PortError> {
     notifier.notify().map(|_| ()).map_err(|e| PortError::Send {
         topic: topic.to_string(),
-        detail: format!("{e:?}"),
+        source: Box::new(e),
     })
 }
 
@@ -163,7 +175,7 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Publisher<T> {
     pub fn send(&self, value: T) -> Result<(), PortError> {
         self.inner.send_copy(value).map_err(|e| PortError::Send {
             topic: self.topic.clone(),
-            detail: format!("{e:?}"),
+            source: Box::new(e),
         })?;
         notify(&self.notifier, &self.topic)
     }
@@ -211,7 +223,7 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Subscriber<T> {
             Ok(None) => Ok(None),
             Err(e) => Err(PortError::Receive {
                 topic: self.topic.clone(),
-                detail: format!("{e:?}"),
+                source: Box::new(e),
             }),
         }
     }
@@ -245,7 +257,7 @@ pub(crate) fn wait_listener(
         .map(|_| ())
         .map_err(|e| PortError::Receive {
             topic: topic.to_string(),
-            detail: format!("{e:?}"),
+            source: Box::new(e),
         })?;
     drain(listener, topic)
 }
@@ -256,7 +268,7 @@ pub(crate) fn drain(listener: &Listener<ipc::Service>, topic: &str) -> Result<()
         .map(|_| ())
         .map_err(|e| PortError::Receive {
             topic: topic.to_string(),
-            detail: format!("{e:?}"),
+            source: Box::new(e),
         })
 }
 
@@ -347,13 +359,13 @@ where
             .loan_slice_uninit(len)
             .map_err(|e| PortError::Send {
                 topic: self.topic.clone(),
-                detail: format!("loan of {len} elements: {e:?}"),
+                source: Box::new(e),
             })?;
         let mut sample = sample.write_from_fn(fill);
         finish(sample.user_header_mut());
         sample.send().map_err(|e| PortError::Send {
             topic: self.topic.clone(),
-            detail: format!("{e:?}"),
+            source: Box::new(e),
         })?;
         notify(&self.notifier, &self.topic)
     }
@@ -425,7 +437,7 @@ where
             Ok(None) => Ok(None),
             Err(e) => Err(PortError::Receive {
                 topic: self.topic.clone(),
-                detail: format!("{e:?}"),
+                source: Box::new(e),
             }),
         }
     }

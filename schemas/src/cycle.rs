@@ -5,7 +5,7 @@
 //! stamps of the stages it has passed, so the supervisor can time each stage
 //! and the whole cycle, and can drop answers to superseded attempts.
 
-use crate::geometry::{Point, Pose, STATE_LEN};
+use crate::geometry::{Pose, STATE_LEN};
 use crate::trace::{Stage, MAX_STAGES};
 use crate::validate::{finite, in_range, Validate, ValidationError};
 use iceoryx2::prelude::ZeroCopySend;
@@ -89,7 +89,11 @@ impl CycleRequest {
 
 impl Validate for CycleRequest {
     fn validate(&self) -> Result<(), ValidationError> {
-        self.kind()?;
+        if self.kind()? == RequestKind::Step {
+            // A step moves from the view of the cycle before it.
+            in_range("tag.cycle", self.tag.cycle as f64, 1.0, u32::MAX as f64)?;
+        }
+        in_range("driven", self.driven as f64, 0.0, 1.0)?;
         finite(
             "initial_view",
             &[self.initial_theta_rad, self.initial_phi_rad],
@@ -156,52 +160,6 @@ pub struct FrameHeader {
     pub max_range_m: f32,
 }
 
-impl FrameHeader {
-    /// Checks the header and that `points` is the whole, finite cloud.
-    pub fn validate_with(&self, points: &[Point]) -> Result<(), ValidationError> {
-        self.camera.validate()?;
-        finite(
-            "intrinsics",
-            &[
-                self.fx,
-                self.fy,
-                self.cx,
-                self.cy,
-                self.min_range_m,
-                self.max_range_m,
-            ]
-            .map(f64::from),
-        )?;
-        let n = self.width as usize * self.height as usize;
-        if self.point_count as usize != n {
-            return Err(ValidationError::LengthMismatch {
-                field: "point_count",
-                declared: self.point_count as usize,
-                actual: n,
-            });
-        }
-        whole_and_finite(points, n)
-    }
-}
-
-/// A slice payload holds exactly the `n` points its header declares, all finite.
-fn whole_and_finite(points: &[Point], n: usize) -> Result<(), ValidationError> {
-    if points.len() != n {
-        return Err(ValidationError::LengthMismatch {
-            field: "points",
-            declared: n,
-            actual: points.len(),
-        });
-    }
-    match points.iter().position(|p| !p.is_finite()) {
-        Some(index) => Err(ValidationError::NotFinite {
-            field: "points",
-            index,
-        }),
-        None => Ok(()),
-    }
-}
-
 /// Fusion to grasp and encoder: the fused episode so far. The payload holds
 /// `object` object points, then `object` viewpoints (the camera position
 /// that last saw each object point), then `table` table points, then
@@ -221,18 +179,6 @@ pub struct FusedHeader {
     pub table: u32,
     pub unexplored: u32,
     pub _pad: u32,
-}
-
-impl FusedHeader {
-    pub fn validate_with(&self, points: &[Point]) -> Result<(), ValidationError> {
-        self.camera.validate()?;
-        finite("plane", &self.plane.map(f64::from))?;
-        finite("first_centroid", &self.first_centroid.map(f64::from))?;
-        whole_and_finite(
-            points,
-            2 * self.object as usize + self.table as usize + self.unexplored as usize,
-        )
-    }
 }
 
 /// Grasp to supervisor: the planner's answer for one fused cloud.

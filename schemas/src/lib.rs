@@ -12,12 +12,14 @@
 //!
 //! This crate knows nothing of ports, processes or physics engines.
 
+mod cloud;
 mod command;
 mod cycle;
 mod geometry;
 mod trace;
 mod validate;
 
+pub use cloud::{Cloud, CloudMessage};
 pub use command::{Direction, GraspFailure};
 pub use cycle::{
     CameraState, CycleRequest, DirectionReport, FrameHeader, FusedHeader, GraspReport, Notice,
@@ -25,7 +27,7 @@ pub use cycle::{
 };
 pub use geometry::{CloudHeader, Point, Pose, STATE_LEN};
 pub use trace::{CloudReceipt, Stage, MAX_STAGES};
-pub use validate::{validate_cloud, Validate, ValidationError};
+pub use validate::{Validate, ValidationError};
 
 /// Re-exported so that users of the schemas derive the same trait version.
 pub use iceoryx2::prelude::ZeroCopySend;

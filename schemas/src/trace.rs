@@ -59,6 +59,7 @@ impl Stage {
 pub struct CloudReceipt {
     pub run: u64,
     pub sequence: u64,
+    /// Points in the payload as received.
     pub points: u64,
     /// [`crate::checksum`] of the points as read in place by the receiver.
     pub checksum: u64,

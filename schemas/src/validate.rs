@@ -4,7 +4,7 @@
 //! injection corrupts messages on purpose: a receiver validates lengths, ranges
 //! and finiteness first and rejects the message with a reason it can log.
 
-use crate::geometry::{CloudHeader, Point, Pose};
+use crate::geometry::{CloudHeader, Pose};
 use std::fmt;
 
 /// Why a received message was rejected.
@@ -116,67 +116,9 @@ impl Validate for CloudHeader {
     }
 }
 
-/// Validates a cloud header together with its point payload: the declared count
-/// must match the slice (a truncated cloud is rejected) and every point must be
-/// finite. Organised clouds mark pixels without a return as all-zero points, never NaN.
-pub fn validate_cloud(header: &CloudHeader, points: &[Point]) -> Result<(), ValidationError> {
-    header.validate()?;
-    if header.point_count as usize != points.len() {
-        return Err(ValidationError::LengthMismatch {
-            field: "point_count",
-            declared: header.point_count as usize,
-            actual: points.len(),
-        });
-    }
-    match points.iter().position(|p| !p.is_finite()) {
-        Some(index) => Err(ValidationError::NotFinite {
-            field: "points",
-            index,
-        }),
-        None => Ok(()),
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn truncated_cloud_is_rejected_with_both_lengths() {
-        let header = CloudHeader {
-            point_count: 10,
-            ..Default::default()
-        };
-        let points = vec![Point::default(); 7];
-        let err = validate_cloud(&header, &points).unwrap_err();
-        assert_eq!(
-            err,
-            ValidationError::LengthMismatch {
-                field: "point_count",
-                declared: 10,
-                actual: 7
-            }
-        );
-    }
-
-    #[test]
-    fn nan_point_is_rejected_with_its_index() {
-        let mut points = vec![Point::new(1.0, 2.0, 3.0); 5];
-        points[3].y = f32::NAN;
-        let header = CloudHeader {
-            point_count: 5,
-            ..Default::default()
-        };
-        let err = validate_cloud(&header, &points).unwrap_err();
-        assert_eq!(
-            err,
-            ValidationError::NotFinite {
-                field: "points",
-                index: 3
-            }
-        );
-        assert!(err.to_string().contains("element 3"));
-    }
 
     #[test]
     fn non_unit_quaternion_is_rejected() {

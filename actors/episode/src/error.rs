@@ -4,27 +4,27 @@
 #[derive(Debug, thiserror::Error)]
 pub enum EpisodeError {
     /// The object's pose could not be drawn (no reachable rest).
-    #[error("object `{object}`: {reason}")]
+    #[error("object `{object}`: {source}")]
     Pose {
         /// The object's name.
         object: String,
         /// Why no pose could be drawn.
-        reason: String,
+        source: vantage_scene::SceneError,
     },
     /// The physics world could not be built or the object not settled.
-    #[error("object `{object}`: physics: {reason}")]
+    #[error("object `{object}`: physics: {source}")]
     Physics {
         /// The object's name.
         object: String,
         /// What the physics world reported.
-        reason: String,
+        source: vantage_physics::PhysicsError,
     },
     /// The renderer's scene could not be built from the object's mesh.
-    #[error("object `{object}`: scene: {reason}")]
+    #[error("object `{object}`: scene: {source}")]
     Scene {
         /// The object's name.
         object: String,
         /// What the scene reported.
-        reason: String,
+        source: vantage_scene::SceneError,
     },
 }

@@ -34,17 +34,17 @@ pub fn settle_trial(
     seed: u64,
     config: &EpisodeConfig,
 ) -> Result<SettledTrial, EpisodeError> {
-    let named = |reason: String| (object.name.clone(), reason);
+    let name = || object.name.clone();
     let pose = config
         .sampler
         .sample(object, &mut Stream::Pose.rng(seed))
-        .map_err(|r| {
-            let (object, reason) = named(r);
-            EpisodeError::Pose { object, reason }
+        .map_err(|source| EpisodeError::Pose {
+            object: name(),
+            source,
         })?;
-    let physics = |r: String| {
-        let (object, reason) = named(r);
-        EpisodeError::Physics { object, reason }
+    let physics = |source| EpisodeError::Physics {
+        object: name(),
+        source,
     };
     let mut world = World::new(config.motion, Table::default()).map_err(physics)?;
     let rest = world.spawn_object(object, &pose.iso).map_err(physics)?;
@@ -61,9 +61,9 @@ pub fn scene_at(object: &ObjectModel, pose: &Isometry3<f64>) -> Result<Scene, Ep
         Table::default(),
         object.mesh.transformed(&pose.cast::<f32>()),
     )
-    .map_err(|reason| EpisodeError::Scene {
+    .map_err(|source| EpisodeError::Scene {
         object: object.name.clone(),
-        reason,
+        source,
     })
 }
 

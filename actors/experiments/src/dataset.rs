@@ -5,6 +5,7 @@
 //! header, then per sample a JSON record and its two point arrays (f32,
 //! little-endian). Samples are appended as they finish.
 
+use crate::error::DatasetError;
 use nalgebra::Point3;
 use serde::{Deserialize, Serialize};
 use std::io::{Read, Write};
@@ -82,14 +83,17 @@ pub struct Writer {
 }
 
 impl Writer {
-    pub fn create(path: &Path, header: &Header) -> Result<Writer, String> {
-        let file =
-            std::fs::File::create(path).map_err(|e| format!("creating {}: {e}", path.display()))?;
+    pub fn create(path: &Path, header: &Header) -> Result<Writer, DatasetError> {
+        let shown = path.display().to_string();
+        let file = std::fs::File::create(path).map_err(|source| DatasetError::Io {
+            path: shown.clone(),
+            source,
+        })?;
         let mut w = Writer {
             out: std::io::BufWriter::new(file),
-            path: path.display().to_string(),
+            path: shown,
         };
-        let json = serde_json::to_vec(header).map_err(|e| e.to_string())?;
+        let json = w.encode(header)?;
         w.bytes(MAGIC)?;
         w.bytes(&VERSION.to_le_bytes())?;
         w.bytes(&(json.len() as u32).to_le_bytes())?;
@@ -98,13 +102,25 @@ impl Writer {
         Ok(w)
     }
 
-    fn bytes(&mut self, b: &[u8]) -> Result<(), String> {
-        self.out
-            .write_all(b)
-            .map_err(|e| format!("writing {}: {e}", self.path))
+    fn io(&self, source: std::io::Error) -> DatasetError {
+        DatasetError::Io {
+            path: self.path.clone(),
+            source,
+        }
     }
 
-    fn points(&mut self, pts: &[P3]) -> Result<(), String> {
+    fn encode(&self, value: &impl serde::Serialize) -> Result<Vec<u8>, DatasetError> {
+        serde_json::to_vec(value).map_err(|source| DatasetError::Encode {
+            path: self.path.clone(),
+            source,
+        })
+    }
+
+    fn bytes(&mut self, b: &[u8]) -> Result<(), DatasetError> {
+        self.out.write_all(b).map_err(|e| self.io(e))
+    }
+
+    fn points(&mut self, pts: &[P3]) -> Result<(), DatasetError> {
         self.bytes(&(pts.len() as u32).to_le_bytes())?;
         let mut buf = Vec::with_capacity(pts.len() * 12);
         for p in pts {
@@ -116,8 +132,8 @@ impl Writer {
     }
 
     /// Appends one sample and flushes it to disk (a killed run keeps what it wrote).
-    pub fn append(&mut self, s: &Sample) -> Result<(), String> {
-        let json = serde_json::to_vec(&s.record).map_err(|e| e.to_string())?;
+    pub fn append(&mut self, s: &Sample) -> Result<(), DatasetError> {
+        let json = self.encode(&s.record)?;
         self.bytes(&(json.len() as u32).to_le_bytes())?;
         self.bytes(&json)?;
         self.points(&s.object)?;
@@ -125,33 +141,39 @@ impl Writer {
         self.flush()
     }
 
-    pub fn flush(&mut self) -> Result<(), String> {
-        self.out
-            .flush()
-            .map_err(|e| format!("writing {}: {e}", self.path))
+    /// Flushes what was appended to disk.
+    pub fn flush(&mut self) -> Result<(), DatasetError> {
+        self.out.flush().map_err(|e| self.io(e))
     }
 }
 
 /// Reads a whole dataset, checking every length, number and label.
-pub fn read(path: &Path) -> Result<(Header, Vec<Sample>), String> {
+pub fn read(path: &Path) -> Result<(Header, Vec<Sample>), DatasetError> {
     let mut bytes = Vec::new();
+    let name = path.display().to_string();
     std::fs::File::open(path)
         .and_then(|mut f| f.read_to_end(&mut bytes))
-        .map_err(|e| format!("{}: {e}", path.display()))?;
-    let name = path.display().to_string();
+        .map_err(|source| DatasetError::Io {
+            path: name.clone(),
+            source,
+        })?;
+    let corrupt = |reason: String| DatasetError::Corrupt {
+        path: name.clone(),
+        reason,
+    };
     let mut r = Cursor {
         bytes: &bytes,
         at: 0,
         name: &name,
     };
     if r.take(16, "the magic line")? != MAGIC {
-        return Err(format!("{name}: not a vantage dataset (bad magic line)"));
+        return Err(corrupt("not a vantage dataset (bad magic line)".into()));
     }
     let version = r.u32("the version")?;
     if version != VERSION {
-        return Err(format!(
-            "{name}: dataset version {version}, this build reads version {VERSION}"
-        ));
+        return Err(corrupt(format!(
+            "dataset version {version}, this build reads version {VERSION}"
+        )));
     }
     let header: Header = r.json("the header")?;
     let mut samples = Vec::new();
@@ -161,7 +183,7 @@ pub fn read(path: &Path) -> Result<(Header, Vec<Sample>), String> {
         let record: SampleRecord = r.json(&what)?;
         let object = r.points(&format!("{what}, object points"))?;
         let unexplored = r.points(&format!("{what}, unexplored points"))?;
-        let bad = |field: &str| format!("{name}: {what}: field `{field}` is out of range");
+        let bad = |field: &str| corrupt(format!("{what}: field `{field}` is out of range"));
         if record.label >= 8 {
             return Err(bad("label"));
         }
@@ -178,7 +200,7 @@ pub fn read(path: &Path) -> Result<(Header, Vec<Sample>), String> {
                 .chain(&record.view)
                 .any(|v| !v.is_finite())
         {
-            return Err(format!("{name}: {what}: a number is not finite"));
+            return Err(corrupt(format!("{what}: a number is not finite")));
         }
         samples.push(Sample {
             record,
@@ -196,46 +218,46 @@ struct Cursor<'a> {
 }
 
 impl<'a> Cursor<'a> {
-    fn take(&mut self, n: usize, what: &str) -> Result<&'a [u8], String> {
+    fn corrupt(&self, reason: String) -> DatasetError {
+        DatasetError::Corrupt {
+            path: self.name.to_string(),
+            reason,
+        }
+    }
+
+    fn take(&mut self, n: usize, what: &str) -> Result<&'a [u8], DatasetError> {
         if self.at + n > self.bytes.len() {
-            return Err(format!(
-                "{}: truncated in {what} (byte {}: {n} bytes needed, {} left)",
-                self.name,
+            return Err(self.corrupt(format!(
+                "truncated in {what} (byte {}: {n} bytes needed, {} left)",
                 self.at,
                 self.bytes.len() - self.at
-            ));
+            )));
         }
         let s = &self.bytes[self.at..self.at + n];
         self.at += n;
         Ok(s)
     }
 
-    fn u32(&mut self, what: &str) -> Result<u32, String> {
+    fn u32(&mut self, what: &str) -> Result<u32, DatasetError> {
         let b = self.take(4, what)?;
         Ok(u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
     }
 
-    fn json<T: serde::de::DeserializeOwned>(&mut self, what: &str) -> Result<T, String> {
+    fn json<T: serde::de::DeserializeOwned>(&mut self, what: &str) -> Result<T, DatasetError> {
         let at = self.at;
         let n = self.u32(what)?;
         if n > MAX_JSON {
-            return Err(format!(
-                "{}: {what} at byte {at}: length {n} is implausible",
-                self.name
-            ));
+            return Err(self.corrupt(format!("{what} at byte {at}: length {n} is implausible")));
         }
         let b = self.take(n as usize, what)?;
-        serde_json::from_slice(b).map_err(|e| format!("{}: {what} at byte {at}: {e}", self.name))
+        serde_json::from_slice(b).map_err(|e| self.corrupt(format!("{what} at byte {at}: {e}")))
     }
 
-    fn points(&mut self, what: &str) -> Result<Vec<P3>, String> {
+    fn points(&mut self, what: &str) -> Result<Vec<P3>, DatasetError> {
         let at = self.at;
         let n = self.u32(what)?;
         if n > MAX_POINTS {
-            return Err(format!(
-                "{}: {what} at byte {at}: {n} points is implausible",
-                self.name
-            ));
+            return Err(self.corrupt(format!("{what} at byte {at}: {n} points is implausible")));
         }
         let b = self.take(n as usize * 12, what)?;
         let f = |k: usize| f32::from_le_bytes([b[k], b[k + 1], b[k + 2], b[k + 3]]);
@@ -246,7 +268,7 @@ impl<'a> Cursor<'a> {
             .iter()
             .position(|p| !p.coords.iter().all(|v| v.is_finite()))
         {
-            return Err(format!("{}: {what}: point {i} is not finite", self.name));
+            return Err(self.corrupt(format!("{what}: point {i} is not finite")));
         }
         Ok(pts)
     }

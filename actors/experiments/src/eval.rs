@@ -3,6 +3,7 @@
 //! thread count; optionally each good grasp executed in physics.
 
 use crate::methods::MethodSet;
+use crate::ExperimentError;
 use crate::{run_episode, run_oracle, Episode, EpisodeConfig, Trial};
 use serde::Serialize;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -77,7 +78,7 @@ pub fn evaluate(
     opts: EvalOptions,
     config: &EpisodeConfig,
     progress: &(dyn Fn(usize) + Sync),
-) -> Result<Vec<Episode>, String> {
+) -> Result<Vec<Episode>, ExperimentError> {
     // One job per (object, trial): settle once, run every method on the same scene.
     let jobs: Vec<(usize, u64)> = (0..objects.len())
         .flat_map(|o| (0..opts.trials).map(move |t| (o, trial_seed(opts.seed, o, t))))
@@ -85,7 +86,7 @@ pub fn evaluate(
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
     let results = Mutex::new(vec![Vec::new(); jobs.len()]);
-    let error = Mutex::new(None::<String>);
+    let error = Mutex::new(None::<ExperimentError>);
     std::thread::scope(|scope| {
         for _ in 0..opts.threads.max(1) {
             scope.spawn(|| loop {
@@ -102,10 +103,11 @@ pub fn evaluate(
                     }
                     Err(e) => {
                         if let Ok(mut slot) = error.lock() {
-                            slot.get_or_insert(format!(
-                                "object `{}`, seed {seed}: {e}",
-                                objects[o].name
-                            ));
+                            slot.get_or_insert(ExperimentError::Trial {
+                                object: objects[o].name.clone(),
+                                seed,
+                                source: Box::new(e),
+                            });
                         }
                     }
                 }
@@ -115,13 +117,13 @@ pub fn evaluate(
     });
     if let Some(e) = error
         .into_inner()
-        .map_err(|_| "a worker panicked".to_string())?
+        .map_err(|_| ExperimentError::WorkerPanicked)?
     {
         return Err(e);
     }
     Ok(results
         .into_inner()
-        .map_err(|_| "a worker panicked".to_string())?
+        .map_err(|_| ExperimentError::WorkerPanicked)?
         .into_iter()
         .flatten()
         .collect())
@@ -134,7 +136,7 @@ fn run_trial(
     methods: &MethodSet,
     execute: bool,
     config: &EpisodeConfig,
-) -> Result<Vec<Episode>, String> {
+) -> Result<Vec<Episode>, ExperimentError> {
     let mut trial = Trial::new(object, seed, config)?;
     let settled = if execute {
         Some(trial.world.snapshot()?)
@@ -157,7 +159,7 @@ fn run_trial(
                 }
                 Err(reason) => {
                     e.held = Some(false);
-                    e.execution = Some(reason);
+                    e.execution = Some(reason.to_string());
                 }
             }
             // Back to the settled scene for the next method (the renderer's

@@ -5,6 +5,7 @@
 //! state's fused data.
 
 use crate::dataset::{Sample, SampleRecord};
+use crate::ExperimentError;
 use crate::{EpisodeConfig, Explorer, Look, Trial};
 use vantage_episode::Stream;
 use vantage_scene::objects::ObjectModel;
@@ -72,7 +73,7 @@ pub fn direction_outcome(
     k: usize,
     config: &EpisodeConfig,
     lc: &LabelConfig,
-) -> Result<Outcome, String> {
+) -> Result<Outcome, ExperimentError> {
     let max = config.max_steps;
     let mut rng = Stream::LabelStart { k }.rng(trial.seed);
     let mut first = ex.clone();
@@ -138,7 +139,7 @@ pub fn label_sample(
     s: usize,
     config: &EpisodeConfig,
     lc: &LabelConfig,
-) -> Result<Sample, String> {
+) -> Result<Sample, ExperimentError> {
     'attempt: for a in 0..lc.max_attempts {
         let trial_seed = sample_seed(seed, o, s, a);
         let mut trial = Trial::new(object, trial_seed, config)?;
@@ -183,10 +184,10 @@ pub fn label_sample(
             unexplored: fused.unexplored,
         });
     }
-    Err(format!(
-        "object `{}`: {} draws in a row already had a good grasp; no hard sample found",
-        object.name, lc.max_attempts
-    ))
+    Err(ExperimentError::NoHardSample {
+        object: object.name.clone(),
+        attempts: lc.max_attempts,
+    })
 }
 
 #[cfg(test)]

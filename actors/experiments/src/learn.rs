@@ -4,6 +4,7 @@
 //! analysis (at most 7 dimensions for 8 classes), then multinomial logistic
 //! regression on the discriminant features. All fitted with nalgebra.
 
+use crate::ExperimentError;
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
 use serde::{Deserialize, Serialize};
 use vantage_episode::policy::{Policy, TrainingReport, CLASSES, POLICY_FORMAT, POLICY_VERSION};
@@ -193,6 +194,29 @@ fn softmax(scores: impl Iterator<Item = f64>) -> Vec<f64> {
     e.into_iter().map(|v| v / sum).collect()
 }
 
+/// Fits a policy to a labelled dataset: each sample's HAF state and label;
+/// with `regress`, each direction's cost instead (its moves to a good
+/// grasp, ties broken towards the higher quality).
+pub fn fit_dataset(
+    samples: &[crate::dataset::Sample],
+    haf: HafConfig,
+    regress: bool,
+    seed: u64,
+) -> Result<Policy, ExperimentError> {
+    let states: Vec<Vec<f32>> = samples.iter().map(|s| s.state(&haf)).collect();
+    let labels: Vec<usize> = samples.iter().map(|s| s.record.label).collect();
+    let cost = |s: &crate::dataset::Sample, k: usize| {
+        s.record.steps[k] as f64 - s.record.qualities[k] as f64 / 1000.0
+    };
+    let costs: Vec<[f64; CLASSES]> = samples
+        .iter()
+        .map(|s| std::array::from_fn(|k| cost(s, k)))
+        .collect();
+    let opts = FitOptions::default();
+    let costs = regress.then_some(costs.as_slice());
+    fit_with(&states, &labels, costs, haf, &opts, seed)
+}
+
 /// Fits on `states` (rows) and their labels (direction indices).
 pub fn fit(
     states: &[Vec<f32>],
@@ -200,7 +224,7 @@ pub fn fit(
     haf: HafConfig,
     opts: &FitOptions,
     seed: u64,
-) -> Result<Policy, String> {
+) -> Result<Policy, ExperimentError> {
     fit_with(states, labels, None, haf, opts, seed)
 }
 
@@ -215,9 +239,11 @@ pub fn fit_with(
     haf: HafConfig,
     opts: &FitOptions,
     seed: u64,
-) -> Result<Policy, String> {
+) -> Result<Policy, ExperimentError> {
     if costs.is_some_and(|c| c.len() != states.len()) {
-        return Err("one cost row per sample is needed".into());
+        return Err(ExperimentError::Training(
+            "one cost row per sample is needed".into(),
+        ));
     }
     let mut policy = fit_once(states, labels, costs, haf, opts)?;
     let n = states.len();
@@ -258,23 +284,25 @@ fn fit_once(
     costs: Option<&[[f64; CLASSES]]>,
     haf: HafConfig,
     opts: &FitOptions,
-) -> Result<Policy, String> {
+) -> Result<Policy, ExperimentError> {
     let n = states.len();
     if n < 2 || labels.len() != n {
-        return Err(format!(
-            "training needs at least 2 samples with one label each ({n} states, {} labels)",
+        return Err(ExperimentError::Training(format!(
+            "at least 2 samples with one label each are needed ({n} states, {} labels)",
             labels.len()
-        ));
+        )));
     }
     let d = states[0].len();
     if let Some((i, s)) = states.iter().enumerate().find(|(_, s)| s.len() != d) {
-        return Err(format!(
+        return Err(ExperimentError::Training(format!(
             "sample {i}: state has {} numbers, expected {d}",
             s.len()
-        ));
+        )));
     }
     if let Some((i, l)) = labels.iter().enumerate().find(|(_, &l)| l >= CLASSES) {
-        return Err(format!("sample {i}: label {l} is not a direction (0 to 7)"));
+        return Err(ExperimentError::Training(format!(
+            "sample {i}: label {l} is not a direction (0 to 7)"
+        )));
     }
     let x = DMatrix::from_fn(n, d, |i, j| states[i][j] as f64);
     let mean: Vec<f64> = (0..d).map(|j| x.column(j).mean()).collect();

@@ -10,13 +10,18 @@
 //! episode costs renders and perception, not seconds of simulated motion.
 
 pub mod dataset;
+mod error;
 pub mod eval;
+pub mod generate;
 pub mod labelling;
 pub mod learn;
 pub mod methods;
+pub mod report;
 
+pub use error::{DatasetError, ExperimentError};
 pub use eval::{evaluate, summarize, EvalOptions, Summary};
 pub use methods::{Method, MethodSet, Observation};
+pub use report::{EvalReport, EvalSetup, MethodReport};
 
 use serde::Serialize;
 pub use vantage_episode::EpisodeConfig;
@@ -42,30 +47,35 @@ pub struct Trial {
 
 impl Trial {
     /// Samples the object's pose from `seed` and settles it with physics.
-    pub fn new(object: &ObjectModel, seed: u64, config: &EpisodeConfig) -> Result<Trial, String> {
-        let settled = settle_trial(object, seed, config).map_err(|e| e.to_string())?;
+    pub fn new(
+        object: &ObjectModel,
+        seed: u64,
+        config: &EpisodeConfig,
+    ) -> Result<Trial, ExperimentError> {
+        let settled = settle_trial(object, seed, config)?;
         Ok(Trial {
             object: object.clone(),
             seed,
             rest: settled.rest,
-            scene: scene_at(object, &settled.pose).map_err(|e| e.to_string())?,
+            scene: scene_at(object, &settled.pose)?,
             world: settled.world,
             renderer: Renderer::new(config.camera)?,
         })
     }
 
     /// Renders the explorer's current view, fuses it and synthesises a grasp.
-    pub fn look(&mut self, ex: &mut Explorer, config: &EpisodeConfig) -> Result<Look, String> {
+    pub fn look(
+        &mut self,
+        ex: &mut Explorer,
+        config: &EpisodeConfig,
+    ) -> Result<Look, ExperimentError> {
         let pose = ex.sphere.camera_pose(&ex.view);
         let mut noise = Stream::Noise {
             frame: ex.fusion_frames,
         }
         .rng(self.seed);
         let frame = self.renderer.render(&mut self.scene, &pose, &mut noise)?;
-        let fused = ex
-            .fusion
-            .add(&depth_view(&frame, &self.renderer))
-            .map_err(|e| e.to_string())?;
+        let fused = ex.fusion.add(&depth_view(&frame, &self.renderer))?;
         if ex.fusion_frames == 0 {
             // Re-centre the sphere on the first view's object centroid
             // (perception never reads the simulator's ground truth).
@@ -89,7 +99,7 @@ impl Trial {
         asked: Direction,
         rng: &mut Rng,
         config: &EpisodeConfig,
-    ) -> Result<MoveOutcome, String> {
+    ) -> Result<MoveOutcome, ExperimentError> {
         let world = &self.world;
         let sphere = ex.sphere;
         let check = config.check_reach;
@@ -97,11 +107,9 @@ impl Trial {
             .move_or_replace(&ex.view, asked, rng, |v| {
                 !check || world.reachable(&sphere.camera_pose(v))
             })
-            .ok_or_else(|| {
-                format!(
-                    "no valid move from theta {:.2} phi {:.2}",
-                    ex.view.theta_rad, ex.view.phi_rad
-                )
+            .ok_or(ExperimentError::NoMove {
+                theta_rad: ex.view.theta_rad,
+                phi_rad: ex.view.phi_rad,
             })?;
         ex.view = outcome.view();
         ex.moves += 1;
@@ -225,7 +233,7 @@ pub fn run_episode(
     trial: &mut Trial,
     method: &mut dyn Method,
     config: &EpisodeConfig,
-) -> Result<Episode, String> {
+) -> Result<Episode, ExperimentError> {
     let mut ex = Explorer::new(&mut Stream::InitialView.rng(trial.seed), config);
     let mut episode = Episode::new(method.name(), trial, ex.start);
     for step in 0..=config.max_steps {
@@ -267,7 +275,7 @@ pub fn run_oracle(
     trial: &mut Trial,
     depth: usize,
     config: &EpisodeConfig,
-) -> Result<Episode, String> {
+) -> Result<Episode, ExperimentError> {
     let mut ex = Explorer::new(&mut Stream::InitialView.rng(trial.seed), config);
     let mut episode = Episode::new("oracle", trial, ex.start);
     let look = trial.look(&mut ex, config)?;

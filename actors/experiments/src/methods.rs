@@ -2,6 +2,7 @@
 //! policy, random, the fixed heuristic and information gain. The oracle is a
 //! search over moves, not a per-step choice: `crate::run_oracle`.
 
+use crate::ExperimentError;
 use crate::{EpisodeConfig, Explorer, Look, Trial};
 use nalgebra::Point3;
 use std::sync::Arc;
@@ -164,13 +165,13 @@ impl MethodSet {
         names: &[String],
         policy: Option<&std::path::Path>,
         oracle_depth: usize,
-    ) -> Result<MethodSet, String> {
+    ) -> Result<MethodSet, ExperimentError> {
         for n in names {
             if !METHODS.contains(&n.as_str()) {
-                return Err(format!(
-                    "unknown method `{n}`: use one of {}",
-                    METHODS.join(", ")
-                ));
+                return Err(ExperimentError::UnknownMethod {
+                    name: n.clone(),
+                    known: METHODS.join(", "),
+                });
             }
         }
         let policy = if names.iter().any(|n| n == "policy") {
@@ -179,7 +180,7 @@ impl MethodSet {
                 Some(path) => Policy::load(path),
                 None => Policy::shipped(),
             };
-            Some(Arc::new(loaded.map_err(|e| e.to_string())?))
+            Some(Arc::new(loaded?))
         } else {
             None
         };

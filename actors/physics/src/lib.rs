@@ -6,7 +6,9 @@
 //! snapshots and restores the whole world.
 
 pub mod arm;
+mod error;
 pub mod world;
 
 pub use arm::{ArmConfig, ArmDesign};
+pub use error::PhysicsError;
 pub use world::{Clock, GraspOutcome, MotionConfig, MoveError, MoveReport, World, HOME};

@@ -1,6 +1,7 @@
 //! The physics world: table, object, arm, gripper; moves, grasps, snapshots.
 
 use crate::arm::{ArmConfig, ArmDesign, FINGER_HALF_M, FINGER_TRAVEL_M, JOINT_AXES, PALM_HALF_M};
+use crate::error::PhysicsError;
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use rapier3d::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -162,12 +163,13 @@ fn wrap(a: f64) -> f64 {
 }
 
 impl World {
-    pub fn new(config: MotionConfig, table: Table) -> Result<Self, String> {
+    pub fn new(config: MotionConfig, table: Table) -> Result<Self, PhysicsError> {
         if !(config.dt_s > 0.0 && config.dt_s <= 0.05) {
-            return Err(format!(
-                "motion: dt_s = {} must be in (0, 0.05]",
-                config.dt_s
-            ));
+            return Err(PhysicsError::Config {
+                field: "dt_s",
+                value: config.dt_s,
+                range: "(0, 0.05]",
+            });
         }
         let mut physics = PhysicsWorld::new();
         physics.gravity = Vector::new(0.0, 0.0, -9.81);
@@ -235,7 +237,7 @@ impl World {
                 .motor_max_force(config.arm.max_torque_nm as f32);
             let handle = physics
                 .insert_multibody_joint(parent, body, joint)
-                .ok_or("rapier refused an arm joint")?;
+                .ok_or(PhysicsError::Arm("rapier refused an arm joint"))?;
             links.push(body);
             joints.push(handle);
             parent = body;
@@ -294,7 +296,7 @@ impl World {
                 .motor_max_force(config.grip_force_n as f32);
             let handle = physics
                 .insert_multibody_joint(flange, body, joint)
-                .ok_or("rapier refused a finger joint")?;
+                .ok_or(PhysicsError::Arm("rapier refused a finger joint"))?;
             fingers.push(body);
             finger_joints.push(handle);
         }
@@ -306,10 +308,18 @@ impl World {
             h: Handles {
                 table: table_body,
                 base,
-                links: links.try_into().map_err(|_| "six links")?,
-                joints: joints.try_into().map_err(|_| "six joints")?,
-                fingers: fingers.try_into().map_err(|_| "two fingers")?,
-                finger_joints: finger_joints.try_into().map_err(|_| "two finger joints")?,
+                links: links
+                    .try_into()
+                    .map_err(|_| PhysicsError::Arm("six links"))?,
+                joints: joints
+                    .try_into()
+                    .map_err(|_| PhysicsError::Arm("six joints"))?,
+                fingers: fingers
+                    .try_into()
+                    .map_err(|_| PhysicsError::Arm("two fingers"))?,
+                finger_joints: finger_joints
+                    .try_into()
+                    .map_err(|_| PhysicsError::Arm("two finger joints"))?,
                 object: None,
             },
             time_s: 0.0,
@@ -731,7 +741,7 @@ impl World {
         &mut self,
         object: &ObjectModel,
         pose: &Isometry3<f32>,
-    ) -> Result<Isometry3<f64>, String> {
+    ) -> Result<Isometry3<f64>, PhysicsError> {
         if let Some(old) = self.h.object.take() {
             self.physics.remove_body_with_colliders(old, true);
         }
@@ -760,8 +770,8 @@ impl World {
     }
 
     /// Steps until the object's speeds stay below the settle thresholds.
-    pub fn settle(&mut self) -> Result<Isometry3<f64>, String> {
-        let body = self.h.object.ok_or("no object in the world")?;
+    pub fn settle(&mut self) -> Result<Isometry3<f64>, PhysicsError> {
+        let body = self.h.object.ok_or(PhysicsError::NoObject)?;
         let max_steps = (self.config.settle_max_s / self.config.dt_s).ceil() as u64;
         let mut calm = 0;
         let mut pace = Pacer::new();
@@ -775,7 +785,7 @@ impl World {
                 if calm >= self.config.settle_steps {
                     let pose = pose_from_glam(rb.position());
                     if pose.translation.z < self.table.top_z_m as f64 - 0.05 {
-                        return Err("the object fell off the table".to_string());
+                        return Err(PhysicsError::FellOff);
                     }
                     return Ok(pose);
                 }
@@ -784,12 +794,11 @@ impl World {
             }
         }
         let rb = &self.physics.bodies[body];
-        Err(format!(
-            "the object did not come to rest within {:.1} s (speed {:.4} m/s, {:.4} rad/s)",
-            self.config.settle_max_s,
-            rb.linvel().length(),
-            rb.angvel().length()
-        ))
+        Err(PhysicsError::Unsettled {
+            max_s: self.config.settle_max_s,
+            linear_m_s: rb.linvel().length() as f64,
+            angular_rad_s: rb.angvel().length() as f64,
+        })
     }
 
     pub fn object_pose(&self) -> Option<Isometry3<f64>> {
@@ -807,7 +816,7 @@ impl World {
     }
 
     /// Serialises the whole physics state.
-    pub fn snapshot(&self) -> Result<Vec<u8>, String> {
+    pub fn snapshot(&self) -> Result<Vec<u8>, PhysicsError> {
         // PhysicsWorld skips its pipelines (caches only) when serialised.
         #[derive(Serialize)]
         struct SnapshotRef<'a> {
@@ -820,13 +829,19 @@ impl World {
             handles: &self.h,
             time_s: self.time_s,
         })
-        .map_err(|e| format!("snapshot: {e}"))
+        .map_err(|source| PhysicsError::Snapshot {
+            what: "taking",
+            source,
+        })
     }
 
     /// Restores a snapshot taken by [`World::snapshot`] of a world with the same configuration.
-    pub fn restore(&mut self, bytes: &[u8]) -> Result<(), String> {
+    pub fn restore(&mut self, bytes: &[u8]) -> Result<(), PhysicsError> {
         let s: Snapshot =
-            serde_json::from_slice(bytes).map_err(|e| format!("restoring a snapshot: {e}"))?;
+            serde_json::from_slice(bytes).map_err(|source| PhysicsError::Snapshot {
+                what: "restoring",
+                source,
+            })?;
         self.physics = s.physics;
         self.h = s.handles;
         self.time_s = s.time_s;
@@ -838,8 +853,11 @@ impl World {
     /// from `approach_offset_m` back, closes with the bounded grip force,
     /// lifts by `lift_m`, holds for `hold_s`; the grasp held if the object
     /// rose with the gripper and stayed between the fingers.
-    pub fn execute_grasp(&mut self, gripper: &Isometry3<f64>) -> Result<GraspOutcome, String> {
-        let body = self.h.object.ok_or("no object in the world")?;
+    pub fn execute_grasp(
+        &mut self,
+        gripper: &Isometry3<f64>,
+    ) -> Result<GraspOutcome, PhysicsError> {
+        let body = self.h.object.ok_or(PhysicsError::NoObject)?;
         let start_z = self.physics.bodies[body].translation().z as f64;
         let to_flange = self.design.gripper_in_flange().inverse();
         let approach_dir = gripper.rotation * Vector3::z();
@@ -965,7 +983,7 @@ impl Pacer {
 }
 
 /// The object's rapier shape: a compound of its convex parts.
-fn object_shape(object: &ObjectModel) -> Result<SharedShape, String> {
+fn object_shape(object: &ObjectModel) -> Result<SharedShape, PhysicsError> {
     let mut shapes = Vec::new();
     let y_to_z = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2);
     for part in &object.parts {
@@ -993,15 +1011,19 @@ fn object_shape(object: &ObjectModel) -> Result<SharedShape, String> {
                     .iter()
                     .map(vantage_scene::convert::point_to_glam)
                     .collect();
-                let hull = SharedShape::convex_hull(&pts).ok_or_else(|| {
-                    format!("object `{}`: its mesh has no convex hull", object.name)
+                let hull = SharedShape::convex_hull(&pts).ok_or_else(|| PhysicsError::Shape {
+                    object: object.name.clone(),
+                    reason: "its mesh has no convex hull",
                 })?;
                 shapes.push((Pose::IDENTITY, hull));
             }
         }
     }
     if shapes.is_empty() {
-        return Err(format!("object `{}` has no collision parts", object.name));
+        return Err(PhysicsError::Shape {
+            object: object.name.clone(),
+            reason: "it has no collision parts",
+        });
     }
     Ok(SharedShape::compound(shapes))
 }

@@ -209,8 +209,10 @@ fn a_pinch_with_contact_normals_outside_the_friction_cone_drops_the_object() {
 
 #[test]
 fn realtime_paces_steps_to_the_wall_clock_and_lockstep_does_not() {
-    let mut config = MotionConfig::default();
-    config.clock = vantage_physics::Clock::Realtime;
+    let config = MotionConfig {
+        clock: vantage_physics::Clock::Realtime,
+        ..Default::default()
+    };
     let mut w = World::new(config, Table::default()).unwrap();
     let steps = (0.25 / config.dt_s).round() as u64;
     let t = std::time::Instant::now();

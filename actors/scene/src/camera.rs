@@ -13,6 +13,7 @@
 //! the camera than its near limit (where projection breaks down).
 
 use crate::convert;
+use crate::error::SceneError;
 use crate::mesh::Mesh;
 use crate::rng::Rng;
 use nalgebra::{Isometry3, Point3, Vector3};
@@ -71,23 +72,22 @@ impl Default for CameraConfig {
 }
 
 impl CameraConfig {
-    pub fn validate(&self) -> Result<(), String> {
-        if self.width == 0 || self.height == 0 || self.width > 8192 || self.height > 8192 {
-            return Err(format!(
-                "camera: {}x{} pixels is not a usable image size",
-                self.width, self.height
-            ));
+    /// Checks that the configuration describes a usable depth camera.
+    pub fn validate(&self) -> Result<(), SceneError> {
+        let bad = |field, value: String, rule| Err(SceneError::Camera { field, value, rule });
+        for (field, n) in [("width", self.width), ("height", self.height)] {
+            if n == 0 || n > 8192 {
+                return bad(field, n.to_string(), "must be 1 to 8192 pixels");
+            }
         }
-        for (name, v) in [("hfov_deg", self.hfov_deg), ("vfov_deg", self.vfov_deg)] {
+        for (field, v) in [("hfov_deg", self.hfov_deg), ("vfov_deg", self.vfov_deg)] {
             if !(v.is_finite() && v > 1.0 && v < 170.0) {
-                return Err(format!("camera: {name} = {v} must be in (1, 170) degrees"));
+                return bad(field, v.to_string(), "must be in (1, 170) degrees");
             }
         }
         if !(self.min_range_m > 0.0 && self.max_range_m > self.min_range_m) {
-            return Err(format!(
-                "camera: range [{}, {}] m must satisfy 0 < min < max",
-                self.min_range_m, self.max_range_m
-            ));
+            let range = format!("[{}, {}] m", self.min_range_m, self.max_range_m);
+            return bad("range", range, "must satisfy 0 < min_range_m < max_range_m");
         }
         Ok(())
     }
@@ -141,8 +141,8 @@ pub struct Scene {
 }
 
 impl Scene {
-    pub fn new(table: Table, object: Mesh) -> Result<Self, String> {
-        object.validate("scene object").map_err(|e| e.to_string())?;
+    pub fn new(table: Table, object: Mesh) -> Result<Self, SceneError> {
+        object.validate("scene object")?;
         Ok(Self {
             table,
             object,
@@ -150,19 +150,20 @@ impl Scene {
         })
     }
 
-    fn bvh(&mut self) -> Result<&TriMesh, String> {
-        if self.bvh.is_none() {
-            let vertices = self
-                .object
-                .vertices
-                .iter()
-                .map(convert::point_to_glam)
-                .collect();
-            let tm = TriMesh::new(vertices, self.object.triangles.clone())
-                .map_err(|e| format!("building the object's BVH: {e:?}"))?;
-            self.bvh = Some(tm);
-        }
-        self.bvh.as_ref().ok_or_else(|| "no BVH".to_string())
+    fn bvh(&mut self) -> Result<&TriMesh, SceneError> {
+        let bvh = match self.bvh.take() {
+            Some(built) => built,
+            None => {
+                let vertices = self
+                    .object
+                    .vertices
+                    .iter()
+                    .map(convert::point_to_glam)
+                    .collect();
+                TriMesh::new(vertices, self.object.triangles.clone())?
+            }
+        };
+        Ok(self.bvh.insert(bvh))
     }
 }
 
@@ -220,7 +221,7 @@ pub struct Renderer {
 const NEAR_CLIP_M: f32 = 0.01;
 
 impl Renderer {
-    pub fn new(config: CameraConfig) -> Result<Self, String> {
+    pub fn new(config: CameraConfig) -> Result<Self, SceneError> {
         config.validate()?;
         let intr = config.intrinsics();
         let mut rays = Vec::with_capacity((config.width * config.height) as usize);
@@ -252,7 +253,7 @@ impl Renderer {
         scene: &mut Scene,
         camera_pose: &Isometry3<f64>,
         noise: &mut Rng,
-    ) -> Result<DepthFrame, String> {
+    ) -> Result<DepthFrame, SceneError> {
         let (w, h) = (self.config.width as usize, self.config.height as usize);
         let mut depth = vec![f32::INFINITY; w * h];
         let cam = camera_pose.cast::<f32>();
@@ -276,7 +277,7 @@ impl Renderer {
         &mut self,
         scene: &mut Scene,
         camera_pose: &Isometry3<f64>,
-    ) -> Result<DepthFrame, String> {
+    ) -> Result<DepthFrame, SceneError> {
         let (w, h) = (self.config.width as usize, self.config.height as usize);
         let mut depth = vec![f32::INFINITY; w * h];
         self.object_by_bvh(scene, camera_pose, &mut depth)?;
@@ -289,7 +290,7 @@ impl Renderer {
         scene: &mut Scene,
         camera_pose: &Isometry3<f64>,
         depth: &mut [f32],
-    ) -> Result<(), String> {
+    ) -> Result<(), SceneError> {
         let cam = camera_pose.cast::<f32>();
         let origin = convert::point_to_glam(&Point3::from(cam.translation.vector));
         let max = self.config.max_range_m * 2.0;
@@ -416,7 +417,7 @@ impl Renderer {
         mut depth: Vec<f32>,
         camera_pose: &Isometry3<f64>,
         noise: &mut Rng,
-    ) -> Result<DepthFrame, String> {
+    ) -> Result<DepthFrame, SceneError> {
         let (lo, hi) = (self.config.min_range_m, self.config.max_range_m);
         let model = self.config.noise;
         for z in depth.iter_mut() {

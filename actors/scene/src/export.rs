@@ -2,6 +2,7 @@
 //! little-endian, via ply-rs-bw) and PCD (binary, via pcd-rs), chosen by the
 //! file's extension.
 
+use crate::SceneError;
 use nalgebra::Isometry3;
 use ply_rs_bw::ply::{
     Addable, DefaultElement, ElementDef, Encoding, Ply, Property, PropertyDef, PropertyType,
@@ -25,7 +26,7 @@ fn is_return(p: &Point) -> bool {
 }
 
 /// Writes `cloud` to `path` (`.ply` or `.pcd`); returns the points written.
-pub fn write(path: &Path, cloud: &CloudFile) -> Result<usize, String> {
+pub fn write(path: &Path, cloud: &CloudFile) -> Result<usize, SceneError> {
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
@@ -34,14 +35,26 @@ pub fn write(path: &Path, cloud: &CloudFile) -> Result<usize, String> {
     match ext.as_str() {
         "ply" => write_ply(path, cloud),
         "pcd" => write_pcd(path, cloud),
-        other => Err(format!(
-            "{}: unknown cloud format `.{other}`: use .ply or .pcd",
-            path.display()
-        )),
+        other => Err(SceneError::CloudFormat {
+            path: path.to_path_buf(),
+            extension: other.to_string(),
+        }),
     }
 }
 
-fn write_ply(path: &Path, cloud: &CloudFile) -> Result<usize, String> {
+fn write_error(
+    path: &Path,
+    format: &'static str,
+    source: Box<dyn std::error::Error + Send + Sync>,
+) -> SceneError {
+    SceneError::Write {
+        path: path.to_path_buf(),
+        format,
+        source,
+    }
+}
+
+fn write_ply(path: &Path, cloud: &CloudFile) -> Result<usize, SceneError> {
     let mut ply = Ply::<DefaultElement>::new();
     ply.header.encoding = Encoding::BinaryLittleEndian;
     let t = cloud.viewpoint.translation.vector;
@@ -74,20 +87,19 @@ fn write_ply(path: &Path, cloud: &CloudFile) -> Result<usize, String> {
         .collect();
     let n = points.len();
     ply.payload.insert("vertex".to_string(), points);
-    let mut out = std::io::BufWriter::new(
-        std::fs::File::create(path)
-            .map_err(|e| format!("{}: cannot create: {e}", path.display()))?,
-    );
+    let failed = |e: std::io::Error| write_error(path, "PLY", e.into());
+    let mut out = std::io::BufWriter::new(std::fs::File::create(path).map_err(failed)?);
     ply_rs_bw::writer::Writer::new()
         .write_ply(&mut out, &mut ply)
-        .map_err(|e| format!("{}: writing PLY: {e}", path.display()))?;
+        .map_err(failed)?;
     Ok(n)
 }
 
-fn write_pcd(path: &Path, cloud: &CloudFile) -> Result<usize, String> {
+fn write_pcd(path: &Path, cloud: &CloudFile) -> Result<usize, SceneError> {
     use pcd_rs::{DataKind, DynRecord, DynWriter, Field, Schema, ValueKind, ViewPoint, WriterInit};
     let t = cloud.viewpoint.translation.vector;
     let q = cloud.viewpoint.rotation.quaternion();
+    let failed = |e: pcd_rs::Error| write_error(path, "PCD", e.into());
     let schema = Schema::from_iter([
         ("x", ValueKind::F32, 1),
         ("y", ValueKind::F32, 1),
@@ -110,7 +122,7 @@ fn write_pcd(path: &Path, cloud: &CloudFile) -> Result<usize, String> {
         version: None,
     }
     .create(path)
-    .map_err(|e| format!("{}: cannot create: {e}", path.display()))?;
+    .map_err(failed)?;
     // PCL's convention for an organised cloud: NaN where a pixel had no return.
     for p in cloud.points {
         let v = if is_return(p) {
@@ -120,11 +132,9 @@ fn write_pcd(path: &Path, cloud: &CloudFile) -> Result<usize, String> {
         };
         writer
             .push(&DynRecord(v.iter().map(|&c| Field::F32(vec![c])).collect()))
-            .map_err(|e| format!("{}: writing PCD: {e}", path.display()))?;
+            .map_err(failed)?;
     }
-    writer
-        .finish()
-        .map_err(|e| format!("{}: writing PCD: {e}", path.display()))?;
+    writer.finish().map_err(failed)?;
     Ok(cloud.points.iter().filter(|p| is_return(p)).count())
 }
 
@@ -173,6 +183,7 @@ mod tests {
         }
         assert!(write(&d.join("c.xyz"), &cloud)
             .unwrap_err()
+            .to_string()
             .contains("unknown cloud format"));
         std::fs::remove_dir_all(d).ok();
     }

@@ -4,8 +4,11 @@
 
 pub mod camera;
 pub mod convert;
+mod error;
 pub mod export;
 pub mod mesh;
 pub mod objects;
 pub mod rng;
 pub mod viewsphere;
+
+pub use error::SceneError;

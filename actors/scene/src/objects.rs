@@ -5,6 +5,7 @@
 
 use crate::mesh::{Mesh, MeshError};
 use crate::rng::Rng;
+use crate::SceneError;
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use serde::Serialize;
 use std::f32::consts::{FRAC_PI_2, TAU};
@@ -318,7 +319,7 @@ pub fn library() -> Vec<ObjectModel> {
 
 /// An object named on the command line: a built-in name, or a mesh path with
 /// an optional scale (`mug.obj@0.05`; default 1.0).
-pub fn resolve(spec: &str) -> Result<ObjectModel, String> {
+pub fn resolve(spec: &str) -> Result<ObjectModel, SceneError> {
     let lib = library();
     if let Some(obj) = lib.iter().find(|o| o.name == spec) {
         return Ok(obj.clone());
@@ -326,20 +327,22 @@ pub fn resolve(spec: &str) -> Result<ObjectModel, String> {
     let (path, scale) = match spec.rsplit_once('@') {
         Some((p, s)) => (
             p,
-            s.parse::<f32>()
-                .map_err(|_| format!("object `{spec}`: scale `{s}` is not a number"))?,
+            s.parse::<f32>().map_err(|_| SceneError::BadScale {
+                spec: spec.to_string(),
+                scale: s.to_string(),
+            })?,
         ),
         None => (spec, 1.0),
     };
     let looks_like_file = path.contains('/') || path.contains('.');
     if !looks_like_file {
         let names: Vec<&str> = lib.iter().map(|o| o.name.as_str()).collect();
-        return Err(format!(
-            "unknown object `{spec}`: use a built-in name ({}) or a mesh file such as mug.obj@0.05",
-            names.join(", ")
-        ));
+        return Err(SceneError::UnknownObject {
+            spec: spec.to_string(),
+            known: names.join(", "),
+        });
     }
-    from_mesh(Path::new(path), scale).map_err(|e| e.to_string())
+    Ok(from_mesh(Path::new(path), scale)?)
 }
 
 /// An object from a mesh file: its convex hull for physics, solid for grasping.
@@ -444,19 +447,18 @@ impl ObjectModel {
 impl PoseSampler {
     /// Samples a rest (standing or lying), a uniform yaw and an offset,
     /// rejecting rests that the gripper cannot grasp in principle.
-    pub fn sample(&self, object: &ObjectModel, rng: &mut Rng) -> Result<ObjectPose, String> {
+    pub fn sample(&self, object: &ObjectModel, rng: &mut Rng) -> Result<ObjectPose, SceneError> {
         let allowed: Vec<usize> = (0..object.rests.len())
             .filter(|&r| object.graspable_in_principle(r, self.gripper_width_m))
             .collect();
         if allowed.is_empty() {
             let (a, b) = object.horizontal_widths(0);
-            return Err(format!(
-                "object `{}` cannot be grasped by an {:.0} mm gripper in any rest (standing it is {:.0} x {:.0} mm)",
-                object.name,
-                self.gripper_width_m * 1e3,
-                a * 1e3,
-                b * 1e3
-            ));
+            return Err(SceneError::Ungraspable {
+                object: object.name.clone(),
+                gripper_mm: self.gripper_width_m as f64 * 1e3,
+                width_mm: a as f64 * 1e3,
+                depth_mm: b as f64 * 1e3,
+            });
         }
         let rest = allowed[rng.below(allowed.len())];
         let yaw = rng.range(0.0, std::f64::consts::TAU) as f32;
@@ -467,7 +469,10 @@ impl PoseSampler {
         let rotated = object
             .mesh
             .transformed(&Isometry3::from_parts(Translation3::identity(), rotation));
-        let (lo, hi) = rotated.aabb().ok_or("empty mesh")?;
+        let (lo, hi) = rotated.aabb().ok_or_else(|| MeshError {
+            source: object.name.clone(),
+            message: "the mesh is empty".into(),
+        })?;
         // Centre the footprint on the sampled offset and lift the lowest point.
         let t = Vector3::new(
             r * a.cos() - (lo.x + hi.x) / 2.0,
@@ -528,7 +533,7 @@ mod tests {
         }
         // A 100 mm cube fits no rest: a clear error.
         let cube = prism("cube", Split::Test, 0.1, 0.1, 0.1, "cube");
-        let e = s.sample(&cube, &mut rng).unwrap_err();
+        let e = s.sample(&cube, &mut rng).unwrap_err().to_string();
         assert!(e.contains("cannot be grasped by an 80 mm gripper"), "{e}");
         // A hollow bowl wider than the gripper is graspable at its rim.
         let b = bowl("b", Split::Test, 0.2, 0.07);
@@ -538,7 +543,7 @@ mod tests {
     #[test]
     fn resolve_names_and_meshes() {
         assert_eq!(resolve("drill").unwrap().name, "drill");
-        let e = resolve("dril").unwrap_err();
+        let e = resolve("dril").unwrap_err().to_string();
         assert!(
             e.contains("unknown object `dril`") && e.contains("drill"),
             "{e}"
@@ -553,7 +558,9 @@ mod tests {
         .unwrap();
         let o = resolve(&format!("{}@0.001", path.display())).unwrap();
         assert!((o.mesh.extents().x - 0.1).abs() < 1e-6);
-        let e = resolve(&format!("{}@big", path.display())).unwrap_err();
+        let e = resolve(&format!("{}@big", path.display()))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("scale `big` is not a number"), "{e}");
         std::fs::remove_dir_all(d).ok();
     }

@@ -5,6 +5,7 @@
 //! `Default`, which holds the values of docs/method.md, so the descriptor and the code
 //! cannot disagree about them.
 
+use crate::ShellError;
 use serde::{de::DeserializeOwned, Serialize};
 use serde_json::Value;
 use vantage_runtime::descriptor::{ParamKind, ParamSpec, ParamValue, Params};
@@ -52,6 +53,23 @@ fn flatten<T: Serialize + Default>() -> Vec<(String, Vec<PathPart>, Value)> {
     out
 }
 
+/// One hand-written parameter spec.
+pub fn param(
+    name: &'static str,
+    kind: ParamKind,
+    default: ParamValue,
+    range: Option<(f64, f64)>,
+    doc: &'static str,
+) -> ParamSpec {
+    ParamSpec {
+        name,
+        kind,
+        default,
+        range,
+        doc,
+    }
+}
+
 /// The parameter specs of config `T`, named `<field>` (flattened), documented by `doc`.
 pub fn specs<T: Serialize + Default>(doc: &'static str) -> Vec<ParamSpec> {
     flatten::<T>()
@@ -95,8 +113,8 @@ fn shortest(x: f64) -> f64 {
 }
 
 /// Config `T` with every parameter of `params` that names one of its fields applied.
-pub fn config<T: Serialize + DeserializeOwned + Default>(params: &Params) -> Result<T, String> {
-    let mut v = serde_json::to_value(T::default()).map_err(|e| e.to_string())?;
+pub fn config<T: Serialize + DeserializeOwned + Default>(params: &Params) -> Result<T, ShellError> {
+    let mut v = serde_json::to_value(T::default()).map_err(ShellError::Config)?;
     for (name, path, _) in flatten::<T>() {
         let Some(value) = params.0.get(&name) else {
             continue;
@@ -108,9 +126,9 @@ pub fn config<T: Serialize + DeserializeOwned + Default>(params: &Params) -> Res
                 PathPart::Index(i) => &mut slot[*i],
             };
         }
-        *slot = serde_json::to_value(value).map_err(|e| e.to_string())?;
+        *slot = serde_json::to_value(value).map_err(ShellError::Config)?;
     }
-    serde_json::from_value(v).map_err(|e| format!("configuration: {e}"))
+    serde_json::from_value(v).map_err(ShellError::Config)
 }
 
 #[cfg(test)]

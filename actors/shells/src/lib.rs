@@ -1,13 +1,29 @@
 //! The actor shells of a vantage dataflow. Each actor has a pure core (in
-//! the scene, physics, perception and episode crates) and a thin shell here
-//! that binds it to runtime ports; [`catalog`] tells the launcher which kinds
-//! exist and which parameters each accepts; [`BUILTIN_DESCRIPTORS`] are the
-//! launch descriptors built into the binary.
+//! the scene, physics, perception and episode crates) and a thin shell here,
+//! one file per kind, that implements [`shell::Actor`]: its spec, its
+//! construction from parameters, its handling of one checked message. The
+//! scaffold they share (node, ports, event loop, checks, error rule) is
+//! [`shell`]. [`catalog`] tells the launcher which kinds exist and which
+//! parameters each accepts; [`BUILTIN_DESCRIPTORS`] are the launch
+//! descriptors built into the binary.
+#![warn(missing_docs)]
 
 pub mod config_params;
-pub mod cycle;
+mod encoder;
+mod error;
+mod fusion;
+mod grasp;
+mod motion;
+pub mod policy;
 pub mod probe;
+mod sensor;
+pub mod shell;
+pub mod topics;
+pub mod wire;
 
+pub use error::ShellError;
+
+use shell::{serve, spec};
 use vantage_runtime::descriptor::{ActorSpec, Params};
 use vantage_runtime::RunId;
 
@@ -99,30 +115,46 @@ pub fn builtin_descriptor(name: &str) -> Option<&'static str> {
 
 /// Every actor kind `vantage actor KIND` can run.
 pub fn catalog() -> Vec<ActorSpec> {
-    let mut all = vec![probe::source_spec(), probe::sink_spec()];
-    all.extend(cycle::specs());
-    all
+    ActorKind::ALL.into_iter().map(ActorKind::spec).collect()
 }
 
-/// Runs actor `kind` as this process until it stops or is signalled.
-pub fn run(kind: &str, run: &RunId, name: &str, params_json: &str) -> Result<(), String> {
-    let catalog = catalog();
-    let known = || {
-        let kinds: Vec<&str> = catalog.iter().map(|s| s.kind).collect();
-        format!("unknown actor kind `{kind}` (known: {})", kinds.join(", "))
-    };
-    let spec = catalog.iter().find(|s| s.kind == kind).ok_or_else(known)?;
-    let params =
-        Params::from_json(spec, params_json).map_err(|e| format!("actor `{name}`: {e}"))?;
-    match ActorKind::from_name(kind).ok_or_else(known)? {
-        ActorKind::CloudSource => probe::run_source(run, name, &params),
-        ActorKind::CloudSink => probe::run_sink(run, name, &params),
-        ActorKind::Motion => cycle::run_motion(run, name, &params),
-        ActorKind::Sensor => cycle::run_sensor(run, name, &params),
-        ActorKind::Fusion => cycle::run_fusion(run, name, &params),
-        ActorKind::Grasp => cycle::run_grasp(run, name, &params),
-        ActorKind::Encoder => cycle::run_encoder(run, name, &params),
-        ActorKind::Policy => cycle::run_policy(run, name, &params),
+impl ActorKind {
+    /// The kind's spec: what it does, the parameters it takes.
+    pub fn spec(self) -> ActorSpec {
+        match self {
+            ActorKind::CloudSource => spec::<probe::CloudSource>(),
+            ActorKind::CloudSink => spec::<probe::CloudSink>(),
+            ActorKind::Motion => spec::<motion::Motion>(),
+            ActorKind::Sensor => spec::<sensor::Sensor>(),
+            ActorKind::Fusion => spec::<fusion::Fusion>(),
+            ActorKind::Grasp => spec::<grasp::Grasp>(),
+            ActorKind::Encoder => spec::<encoder::Encoder>(),
+            ActorKind::Policy => spec::<policy::Policy>(),
+        }
     }
-    .map_err(|e| format!("actor `{name}` ({kind}): {e}"))
+
+    /// Runs an actor of this kind as this process until it stops or is signalled.
+    pub fn serve(self, run: &RunId, name: &str, params: &Params) -> Result<(), ShellError> {
+        match self {
+            ActorKind::CloudSource => serve::<probe::CloudSource>(run, name, params),
+            ActorKind::CloudSink => serve::<probe::CloudSink>(run, name, params),
+            ActorKind::Motion => serve::<motion::Motion>(run, name, params),
+            ActorKind::Sensor => serve::<sensor::Sensor>(run, name, params),
+            ActorKind::Fusion => serve::<fusion::Fusion>(run, name, params),
+            ActorKind::Grasp => serve::<grasp::Grasp>(run, name, params),
+            ActorKind::Encoder => serve::<encoder::Encoder>(run, name, params),
+            ActorKind::Policy => serve::<policy::Policy>(run, name, params),
+        }
+    }
+}
+
+/// Runs actor `kind` as this process, its parameters given as JSON by the
+/// launcher and checked again against the kind's spec.
+pub fn run(kind: &str, run: &RunId, name: &str, params_json: &str) -> Result<(), ShellError> {
+    let kind = ActorKind::from_name(kind).ok_or_else(|| ShellError::UnknownKind {
+        kind: kind.to_string(),
+        known: ActorKind::ALL.map(ActorKind::name).join(", "),
+    })?;
+    let params = Params::from_json(&kind.spec(), params_json)?;
+    kind.serve(run, name, &params)
 }

@@ -34,8 +34,47 @@ pub struct ChaosSpec {
     pub corrupt_rate: f64,
 }
 
-/// A duration such as `500ms` or `2s` (a bare number is seconds).
-pub fn duration(s: &str) -> Result<Duration, String> {
+/// A chaos clause that cannot be read.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ChaosError {
+    /// An item that is not `key=value`.
+    #[error("chaos `{0}`: expected key=value")]
+    NotKeyValue(String),
+    /// `kill=` names no actor of the descriptor.
+    #[error("chaos kill={name}: no such actor (actors: {actors}, or random, or each in turn)")]
+    NoSuchActor {
+        /// The name given.
+        name: String,
+        /// The descriptor's actors, comma-separated.
+        actors: String,
+    },
+    /// `corrupt=` names something other than the sensor.
+    #[error("chaos corrupt={0}: only the sensor's clouds can be corrupted")]
+    CorruptTarget(String),
+    /// `every=` or `at=` is not a positive duration.
+    #[error("chaos {key}: `{value}` is not a positive duration (e.g. 500ms, 2s)")]
+    Duration {
+        /// `every` or `at`.
+        key: &'static str,
+        /// The value given.
+        value: String,
+    },
+    /// `rate=` is not a number from 0 to 1.
+    #[error("chaos rate={0}: use a number from 0 to 1")]
+    Rate(String),
+    /// A key chaos does not have.
+    #[error("chaos: unknown key `{0}` (kill, every, at, corrupt, rate)")]
+    UnknownKey(String),
+    /// A kill without a time.
+    #[error("chaos `{0}`: kill needs every=DUR or at=DUR")]
+    KillWithoutTime(String),
+    /// A clause that neither kills nor corrupts.
+    #[error("chaos `{0}`: needs kill=... or corrupt=...")]
+    NothingToDo(String),
+}
+
+/// A positive duration such as `500ms` or `2s` (a bare number is seconds).
+pub fn duration(s: &str) -> Option<Duration> {
     let s = s.trim();
     let (num, scale) = if let Some(v) = s.strip_suffix("ms") {
         (v, 1e-3)
@@ -44,18 +83,13 @@ pub fn duration(s: &str) -> Result<Duration, String> {
     } else {
         (s, 1.0)
     };
-    let v: f64 = num
-        .parse()
-        .map_err(|_| format!("`{s}` is not a duration (e.g. 500ms, 2s)"))?;
-    if !(v.is_finite() && v > 0.0) {
-        return Err(format!("`{s}`: a duration must be positive"));
-    }
-    Ok(Duration::from_secs_f64(v * scale))
+    let v: f64 = num.parse().ok()?;
+    (v.is_finite() && v > 0.0).then(|| Duration::from_secs_f64(v * scale))
 }
 
 impl ChaosSpec {
     /// Parses `spec` against the descriptor's actor names.
-    pub fn parse(spec: &str, actors: &[String]) -> Result<ChaosSpec, String> {
+    pub fn parse(spec: &str, actors: &[String]) -> Result<ChaosSpec, ChaosError> {
         let mut c = ChaosSpec::default();
         for clause in spec.split(';').filter(|c| !c.trim().is_empty()) {
             c.clause(clause, actors)?;
@@ -63,13 +97,19 @@ impl ChaosSpec {
         Ok(c)
     }
 
-    fn clause(&mut self, clause: &str, actors: &[String]) -> Result<(), String> {
+    fn clause(&mut self, clause: &str, actors: &[String]) -> Result<(), ChaosError> {
         let (mut kills, mut corrupts) = (false, false);
         for kv in clause.split(',') {
             let (k, v) = kv
                 .split_once('=')
-                .ok_or_else(|| format!("chaos `{kv}`: expected key=value"))?;
+                .ok_or_else(|| ChaosError::NotKeyValue(kv.to_string()))?;
             let (k, v) = (k.trim(), v.trim());
+            let when = |key| {
+                duration(v).ok_or_else(|| ChaosError::Duration {
+                    key,
+                    value: v.to_string(),
+                })
+            };
             match k {
                 "kill" => {
                     self.kill = Some(match v {
@@ -79,43 +119,30 @@ impl ChaosSpec {
                             KillTarget::Actor(name.to_string())
                         }
                         _ => {
-                            return Err(format!(
-                                "chaos kill={v}: no such actor (actors: {}, or random, or each in turn)",
-                                actors.join(", ")
-                            ))
+                            return Err(ChaosError::NoSuchActor {
+                                name: v.to_string(),
+                                actors: actors.join(", "),
+                            })
                         }
                     });
                     kills = true;
                 }
                 "corrupt" if v == "sensor" => corrupts = true,
-                "corrupt" => {
-                    return Err(format!(
-                        "chaos corrupt={v}: only the sensor's clouds can be corrupted"
-                    ))
-                }
-                "every" => self.every = Some(duration(v).map_err(|e| format!("chaos every: {e}"))?),
-                "at" => self.at = Some(duration(v).map_err(|e| format!("chaos at: {e}"))?),
+                "corrupt" => return Err(ChaosError::CorruptTarget(v.to_string())),
+                "every" => self.every = Some(when("every")?),
+                "at" => self.at = Some(when("at")?),
                 "rate" => {
-                    let r: f64 = v
-                        .parse()
-                        .map_err(|_| format!("chaos rate={v}: not a number"))?;
-                    if !(0.0..=1.0).contains(&r) {
-                        return Err(format!("chaos rate={v}: use 0 to 1"));
-                    }
-                    self.corrupt_rate = r;
+                    let r = v.parse::<f64>().ok().filter(|r| (0.0..=1.0).contains(r));
+                    self.corrupt_rate = r.ok_or_else(|| ChaosError::Rate(v.to_string()))?;
                 }
-                other => {
-                    return Err(format!(
-                        "chaos: unknown key `{other}` (kill, every, at, corrupt, rate)"
-                    ))
-                }
+                other => return Err(ChaosError::UnknownKey(other.to_string())),
             }
         }
         if kills && self.every.is_none() && self.at.is_none() {
-            return Err(format!("chaos `{clause}`: kill needs every=DUR or at=DUR"));
+            return Err(ChaosError::KillWithoutTime(clause.to_string()));
         }
         if !kills && !corrupts {
-            return Err(format!("chaos `{clause}`: needs kill=... or corrupt=..."));
+            return Err(ChaosError::NothingToDo(clause.to_string()));
         }
         Ok(())
     }
@@ -210,12 +237,12 @@ mod tests {
             ),
             ("kill=sensor", "kill needs every=DUR or at=DUR"),
             ("corrupt=fusion", "only the sensor's clouds"),
-            ("rate=2", "use 0 to 1"),
-            ("every=-1s", "must be positive"),
+            ("rate=2", "use a number from 0 to 1"),
+            ("every=-1s", "not a positive duration"),
             ("kil=sensor", "unknown key `kil`"),
             ("every=1s", "needs kill=... or corrupt=..."),
         ] {
-            let e = ChaosSpec::parse(spec, &actors()).unwrap_err();
+            let e = ChaosSpec::parse(spec, &actors()).unwrap_err().to_string();
             assert!(e.contains(says), "{spec}: {e}");
         }
     }

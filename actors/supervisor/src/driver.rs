@@ -23,7 +23,7 @@ use vantage_runtime::port::{Publisher, Subscriber, Wakeable};
 use vantage_runtime::{iox, RunId};
 use vantage_scene::objects::{self, Split};
 use vantage_schemas::{CycleRequest, DirectionReport, GraspReport, Notice, Stage, Tag, Validate};
-use vantage_shells::cycle::{small_topic, topics};
+use vantage_shells::topics::{self, small_topic};
 use vantage_shells::ActorKind;
 
 /// Attempts at one episode before the run gives up on it.
@@ -98,8 +98,7 @@ struct Prepared {
 pub fn run(opts: &RunOptions) -> Result<RunReport, SupervisorError> {
     let run = RunId::generate();
     let p = prepare(opts, &run)?;
-    let exe = std::env::current_exe()
-        .map_err(|e| SupervisorError::Plan(format!("cannot find the vantage executable: {e}")))?;
+    let exe = std::env::current_exe().map_err(SupervisorError::Executable)?;
     let started = Instant::now();
     let mut launcher = Launcher::start(
         p.desc.clone(),
@@ -174,16 +173,15 @@ fn prepare(opts: &RunOptions, run: &RunId) -> Result<Prepared, SupervisorError> 
     let ids = object_ids(&plan)?;
     for kind in ActorKind::CLOSED_LOOP {
         if !desc.actors.iter().any(|a| a.kind == kind.name()) {
-            return Err(SupervisorError::Plan(format!(
-                "{}: the closed loop needs an actor of kind `{}`",
-                plan.launch.shown().display(),
-                kind.name()
-            )));
+            return Err(SupervisorError::NotClosedLoop {
+                descriptor: plan.launch.shown(),
+                kind: kind.name(),
+            });
         }
     }
     let names: Vec<String> = desc.actors.iter().map(|a| a.name.clone()).collect();
     let chaos = match &plan.chaos {
-        Some(spec) => ChaosSpec::parse(spec, &names).map_err(SupervisorError::Plan)?,
+        Some(spec) => ChaosSpec::parse(spec, &names)?,
         None => ChaosSpec::default(),
     };
     if chaos.corrupt_rate > 0.0 {
@@ -225,11 +223,10 @@ fn object_ids(plan: &Plan) -> Result<Vec<u32>, SupervisorError> {
     plan.objects
         .iter()
         .map(|name| {
-            library.iter().position(|o| &o.name == name).map(|i| i as u32).ok_or_else(|| {
-                SupervisorError::Plan(format!(
-                    "object `{name}`: `vantage run` takes built-in objects (`vantage objects`); meshes work in `vantage eval`"
-                ))
-            })
+            let index = library.iter().position(|o| &o.name == name);
+            index
+                .map(|i| i as u32)
+                .ok_or_else(|| SupervisorError::NotBuiltinObject(name.clone()))
         })
         .collect()
 }

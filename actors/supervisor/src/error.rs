@@ -6,9 +6,34 @@ use std::path::PathBuf;
 /// the journal whatever happened.
 #[derive(Debug, thiserror::Error)]
 pub enum SupervisorError {
-    /// The plan is not usable (bad objects, descriptor, chaos clause, ...).
-    #[error("{0}")]
-    Plan(String),
+    /// `vantage run` drives built-in objects only.
+    #[error("object `{0}`: `vantage run` takes built-in objects (`vantage objects`); meshes work in `vantage eval`")]
+    NotBuiltinObject(String),
+    /// No built-in descriptor has this name.
+    #[error("no built-in descriptor `{0}` (built in: default, chaos, probe)")]
+    NoBuiltinDescriptor(String),
+    /// The descriptor lacks an actor the closed loop needs.
+    #[error("{}: the closed loop needs an actor of kind `{kind}`", descriptor.display())]
+    NotClosedLoop {
+        /// The descriptor.
+        descriptor: PathBuf,
+        /// The missing kind.
+        kind: &'static str,
+    },
+    /// `--resume` of a folder without run.json.
+    #[error("--resume {}: {source} (is it a run folder?)", dir.display())]
+    NotRunFolder {
+        /// The folder given.
+        dir: PathBuf,
+        /// Why run.json could not be read.
+        source: std::io::Error,
+    },
+    /// The running executable, which the launcher starts actors from, cannot be found.
+    #[error("cannot find the vantage executable: {0}")]
+    Executable(#[source] std::io::Error),
+    /// The chaos clause is not usable.
+    #[error(transparent)]
+    Chaos(#[from] crate::chaos::ChaosError),
     /// The launch descriptor is invalid.
     #[error(transparent)]
     Descriptor(#[from] vantage_runtime::descriptor::DescriptorError),
@@ -23,7 +48,7 @@ pub enum SupervisorError {
     Iox(#[from] vantage_runtime::iox::IoxError),
     /// Waiting on the ports failed.
     #[error("waiting for the actors' messages: {0}")]
-    Wait(String),
+    Wait(#[source] vantage_runtime::iox::IoxError),
     /// A file of the run folder could not be read or written.
     #[error("{path}: {source}")]
     File {

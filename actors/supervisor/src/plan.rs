@@ -39,9 +39,8 @@ impl PlanSource {
         let catalog = vantage_shells::catalog();
         Ok(match self {
             PlanSource::Builtin(name) => {
-                let text = vantage_shells::builtin_descriptor(name).ok_or_else(|| {
-                    SupervisorError::Plan(format!("no built-in descriptor `{name}`"))
-                })?;
+                let text = vantage_shells::builtin_descriptor(name)
+                    .ok_or_else(|| SupervisorError::NoBuiltinDescriptor(name.to_string()))?;
                 descriptor::parse(&self.shown(), text, &catalog)?
             }
             PlanSource::File(path) => descriptor::load(path, &catalog)?,
@@ -161,12 +160,11 @@ impl Plan {
     /// Reads run.json from run folder `dir`.
     pub fn load(dir: &Path) -> Result<Plan, SupervisorError> {
         let path = dir.join("run.json");
-        let text = std::fs::read_to_string(&path).map_err(|e| {
-            SupervisorError::Plan(format!(
-                "--resume {}: {e} (is it a run folder?)",
-                dir.display()
-            ))
-        })?;
+        let text =
+            std::fs::read_to_string(&path).map_err(|source| SupervisorError::NotRunFolder {
+                dir: dir.to_path_buf(),
+                source,
+            })?;
         serde_json::from_str(&text).map_err(|e| SupervisorError::Parse {
             path,
             line: e.line(),

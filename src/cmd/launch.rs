@@ -1,26 +1,38 @@
-//! `vantage launch` and `vantage cleanup`.
+//! `vantage launch`: start a dataflow descriptor's actors and supervise
+//! them (restarts by the descriptor's policy) until a signal or `--for`.
 
-use std::path::Path;
+use std::path::PathBuf;
 use std::time::{Duration, Instant};
-use vantage_runtime::launcher::{clean_leftovers, LaunchOptions, Launcher, LauncherEvent};
+use vantage_runtime::launcher::{LaunchOptions, Launcher, LauncherEvent};
 use vantage_runtime::RunId;
 
-pub fn launch(
-    path: Option<&Path>,
-    run: Option<&str>,
+/// `vantage launch`'s arguments.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Descriptor file (TOML; default: the built-in launch/probe.toml).
+    descriptor: Option<PathBuf>,
+    /// Run id; every service of the run is named under it (default: generated).
+    #[arg(long)]
+    run: Option<String>,
+    /// Stop after this many seconds (default: run until signalled).
+    #[arg(long = "for", value_name = "SECONDS")]
     duration: Option<f64>,
+    /// Print one JSON document with the run's events on stdout.
+    #[arg(long)]
     json: bool,
-) -> Result<(), String> {
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
     // Without a file, the built-in probe descriptor.
-    let desc = vantage_supervisor::PlanSource::named(path, "probe")
-        .and_then(|s| s.load())
-        .map_err(|e| e.to_string())?;
-    let run = match run {
+    let source = vantage_supervisor::PlanSource::named(args.descriptor.as_deref(), "probe")?;
+    let desc = source.load()?;
+    let run = match &args.run {
         Some(r) => RunId::new(r)?,
         None => RunId::generate(),
     };
-    let exe =
-        std::env::current_exe().map_err(|e| format!("cannot find the vantage executable: {e}"))?;
+    let (duration, json) = (args.duration, args.json);
+    let exe = std::env::current_exe()
+        .map_err(|e| anyhow::anyhow!("cannot find the vantage executable: {e}"))?;
     let started = Instant::now();
     let mut launcher = Launcher::start(
         desc,
@@ -29,8 +41,7 @@ pub fn launch(
             run: run.clone(),
             extra_args: Vec::new(),
         },
-    )
-    .map_err(|e| e.to_string())?;
+    )?;
     eprintln!(
         "run {run}: {} actors ready after {:.0} ms",
         launcher.descriptor().actors.len(),
@@ -73,21 +84,7 @@ pub fn launch(
         println!("{doc}");
     }
     match failure {
-        Some(f) => Err(f),
+        Some(f) => Err(anyhow::anyhow!(f)),
         None => Ok(()),
     }
-}
-
-pub fn cleanup() -> Result<(), String> {
-    let removed = clean_leftovers(None).map_err(|e| e.to_string())?;
-    let (nodes, services) = (removed.nodes, removed.services);
-    eprintln!(
-        "removed {} dead node(s) and {} orphan service(s)",
-        nodes.len(),
-        services.len()
-    );
-    for s in services {
-        eprintln!("  {s}");
-    }
-    Ok(())
 }

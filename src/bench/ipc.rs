@@ -52,21 +52,20 @@ fn us(ns: f64) -> f64 {
     ns / 1e3
 }
 
-pub fn run(json: bool, iterations: usize, out_dir: Option<&Path>) -> Result<(), String> {
+pub fn run(json: bool, iterations: usize, out_dir: Option<&Path>) -> anyhow::Result<()> {
     let iterations = iterations.max(10);
     let run = RunId::generate();
     let socket_path = std::env::temp_dir().join(format!("vantage-bench-{}.sock", run.as_str()));
     let _ = std::fs::remove_file(&socket_path);
     let listener = UnixListener::bind(&socket_path)
-        .map_err(|e| format!("binding {}: {e}", socket_path.display()))?;
+        .map_err(|e| anyhow::anyhow!("binding {}: {e}", socket_path.display()))?;
 
-    let node = iox::node("bench-ipc-pub").map_err(|e| e.to_string())?;
+    let node = iox::node("bench-ipc-pub")?;
     let (cloud_opts, receipt_opts) = topics();
     let max = *SIZES.iter().max().unwrap_or(&1);
     let publisher: SlicePublisher<CloudHeader, Point> =
-        SlicePublisher::new(&node, &run, CLOUD, max, cloud_opts).map_err(|e| e.to_string())?;
-    let receipts: Subscriber<CloudReceipt> =
-        Subscriber::new(&node, &run, RECEIPT, receipt_opts).map_err(|e| e.to_string())?;
+        SlicePublisher::new(&node, &run, CLOUD, max, cloud_opts)?;
+    let receipts: Subscriber<CloudReceipt> = Subscriber::new(&node, &run, RECEIPT, receipt_opts)?;
 
     let mut recording = Recording {
         hist: LatencyRecorder::new(),
@@ -94,7 +93,7 @@ pub fn run(json: bool, iterations: usize, out_dir: Option<&Path>) -> Result<(), 
             .hist
             .write_histograms(dir)
             .and_then(|()| recording.trace.write(&dir.join("trace.json")))
-            .map_err(|e| format!("writing to {}: {e}", dir.display()))?;
+            .map_err(|e| anyhow::anyhow!("writing to {}: {e}", dir.display()))?;
         eprintln!(
             "wrote {} histograms and a trace of {} messages to {}",
             recording.hist.summaries().len(),
@@ -154,9 +153,11 @@ pub fn run(json: bool, iterations: usize, out_dir: Option<&Path>) -> Result<(), 
 }
 
 /// How the receiver waits for the next cloud.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Wait {
+    /// Spin on the subscriber.
     Poll,
+    /// Sleep until notified.
     Block,
 }
 
@@ -165,14 +166,6 @@ impl Wait {
         match self {
             Wait::Poll => "poll",
             Wait::Block => "block",
-        }
-    }
-
-    pub fn parse(s: &str) -> Result<Self, String> {
-        match s {
-            "poll" => Ok(Wait::Poll),
-            "block" => Ok(Wait::Block),
-            other => Err(format!("--wait `{other}`: expected poll or block")),
         }
     }
 }
@@ -191,7 +184,7 @@ fn spawn_and_measure(
     iterations: usize,
     mode: Wait,
     out: &mut Recording,
-) -> Result<Vec<serde_json::Value>, String> {
+) -> anyhow::Result<Vec<serde_json::Value>> {
     let Sender {
         run,
         socket_path,
@@ -199,7 +192,7 @@ fn spawn_and_measure(
         publisher,
         receipts,
     } = *tx;
-    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+    let exe = std::env::current_exe()?;
     let mut child = Command::new(exe)
         .args([
             "bench-peer",
@@ -215,7 +208,7 @@ fn spawn_and_measure(
         .stdout(Stdio::piped())
         .stderr(Stdio::inherit())
         .spawn()
-        .map_err(|e| format!("starting the receiver process: {e}"))?;
+        .map_err(|e| anyhow::anyhow!("starting the receiver process: {e}"))?;
     let mut ready = String::new();
     if let Some(out) = child.stdout.as_mut() {
         let _ = std::io::BufReader::new(out).read_line(&mut ready);
@@ -223,7 +216,7 @@ fn spawn_and_measure(
     if ready.trim() != vantage_runtime::READY_LINE {
         let _ = child.kill();
         let _ = child.wait();
-        return Err("the receiver process did not start".to_string());
+        return Err(anyhow::anyhow!("the receiver process did not start"));
     }
     let result = measure(publisher, receipts, listener, iterations, mode, out);
     if result.is_err() {
@@ -290,7 +283,7 @@ fn measure(
     iterations: usize,
     mode: Wait,
     out: &mut Recording,
-) -> Result<Vec<serde_json::Value>, String> {
+) -> anyhow::Result<Vec<serde_json::Value>> {
     let mut zc = LatencyRecorder::new();
     let mut seq = 0u64;
     // Phase 1: zero-copy, every size.
@@ -299,27 +292,24 @@ fn measure(
             let expected = checksum(&(0..n).map(|i| pattern_point(seq, i)).collect::<Vec<_>>());
             let s = seq;
             let stamp = std::cell::Cell::new(0);
-            publisher
-                .send_from_fn(
-                    n,
-                    |i| pattern_point(s, i),
-                    |h| {
-                        *h = CloudHeader {
-                            sequence: s,
-                            point_count: n as u32,
-                            capture_time_ns: {
-                                stamp.set(monotonic_ns());
-                                stamp.get()
-                            },
-                            ..Default::default()
-                        }
-                    },
-                )
-                .map_err(|e| e.to_string())?;
-            let receipt = receipts
-                .receive_timeout(TIMEOUT)
-                .map_err(|e| e.to_string())?
-                .ok_or_else(|| format!("no receipt for zero-copy cloud {seq} of {n} points"))?;
+            publisher.send_from_fn(
+                n,
+                |i| pattern_point(s, i),
+                |h| {
+                    *h = CloudHeader {
+                        sequence: s,
+                        point_count: n as u32,
+                        capture_time_ns: {
+                            stamp.set(monotonic_ns());
+                            stamp.get()
+                        },
+                        ..Default::default()
+                    }
+                },
+            )?;
+            let receipt = receipts.receive_timeout(TIMEOUT)?.ok_or_else(|| {
+                anyhow::anyhow!("no receipt for zero-copy cloud {seq} of {n} points")
+            })?;
             check(&receipt, seq, n, expected)?;
             if it >= WARMUP {
                 zc.record(&format!("zc{n}"), receipt.latency_ns);
@@ -329,16 +319,12 @@ fn measure(
             seq += 1;
         }
     }
-    publisher
-        .send_from_fn(0, |i| pattern_point(0, i), |h| h.sequence = END)
-        .map_err(|e| e.to_string())?;
+    publisher.send_from_fn(0, |i| pattern_point(0, i), |h| h.sequence = END)?;
     // Phase 2: the same clouds copied through a Unix domain socket.
     let (mut stream, _) = listener
         .accept()
-        .map_err(|e| format!("accepting the receiver: {e}"))?;
-    stream
-        .set_read_timeout(Some(TIMEOUT))
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| anyhow::anyhow!("accepting the receiver: {e}"))?;
+    stream.set_read_timeout(Some(TIMEOUT))?;
     let mut copy = LatencyRecorder::new();
     let mut buf = Vec::with_capacity(HEADER_BYTES + SIZES[SIZES.len() - 1] * POINT_BYTES);
     for &n in &SIZES {
@@ -357,11 +343,11 @@ fn measure(
             }
             stream
                 .write_all(&buf)
-                .map_err(|e| format!("socket write: {e}"))?;
+                .map_err(|e| anyhow::anyhow!("socket write: {e}"))?;
             let mut r = [0u8; RECEIPT_BYTES];
             stream
                 .read_exact(&mut r)
-                .map_err(|e| format!("socket receipt: {e}"))?;
+                .map_err(|e| anyhow::anyhow!("socket receipt: {e}"))?;
             let word =
                 |k: usize| u64::from_le_bytes(r[k * 8..k * 8 + 8].try_into().unwrap_or([0; 8]));
             let receipt = CloudReceipt {
@@ -386,9 +372,13 @@ fn measure(
     for &n in &SIZES {
         let z = zc
             .summary(&format!("zc{n}"))
-            .ok_or("no zero-copy samples")?;
-        let zr = zc.summary(&format!("zcread{n}")).ok_or("no read samples")?;
-        let c = copy.summary(&format!("copy{n}")).ok_or("no copy samples")?;
+            .ok_or_else(|| anyhow::anyhow!("no zero-copy samples"))?;
+        let zr = zc
+            .summary(&format!("zcread{n}"))
+            .ok_or_else(|| anyhow::anyhow!("no read samples"))?;
+        let c = copy
+            .summary(&format!("copy{n}"))
+            .ok_or_else(|| anyhow::anyhow!("no copy samples"))?;
         // Summaries are in ms; the contract wants microseconds.
         rows.push(serde_json::json!({
             "points": n,
@@ -404,9 +394,9 @@ fn measure(
     Ok(rows)
 }
 
-fn check(r: &CloudReceipt, seq: u64, n: usize, expected: u64) -> Result<(), String> {
+fn check(r: &CloudReceipt, seq: u64, n: usize, expected: u64) -> anyhow::Result<()> {
     if r.sequence != seq || r.points != n as u64 || r.checksum != expected || r.valid != 1 {
-        return Err(format!(
+        return Err(anyhow::anyhow!(
             "receiver saw cloud {} with {} points and checksum {:#x}; sent cloud {seq} with {n} points and checksum {expected:#x}",
             r.sequence, r.points, r.checksum
         ));
@@ -415,23 +405,21 @@ fn check(r: &CloudReceipt, seq: u64, n: usize, expected: u64) -> Result<(), Stri
 }
 
 /// The receiving process.
-pub fn peer(run: &str, socket: &Path, wait: &str) -> Result<(), String> {
+pub fn peer(run: &str, socket: &Path, wait: Wait) -> anyhow::Result<()> {
     let run = RunId::new(run)?;
-    let wait = Wait::parse(wait)?;
-    let node = iox::node("bench-ipc-sub").map_err(|e| e.to_string())?;
+    let node = iox::node("bench-ipc-sub")?;
     let (cloud_opts, receipt_opts) = topics();
     let clouds: SliceSubscriber<CloudHeader, Point> =
-        SliceSubscriber::new(&node, &run, CLOUD, cloud_opts).map_err(|e| e.to_string())?;
-    let receipts: Publisher<CloudReceipt> =
-        Publisher::new(&node, &run, RECEIPT, receipt_opts).map_err(|e| e.to_string())?;
+        SliceSubscriber::new(&node, &run, CLOUD, cloud_opts)?;
+    let receipts: Publisher<CloudReceipt> = Publisher::new(&node, &run, RECEIPT, receipt_opts)?;
     vantage_runtime::announce_ready();
     loop {
         let next = match wait {
             Wait::Block => clouds.receive_timeout(TIMEOUT),
             Wait::Poll => poll_until(TIMEOUT, || clouds.receive()),
         };
-        let Some(sample) = next.map_err(|e| e.to_string())? else {
-            return Err("no cloud from the sender for 10 s".to_string());
+        let Some(sample) = next? else {
+            return Err(anyhow::anyhow!("no cloud from the sender for 10 s"));
         };
         let received = monotonic_ns();
         let header = *sample.header();
@@ -440,23 +428,19 @@ pub fn peer(run: &str, socket: &Path, wait: &str) -> Result<(), String> {
         }
         let sum = checksum(sample.payload());
         let read_ns = monotonic_ns() - received;
-        receipts
-            .send(CloudReceipt {
-                sequence: header.sequence,
-                points: sample.payload().len() as u64,
-                checksum: sum,
-                latency_ns: received.saturating_sub(header.capture_time_ns),
-                read_ns,
-                valid: 1,
-                ..Default::default()
-            })
-            .map_err(|e| e.to_string())?;
+        receipts.send(CloudReceipt {
+            sequence: header.sequence,
+            points: sample.payload().len() as u64,
+            checksum: sum,
+            latency_ns: received.saturating_sub(header.capture_time_ns),
+            read_ns,
+            valid: 1,
+            ..Default::default()
+        })?;
     }
-    let stream =
-        UnixStream::connect(socket).map_err(|e| format!("connecting {}: {e}", socket.display()))?;
-    stream
-        .set_nonblocking(wait == Wait::Poll)
-        .map_err(|e| e.to_string())?;
+    let stream = UnixStream::connect(socket)
+        .map_err(|e| anyhow::anyhow!("connecting {}: {e}", socket.display()))?;
+    stream.set_nonblocking(wait == Wait::Poll)?;
     let mut stream = Spinning(stream);
     let mut header = [0u8; HEADER_BYTES];
     let mut body = Vec::new();
@@ -465,20 +449,20 @@ pub fn peer(run: &str, socket: &Path, wait: &str) -> Result<(), String> {
             Ok(()) => {}
             // The sender closes the socket when it is done.
             Err(e) if e.kind() == std::io::ErrorKind::UnexpectedEof => return Ok(()),
-            Err(e) => return Err(format!("socket read: {e}")),
+            Err(e) => return Err(anyhow::anyhow!("socket read: {e}")),
         }
         let word =
             |k: usize| u64::from_le_bytes(header[k * 8..k * 8 + 8].try_into().unwrap_or([0; 8]));
         let (seq, stamp, n) = (word(0), word(1), word(2) as usize);
         if n > 10_000_000 {
-            return Err(format!(
+            return Err(anyhow::anyhow!(
                 "socket message declares {n} points, more than any benchmark size"
             ));
         }
         body.resize(n * POINT_BYTES, 0);
         stream
             .read_exact(&mut body)
-            .map_err(|e| format!("socket read: {e}"))?;
+            .map_err(|e| anyhow::anyhow!("socket read: {e}"))?;
         let received = monotonic_ns();
         let points: Vec<Point> = body
             .chunks_exact(POINT_BYTES)
@@ -502,7 +486,7 @@ pub fn peer(run: &str, socket: &Path, wait: &str) -> Result<(), String> {
         }
         stream
             .write_all(&r)
-            .map_err(|e| format!("socket write: {e}"))?;
+            .map_err(|e| anyhow::anyhow!("socket write: {e}"))?;
     }
 }
 

@@ -13,12 +13,12 @@ use vantage_runtime::RunId;
 
 const ACTORS: usize = 7;
 
-fn cpu_ns(pid: u32) -> Result<u64, String> {
+fn cpu_ns(pid: u32) -> anyhow::Result<u64> {
     // Threads of a process each have their own schedstat; sum them all.
     let dir = format!("/proc/{pid}/task");
     let mut total = 0;
-    for task in std::fs::read_dir(&dir).map_err(|e| format!("{dir}: {e}"))? {
-        let path = task.map_err(|e| e.to_string())?.path().join("schedstat");
+    for task in std::fs::read_dir(&dir).map_err(|e| anyhow::anyhow!("{dir}: {e}"))? {
+        let path = task?.path().join("schedstat");
         if let Ok(s) = std::fs::read_to_string(&path) {
             total += s
                 .split_whitespace()
@@ -30,11 +30,9 @@ fn cpu_ns(pid: u32) -> Result<u64, String> {
     Ok(total)
 }
 
-pub fn run(json: bool, seconds: f64, launch: Option<&Path>) -> Result<(), String> {
+pub fn run(json: bool, seconds: f64, launch: Option<&Path>) -> anyhow::Result<()> {
     let desc = match launch {
-        Some(path) => {
-            descriptor::load(path, &vantage_shells::catalog()).map_err(|e| e.to_string())?
-        }
+        Some(path) => descriptor::load(path, &vantage_shells::catalog())?,
         None => {
             let mut text = String::from("[run]\nready_timeout_s = 30\n");
             for i in 0..ACTORS {
@@ -42,13 +40,12 @@ pub fn run(json: bool, seconds: f64, launch: Option<&Path>) -> Result<(), String
                     "[actors.idle{i}]\nkind = \"cloud-sink\"\nrestart = \"never\"\n[actors.idle{i}.params]\ntopic = \"idle/in{i}\"\nreceipts = \"idle/out{i}\"\n"
                 ));
             }
-            descriptor::parse(Path::new("<bench idle>"), &text, &vantage_shells::catalog())
-                .map_err(|e| e.to_string())?
+            descriptor::parse(Path::new("<bench idle>"), &text, &vantage_shells::catalog())?
         }
     };
     let names: Vec<String> = desc.actors.iter().map(|a| a.name.clone()).collect();
     let n = names.len();
-    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+    let exe = std::env::current_exe()?;
     let mut launcher = Launcher::start(
         desc,
         LaunchOptions {
@@ -56,14 +53,13 @@ pub fn run(json: bool, seconds: f64, launch: Option<&Path>) -> Result<(), String
             run: RunId::generate(),
             extra_args: Vec::new(),
         },
-    )
-    .map_err(|e| e.to_string())?;
+    )?;
     // Let start-up work settle before measuring.
     launcher.poll(Duration::from_millis(500));
     let mut pids: Vec<u32> = names.iter().filter_map(|a| launcher.pid(a)).collect();
     if pids.len() != n {
         launcher.shutdown();
-        return Err("an actor died during start-up".into());
+        return Err(anyhow::anyhow!("an actor died during start-up"));
     }
     pids.push(std::process::id());
     let before: Vec<u64> = pids.iter().map(|&p| cpu_ns(p)).collect::<Result<_, _>>()?;

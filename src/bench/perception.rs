@@ -11,9 +11,26 @@ use vantage_scene::rng::Rng;
 use vantage_scene::viewsphere::{Viewsphere, ViewsphereConfig};
 use vantage_schemas::Direction;
 
+/// `vantage bench fusion`.
+pub fn fusion(json: bool, episodes: usize) -> anyhow::Result<()> {
+    bench(Core::Fusion, json, episodes)
+}
+
+/// `vantage bench grasp`.
+pub fn grasp(json: bool, episodes: usize) -> anyhow::Result<()> {
+    bench(Core::Grasp, json, episodes)
+}
+
+/// Which core's figures to report.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Core {
+    Fusion,
+    Grasp,
+}
+
 /// Episodes of an initial view and four random steps on every test object;
 /// times every fusion of a frame and every grasp synthesis on the result.
-pub fn bench(which: &str, json: bool, episodes: usize) -> Result<(), String> {
+fn bench(which: Core, json: bool, episodes: usize) -> anyhow::Result<()> {
     let mut fuse_rec = LatencyRecorder::new();
     let mut grasp_rec = LatencyRecorder::new();
     let mut renderer = Renderer::new(CameraConfig::default())?;
@@ -44,7 +61,7 @@ pub fn bench(which: &str, json: bool, episodes: usize) -> Result<(), String> {
                 let frame = renderer.render(&mut scene, &camera, &mut rng)?;
                 let dv = vantage_episode::depth_view(&frame, &renderer);
                 let t = Instant::now();
-                let fused = fusion.add(&dv).map_err(|e| e.to_string())?;
+                let fused = fusion.add(&dv)?;
                 fuse_rec.record("fusion", t.elapsed().as_nanos() as u64);
                 let t = Instant::now();
                 let g = synthesize(&fused, &GraspConfig::default());
@@ -62,18 +79,24 @@ pub fn bench(which: &str, json: bool, episodes: usize) -> Result<(), String> {
                 let d = Direction::ALL[rng.below(8)];
                 view = sphere
                     .move_or_replace(&view, d, &mut rng, |_| true)
-                    .ok_or("no valid move")?
+                    .ok_or_else(|| anyhow::anyhow!("no valid move"))?
                     .view();
             }
         }
     }
     let (rec, name) = match which {
-        "fusion" => (&fuse_rec, "fusion"),
-        _ => (&grasp_rec, "grasp"),
+        Core::Fusion => (&fuse_rec, "fusion"),
+        Core::Grasp => (&grasp_rec, "grasp"),
     };
-    let s = rec.summary(name).ok_or("nothing measured")?;
-    let f = fuse_rec.summary("fusion").ok_or("nothing measured")?;
-    let g = grasp_rec.summary("grasp").ok_or("nothing measured")?;
+    let s = rec
+        .summary(name)
+        .ok_or_else(|| anyhow::anyhow!("nothing measured"))?;
+    let f = fuse_rec
+        .summary("fusion")
+        .ok_or_else(|| anyhow::anyhow!("nothing measured"))?;
+    let g = grasp_rec
+        .summary("grasp")
+        .ok_or_else(|| anyhow::anyhow!("nothing measured"))?;
     eprintln!(
         "{calls} frames of 640x480 over 5 test objects x {episodes} episodes x 5 views, one core:\n  fusion of one frame: p50 {:.2} ms, p99 {:.2} ms, max {:.2} ms\n  grasp synthesis:     p50 {:.2} ms, p99 {:.2} ms, max {:.2} ms ({found} of {calls} found a good grasp)\n  mean fused object cloud {} points, unexplored {} points",
         f.p50,

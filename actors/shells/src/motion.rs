@@ -1,0 +1,209 @@
+//! The motion actor: owns the rapier world of the episode and moves the
+//! camera on the viewsphere as the supervisor's requests ask.
+
+use crate::config_params::param;
+use crate::shell::{Actor, Ports};
+use crate::wire::{object_by_id, to_pose};
+use crate::{topics, ActorKind, ShellError};
+use nalgebra::{Isometry3, Point3};
+use vantage_episode::{initial_sphere, settle_trial, EpisodeConfig, Stream};
+use vantage_physics::World;
+use vantage_runtime::descriptor::{ParamKind, ParamSpec, ParamValue, Params};
+use vantage_runtime::port::{Publisher, Subscriber};
+use vantage_scene::viewsphere::{View, Viewsphere};
+use vantage_schemas::{CameraState, CycleRequest, Direction, RequestKind, Stage};
+
+/// The motion actor.
+pub struct Motion {
+    camera: Publisher<CameraState>,
+    config: EpisodeConfig,
+    check_reach: bool,
+    episode: Option<Episode>,
+}
+
+/// What motion holds of the episode it serves.
+struct Episode {
+    key: (u64, u32, u32, u64),
+    world: World,
+    object_id: u32,
+    object_pose: Isometry3<f64>,
+    start: View,
+    view: View,
+    /// The last cycle served, and what was sent for it (a repeat is answered again).
+    served: Option<(u32, CameraState)>,
+}
+
+/// What one request did to the view.
+struct Moved {
+    asked: u32,
+    made: u32,
+    replaced: u32,
+    move_s: f64,
+}
+
+impl Actor for Motion {
+    const KIND: ActorKind = ActorKind::Motion;
+    type Inbox = Subscriber<CycleRequest>;
+
+    fn describe() -> (&'static str, Vec<ParamSpec>) {
+        let check_reach = param(
+            "check_reach",
+            ParamKind::Bool,
+            ParamValue::Bool(true),
+            None,
+            "refuse views the arm's inverse kinematics cannot reach",
+        );
+        (
+            "owns the rapier world; moves the camera on the viewsphere",
+            vec![check_reach],
+        )
+    }
+
+    fn open(ports: &Ports<'_>, params: &Params) -> Result<(Self::Inbox, Self), ShellError> {
+        let requests = ports.subscriber(topics::REQUEST, topics::small_topic())?;
+        let motion = Motion {
+            camera: ports.publisher(topics::CAMERA, topics::small_topic())?,
+            config: EpisodeConfig::new(),
+            check_reach: params.boolean("check_reach")?,
+            episode: None,
+        };
+        Ok((requests, motion))
+    }
+
+    fn handle(&mut self, req: CycleRequest) -> Result<(), ShellError> {
+        let state = self.serve(&req)?;
+        Ok(self.camera.send(state)?)
+    }
+}
+
+impl Motion {
+    fn serve(&mut self, req: &CycleRequest) -> Result<CameraState, ShellError> {
+        let t = req.tag;
+        let key = (t.run, t.episode, t.attempt, t.seed);
+        let current = self.episode.as_mut().filter(|e| e.key == key);
+        if let Some((_, sent)) = current
+            .and_then(|e| e.served)
+            .filter(|(c, _)| *c == t.cycle)
+        {
+            // A re-issued request: answer again, do not move again.
+            let mut again = sent;
+            again.tag.stamps_ns = t.stamps_ns;
+            again.tag.stamp(Stage::Motion);
+            return Ok(again);
+        }
+        let moved = match req.kind()? {
+            RequestKind::Start => self.start(req, key)?,
+            RequestKind::Step => self.step(req, key)?,
+        };
+        let ep = self.episode.as_mut().ok_or(ShellError::NotStarted)?;
+        let camera_pose = if req.driven == 1 {
+            ep.world.camera_pose()
+        } else {
+            sphere_of(req, &self.config).camera_pose(&ep.view)
+        };
+        let mut tag = t;
+        tag.stamp(Stage::Motion);
+        let state = CameraState {
+            tag,
+            object_id: ep.object_id,
+            replaced: moved.replaced,
+            object_pose: to_pose(&ep.object_pose),
+            camera_pose: to_pose(&camera_pose),
+            view_rad: [ep.view.theta_rad, ep.view.phi_rad],
+            start_rad: [ep.start.theta_rad, ep.start.phi_rad],
+            asked: moved.asked,
+            made: moved.made,
+            move_s: moved.move_s,
+        };
+        ep.served = Some((t.cycle, state));
+        Ok(state)
+    }
+
+    /// Settles the request's object and places the camera at its first view.
+    fn start(
+        &mut self,
+        req: &CycleRequest,
+        key: (u64, u32, u32, u64),
+    ) -> Result<Moved, ShellError> {
+        let object = object_by_id(req.object_id)?;
+        let settled = settle_trial(&object, req.tag.seed, &self.config)?;
+        let start = View {
+            theta_rad: req.initial_theta_rad,
+            phi_rad: req.initial_phi_rad,
+        };
+        let mut ep = Episode {
+            key,
+            world: settled.world,
+            object_id: req.object_id,
+            object_pose: settled.pose,
+            start,
+            view: start,
+            served: None,
+        };
+        if req.driven == 1 {
+            // Settled as fast as the machine steps (as in lockstep, so the
+            // object rests where the evaluator's does); from here on
+            // physics is paced by the wall clock.
+            ep.world.config.clock = vantage_physics::Clock::Realtime;
+            // The first view is placed: driving there from home would
+            // sweep the arm past its base for 10 to 19 s.
+            let camera = initial_sphere(&self.config).camera_pose(&start);
+            ep.world.move_camera(&camera, true)?;
+        }
+        self.episode = Some(ep);
+        Ok(Moved {
+            asked: 0,
+            made: 0,
+            replaced: 0,
+            move_s: 0.0,
+        })
+    }
+
+    /// Moves one step in the requested direction, or a replacement for it.
+    fn step(&mut self, req: &CycleRequest, key: (u64, u32, u32, u64)) -> Result<Moved, ShellError> {
+        let t = req.tag;
+        let ep = self.episode.as_mut().filter(|e| e.key == key);
+        let ep = ep.ok_or(ShellError::NotStarted)?;
+        let sphere = sphere_of(req, &self.config);
+        let asked = Direction::from_index(req.direction)?;
+        let (world, check_reach) = (&ep.world, self.check_reach);
+        // Reach is judged from the home configuration, as the in-process
+        // engine judges it, so both refuse the same moves.
+        let reach = |v: &View| {
+            let flange = world.flange_for_camera(&sphere.camera_pose(v));
+            !check_reach || world.solve_ik_from(&flange, &vantage_physics::HOME).is_ok()
+        };
+        let mut rng = Stream::Replace {
+            k: t.cycle as usize - 1,
+        }
+        .rng(t.seed);
+        let outcome = sphere
+            .move_or_replace(&ep.view, asked, &mut rng, reach)
+            .ok_or(ShellError::NoMove)?;
+        ep.view = outcome.view();
+        let move_s = if req.driven == 1 {
+            ep.world
+                .move_camera(&sphere.camera_pose(&ep.view), false)?
+                .sim_s
+        } else {
+            0.0
+        };
+        let made = outcome.direction();
+        Ok(Moved {
+            asked: asked.index() as u32,
+            made: made.index() as u32,
+            replaced: (made != asked) as u32,
+            move_s,
+        })
+    }
+}
+
+/// The sphere a request's camera moves on: the initial one for the first
+/// view, then the one centred on the first view's object.
+fn sphere_of(req: &CycleRequest, config: &EpisodeConfig) -> Viewsphere {
+    if req.tag.cycle == 0 {
+        initial_sphere(config)
+    } else {
+        Viewsphere::new(Point3::from(req.centre_m), config.viewsphere)
+    }
+}

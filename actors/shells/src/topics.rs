@@ -1,0 +1,50 @@
+//! The closed loop's topics and their queue sizes, shared by the shells and
+//! the supervisor (every end of a topic must agree on its options).
+//!
+//! Data path: motion -> `camera` -> sensor -> `frame` (an organised cloud of
+//! width x height points, written in place into a loaned sample) -> fusion,
+//! which reads the points where they lie -> `fused` -> grasp (-> `grasp`,
+//! to the supervisor) and encoder (-> `state`) -> policy (-> `direction`, to
+//! the supervisor). Fusion also sends `notice`s.
+
+use vantage_runtime::port::TopicOptions;
+
+/// Supervisor to motion: start or step an episode.
+pub const REQUEST: &str = "request";
+/// Motion to sensor: where camera and object are.
+pub const CAMERA: &str = "camera";
+/// Sensor to fusion: the depth cloud.
+pub const FRAME: &str = "frame";
+/// Fusion to grasp and encoder: the fused episode.
+pub const FUSED: &str = "fused";
+/// Grasp to supervisor: the planner's answer.
+pub const GRASP: &str = "grasp";
+/// Encoder to policy: the HAF state.
+pub const STATE: &str = "state";
+/// Policy to supervisor: the next direction.
+pub const DIRECTION: &str = "direction";
+/// Fusion to supervisor: a cloud it could not fuse, and why.
+pub const NOTICE: &str = "notice";
+
+/// Largest fused payload: object points and their viewpoints, table, unexplored.
+pub const FUSED_CAPACITY: usize = 400_000;
+
+/// Queue sizes for the small messages of the loop.
+pub fn small_topic() -> TopicOptions {
+    TopicOptions {
+        subscriber_buffer: 16,
+        history: 0,
+        max_subscribers: 6,
+        max_publishers: 6,
+    }
+}
+
+/// Queue sizes for the clouds: a newer cloud supersedes an unread older one.
+pub fn cloud_topic() -> TopicOptions {
+    TopicOptions {
+        subscriber_buffer: 2,
+        history: 0,
+        max_subscribers: 6,
+        max_publishers: 6,
+    }
+}

@@ -1,0 +1,45 @@
+//! `vantage bench cycle`: the closed loop in realtime mode: cycle latency
+//! (capture to direction) and recovery from kills.
+
+use crate::cmd::run::ClockArg;
+use std::time::Duration;
+use vantage_supervisor::summary::CycleBench;
+use vantage_supervisor::{PlanSource, RunOptions};
+
+/// `vantage bench cycle`: the default dataflow; the cycle latency (capture
+/// to direction) and, with kills, the recovery time.
+pub fn run(
+    episodes: usize,
+    kill_every: Option<&str>,
+    clock: ClockArg,
+    json: bool,
+) -> anyhow::Result<()> {
+    let out = std::env::temp_dir().join(format!("vantage-bench-cycle-{}", std::process::id()));
+    let opts = RunOptions {
+        launch: PlanSource::Builtin("default"),
+        episodes: Some(episodes),
+        objects: None,
+        seed: 0,
+        clock: Some(clock.into()),
+        chaos: kill_every.map(|d| format!("kill=each,every={d}")),
+        out: Some(out.clone()),
+        resume: None,
+        cycle_timeout: Duration::from_secs(20),
+    };
+    let report = vantage_supervisor::run(&opts);
+    std::fs::remove_dir_all(&out).ok();
+    let bench = CycleBench::from_run(&report?.summary, [640, 480]);
+    let ms = |s: Option<vantage_supervisor::StageStats>| {
+        s.map(|s| format!("p50 {:.2} ms, p99 {:.2} ms", s.p50, s.p99))
+            .unwrap_or_else(|| "none".into())
+    };
+    eprintln!(
+        "cycle (capture to direction) {}; recovery {}",
+        ms(bench.cycle_ms),
+        ms(bench.recovery_ms)
+    );
+    if json {
+        println!("{}", serde_json::to_string(&bench)?);
+    }
+    Ok(())
+}

@@ -1,0 +1,133 @@
+//! `vantage bench ...`: each benchmark measures one part of the system and
+//! prints its figures (`--json` for one JSON document); docs/benchmarks.md
+//! records them with the command and the machine.
+
+pub mod cycle;
+pub mod idle;
+pub mod ipc;
+pub mod perception;
+pub mod physics;
+pub mod render;
+
+use crate::cmd::run::ClockArg;
+use clap::Subcommand;
+use std::path::PathBuf;
+
+/// The benchmarks.
+#[derive(Subcommand)]
+pub enum Bench {
+    /// Zero-copy shared memory against a Unix-socket copy, 1k to 300k points.
+    Ipc {
+        #[arg(long)]
+        json: bool,
+        /// Round trips measured per size and transport.
+        #[arg(long, default_value_t = 400)]
+        iterations: usize,
+        /// Write per-size HDR histograms (.hgrm) and a Chrome trace here.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Depth frames of every test object, 640x480, one core.
+    Render {
+        #[arg(long)]
+        json: bool,
+        /// Views rendered per object.
+        #[arg(long, default_value_t = 60)]
+        views: usize,
+    },
+    /// Fusing one depth frame into an episode's cloud, on simulated episodes.
+    Fusion {
+        #[arg(long)]
+        json: bool,
+        /// Episodes per test object.
+        #[arg(long, default_value_t = 8)]
+        episodes: usize,
+    },
+    /// Grasp synthesis on the fused clouds of simulated episodes.
+    Grasp {
+        #[arg(long)]
+        json: bool,
+        #[arg(long, default_value_t = 8)]
+        episodes: usize,
+    },
+    /// The closed loop in realtime mode: cycle latency (capture to direction) and recovery from kills.
+    Cycle {
+        #[arg(long)]
+        json: bool,
+        /// Episodes (two per test object by default).
+        #[arg(long, default_value_t = 20)]
+        episodes: usize,
+        /// Also kill each actor in turn this long after the last recovery (e.g. 2s) to time recovery.
+        #[arg(long)]
+        kill_every: Option<String>,
+        /// realtime is the goal's mode.
+        #[arg(long, value_enum, default_value = "realtime")]
+        clock: ClockArg,
+    },
+    /// Physics speed of the full world against real time.
+    Physics {
+        #[arg(long)]
+        json: bool,
+        #[arg(long, default_value_t = 5.0)]
+        seconds: f64,
+    },
+    /// CPU use of an idle dataflow of seven actor processes.
+    Idle {
+        #[arg(long)]
+        json: bool,
+        /// Measurement window in seconds.
+        #[arg(long, default_value_t = 5.0)]
+        seconds: f64,
+        /// Measure this descriptor's actors instead of seven probe sinks.
+        #[arg(long)]
+        launch: Option<PathBuf>,
+    },
+}
+
+/// The other ends of benchmarks, started by the benchmark itself.
+#[derive(Subcommand)]
+pub enum Peer {
+    /// The echo end of `bench ipc`.
+    Ipc {
+        #[arg(long)]
+        run: String,
+        #[arg(long)]
+        socket: PathBuf,
+        /// How the peer waits for a message.
+        #[arg(long, value_enum, default_value = "block")]
+        wait: ipc::Wait,
+    },
+}
+
+/// Runs one benchmark.
+pub fn run(what: Bench) -> anyhow::Result<()> {
+    match what {
+        Bench::Ipc {
+            json,
+            iterations,
+            out,
+        } => ipc::run(json, iterations, out.as_deref()),
+        Bench::Idle {
+            json,
+            seconds,
+            launch,
+        } => idle::run(json, seconds, launch.as_deref()),
+        Bench::Render { json, views } => render::run(json, views),
+        Bench::Fusion { json, episodes } => perception::fusion(json, episodes),
+        Bench::Grasp { json, episodes } => perception::grasp(json, episodes),
+        Bench::Cycle {
+            json,
+            episodes,
+            kill_every,
+            clock,
+        } => cycle::run(episodes, kill_every.as_deref(), clock, json),
+        Bench::Physics { json, seconds } => physics::run(json, seconds),
+    }
+}
+
+/// Runs the other end of a benchmark.
+pub fn peer(what: Peer) -> anyhow::Result<()> {
+    match what {
+        Peer::Ipc { run, socket, wait } => ipc::peer(&run, &socket, wait),
+    }
+}

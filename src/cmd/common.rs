@@ -1,0 +1,75 @@
+//! What several commands share: object lists, thread counts, progress bars,
+//! a settled scene to look at.
+
+use indicatif::ProgressBar;
+use nalgebra::Point3;
+use vantage_physics::{MotionConfig, World};
+use vantage_scene::camera::{Scene, Table};
+use vantage_scene::objects::{self, ObjectModel, PoseSampler, Split};
+use vantage_scene::rng::Rng;
+use vantage_scene::viewsphere::{Viewsphere, ViewsphereConfig};
+
+/// Objects from a LIST (built-in names or mesh@scale), or the given split.
+pub fn objects_or(list: Option<&[String]>, split: Split) -> anyhow::Result<Vec<ObjectModel>> {
+    match list {
+        Some(list) => Ok(list
+            .iter()
+            .map(|s| objects::resolve(s.trim()))
+            .collect::<Result<_, _>>()?),
+        None => Ok(objects::library()
+            .into_iter()
+            .filter(|o| o.split == split)
+            .collect()),
+    }
+}
+
+pub fn threads(requested: Option<usize>) -> usize {
+    requested.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    })
+}
+
+/// A progress bar on stderr with rate and time left (hidden when stderr is not a terminal).
+pub fn progress_bar(len: usize, what: &str) -> ProgressBar {
+    let bar = ProgressBar::new(len as u64);
+    if let Ok(style) = indicatif::ProgressStyle::with_template(&format!(
+        "{what} {{bar:30}} {{pos}}/{{len}} {{per_sec}} {{elapsed}} elapsed, {{eta}} left"
+    )) {
+        bar.set_style(style);
+    }
+    bar
+}
+
+/// A settled scene and its viewsphere, from an object and a seed.
+pub struct Setup {
+    pub world: World,
+    pub object: ObjectModel,
+    pub sphere: Viewsphere,
+    pub scene: Scene,
+    pub rest: &'static str,
+}
+
+pub fn setup(object: &str, seed: u64) -> anyhow::Result<Setup> {
+    let object = objects::resolve(object)?;
+    let table = Table::default();
+    let mut world = World::new(MotionConfig::default(), table)?;
+    let mut rng = Rng::stream(seed, 1);
+    let pose = PoseSampler::default().sample(&object, &mut rng)?;
+    let settled = world.spawn_object(&object, &pose.iso)?;
+    let placed = object.mesh.transformed(&settled.cast::<f32>());
+    let (lo, hi) = placed.aabb().ok_or_else(|| anyhow::anyhow!("empty mesh"))?;
+    // The viewsphere's centre is the middle of the object (docs/method.md uses the
+    // first view's segmented centroid; rendering alone has no segmentation).
+    let centre = nalgebra::center(&lo, &hi).cast::<f64>();
+    let sphere = Viewsphere::new(Point3::from(centre), ViewsphereConfig::default());
+    let scene = Scene::new(table, placed)?;
+    Ok(Setup {
+        world,
+        object,
+        sphere,
+        scene,
+        rest: pose.rest_name,
+    })
+}

@@ -1,0 +1,211 @@
+//! `vantage eval`: the paper's protocol (docs/method.md section 10) in process.
+
+use crate::cmd::common::{objects_or, progress_bar, threads};
+use clap::ValueEnum;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+use vantage_experiments::{evaluate, EpisodeConfig, EvalOptions, EvalReport, EvalSetup, MethodSet};
+use vantage_scene::objects::Split;
+
+/// The methods an evaluation can compare.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum MethodArg {
+    /// The learned policy.
+    Policy,
+    /// A uniformly random direction.
+    Random,
+    /// The fixed heuristic sequence.
+    Heuristic,
+    /// The greedy information-gain baseline.
+    Infogain,
+    /// Breadth-first search over every move sequence (the bound).
+    Oracle,
+}
+
+impl MethodArg {
+    fn name(self) -> String {
+        self.to_possible_value()
+            .map(|v| v.get_name().to_string())
+            .unwrap_or_default()
+    }
+}
+
+/// `vantage eval`'s arguments.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Objects: built-in names or mesh files with a scale (default: the test objects).
+    #[arg(long, value_delimiter = ',')]
+    objects: Option<Vec<String>>,
+    #[arg(long, default_value_t = 200)]
+    trials: usize,
+    /// Methods, comma-separated.
+    #[arg(
+        long,
+        value_enum,
+        value_delimiter = ',',
+        default_value = "policy,random,heuristic"
+    )]
+    methods: Vec<MethodArg>,
+    /// Moves allowed after the first view, 1 to 20.
+    #[arg(long, default_value_t = 5)]
+    max_steps: usize,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Folder for results.json, episodes.jsonl, results.csv and the figures.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Print results.json on stdout.
+    #[arg(long)]
+    json: bool,
+    /// Worker threads (default: every core). Results do not depend on it.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// The policy file for method `policy` (default: the shipped policy, built in).
+    #[arg(long)]
+    policy: Option<PathBuf>,
+    /// Execute every good grasp in physics and report the share that held.
+    #[arg(long)]
+    execute: bool,
+    /// The oracle's breadth-first search depth.
+    #[arg(long, default_value_t = 3)]
+    oracle_depth: usize,
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let objects = objects_or(args.objects.as_deref(), Split::Test)?;
+    let methods: Vec<String> = args.methods.iter().map(|m| m.name()).collect();
+    if args.max_steps == 0 || args.max_steps > 20 {
+        anyhow::bail!("--max-steps {}: use 1 to 20", args.max_steps);
+    }
+    if args.trials == 0 {
+        anyhow::bail!("--trials 0: use at least 1");
+    }
+    let mut config = EpisodeConfig::new();
+    config.max_steps = args.max_steps;
+    let set = MethodSet::new(&methods, args.policy.as_deref(), args.oracle_depth)?;
+    let threads = threads(args.threads);
+    let started = Instant::now();
+    let bar = progress_bar(objects.len() * args.trials, "trials");
+    let opts = EvalOptions {
+        trials: args.trials,
+        seed: args.seed,
+        threads,
+        execute: args.execute,
+    };
+    let progress = |n: usize| bar.set_position(n as u64);
+    let episodes = evaluate(&objects, &set, opts, &config, &progress)?;
+    bar.finish_and_clear();
+    let setup = EvalSetup {
+        trials: args.trials,
+        max_steps: config.max_steps,
+        seed: args.seed,
+        threads,
+        execute: args.execute,
+        oracle_depth: args.oracle_depth,
+    };
+    let names: Vec<String> = objects.iter().map(|o| o.name.clone()).collect();
+    let elapsed = started.elapsed().as_secs_f64();
+    let report = EvalReport::new(&names, &methods, &episodes, setup, elapsed);
+    print_table(&report);
+    eprintln!(
+        "{} episodes in {elapsed:.1} s on {threads} threads",
+        episodes.len()
+    );
+    if let Some(dir) = &args.out {
+        write_folder(dir, &report, &episodes)?;
+    }
+    if args.json {
+        println!("{}", report.to_json());
+    }
+    Ok(())
+}
+
+/// Success within 1..=max moves as percentages.
+fn percentages(success_at: &[f64]) -> String {
+    let cells: Vec<String> = success_at
+        .iter()
+        .map(|v| format!("{:>5.1}%", v * 100.0))
+        .collect();
+    cells.join(" ")
+}
+
+fn print_table(report: &EvalReport) {
+    let setup = report.setup;
+    eprintln!(
+        "{:<18} {:<10} {:>5}  success after 1..{} moves (cumulative)  mean moves",
+        "object", "method", "hard", setup.max_steps
+    );
+    let row = |object: &str, method: &str, s: &vantage_experiments::Summary| {
+        eprintln!(
+            "{object:<18} {method:<10} {:>5}  {}  {:>5.2}",
+            s.hard_trials,
+            percentages(&s.success_at),
+            s.mean_steps
+        )
+    };
+    for o in &report.object_order {
+        for m in &report.method_order {
+            row(o, m, &report.summary(m, o));
+        }
+    }
+    for m in &report.method_order {
+        row("overall", m, &report.overall(m));
+    }
+    if report.method_order.iter().any(|m| m == "oracle") {
+        let d = setup.oracle_depth;
+        eprintln!(
+            "(the oracle searches {d} moves deep; its figures beyond move {d} repeat move {d})"
+        );
+    }
+    if setup.execute {
+        for m in &report.method_order {
+            let s = report.overall(m);
+            if let (Some(n), Some(r)) = (s.executed, s.held_rate) {
+                eprintln!(
+                    "executed in physics, {m}: {n} good grasps of hard trials, {:.1}% held",
+                    r * 100.0
+                );
+            }
+        }
+    }
+    for (o, r) in &report.hard_case_rate {
+        eprintln!("hard-case rate {o}: {:.1}%", r * 100.0);
+    }
+}
+
+/// results.json, episodes.jsonl, results.csv and the two figures.
+fn write_folder(
+    dir: &Path,
+    report: &EvalReport,
+    episodes: &[vantage_experiments::Episode],
+) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("{}: {e}", dir.display()))?;
+    let write = |name: &str, bytes: &[u8]| {
+        let path = dir.join(name);
+        std::fs::write(&path, bytes).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
+    };
+    write(
+        "results.json",
+        serde_json::to_string_pretty(&report.to_json())?.as_bytes(),
+    )?;
+    let mut lines = Vec::new();
+    for e in episodes {
+        writeln!(lines, "{}", serde_json::to_string(e)?)?;
+    }
+    write("episodes.jsonl", &lines)?;
+    write("results.csv", report.csv().as_bytes())?;
+    write(
+        "success_after_max_steps.svg",
+        crate::figures::success_bars(report)?.as_bytes(),
+    )?;
+    write(
+        "success_vs_moves.svg",
+        crate::figures::success_curves(report)?.as_bytes(),
+    )?;
+    eprintln!(
+        "wrote results.json, episodes.jsonl, results.csv, success_after_max_steps.svg and success_vs_moves.svg to {}",
+        dir.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,114 @@
+//! `vantage gen-data`: labelled training data by the automated labelling
+//! (docs/method.md section 8).
+
+use crate::cmd::common::{objects_or, progress_bar, threads};
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Instant;
+use vantage_episode::Policy;
+use vantage_experiments::dataset::{Header, Writer};
+use vantage_experiments::generate::{generate, Jobs};
+use vantage_experiments::labelling::LabelConfig;
+use vantage_experiments::EpisodeConfig;
+use vantage_scene::objects::Split;
+use vantage_schemas::Direction;
+
+/// `vantage gen-data`'s arguments.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Objects: built-in names or mesh files with a scale (default: the training objects).
+    #[arg(long, value_delimiter = ',')]
+    objects: Option<Vec<String>>,
+    /// Samples per object (default: the paper's 200 square prisms and 50 bowls).
+    #[arg(long)]
+    per_object: Option<usize>,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// The dataset file to write.
+    #[arg(long)]
+    out: PathBuf,
+    /// Worker threads (default: every core). The file does not depend on it.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Random walks per direction.
+    #[arg(long, default_value_t = 3)]
+    random_searches: usize,
+    /// Beyond the paper: the walks follow this policy (epsilon-greedy) instead of moving at random.
+    #[arg(long)]
+    walk_policy: Option<PathBuf>,
+    /// With --walk-policy: the share of random moves in a walk.
+    #[arg(long, default_value_t = 0.2)]
+    epsilon: f64,
+}
+
+/// The paper's set: 200 samples of the square prism and 50 of the bowl.
+fn paper_count(name: &str) -> usize {
+    match name {
+        "bowl" => 50,
+        _ => 200,
+    }
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let objects = objects_or(args.objects.as_deref(), Split::Train)?;
+    let config = EpisodeConfig::new();
+    if !(0.0..=1.0).contains(&args.epsilon) {
+        anyhow::bail!("--epsilon {}: use 0 to 1", args.epsilon);
+    }
+    let walk_policy = match &args.walk_policy {
+        Some(p) => Some(Arc::new(Policy::load(p)?)),
+        None => None,
+    };
+    let lc = LabelConfig {
+        random_searches: args.random_searches,
+        walk_policy,
+        epsilon: args.epsilon,
+        ..LabelConfig::default()
+    };
+    let counts: Vec<usize> = objects
+        .iter()
+        .map(|o| args.per_object.unwrap_or_else(|| paper_count(&o.name)))
+        .collect();
+    let shown = |p: &PathBuf| p.display().to_string();
+    let header = Header {
+        seed: args.seed,
+        objects: objects.iter().map(|o| o.name.clone()).collect(),
+        max_steps: config.max_steps,
+        random_searches: lc.random_searches,
+        voxel_size_m: config.fusion.voxel_size_m,
+        walk_policy: args.walk_policy.as_ref().map(shown),
+        epsilon: args.walk_policy.as_ref().map(|_| args.epsilon),
+    };
+    let writer = Writer::create(&args.out, &header)?;
+    let threads = threads(args.threads);
+    let total: usize = counts.iter().sum();
+    let bar = progress_bar(total, "samples");
+    let started = Instant::now();
+    let jobs = Jobs {
+        objects: &objects,
+        counts: &counts,
+        seed: args.seed,
+        threads,
+    };
+    let labels = generate(jobs, &config, &lc, writer, &|| bar.inc(1));
+    bar.finish_and_clear();
+    let labels = labels.map_err(|e| {
+        anyhow::anyhow!("{e} (the samples before it are in {})", args.out.display())
+    })?;
+    let elapsed = started.elapsed().as_secs_f64();
+    for o in &objects {
+        let counts: Vec<String> = Direction::ALL
+            .iter()
+            .map(|d| {
+                let n = labels.get(&(o.name.clone(), d.index())).unwrap_or(&0);
+                format!("{} {n}", d.name())
+            })
+            .collect();
+        eprintln!("{}: labels {}", o.name, counts.join(", "));
+    }
+    eprintln!(
+        "{total} samples in {elapsed:.1} s on {threads} threads, written to {}",
+        args.out.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,113 @@
+//! `vantage run`: parse, call the supervisor library, print what it reports.
+
+use std::path::PathBuf;
+use std::time::Duration;
+use vantage_supervisor::driver::RunReport;
+use vantage_supervisor::plan::Clock;
+use vantage_supervisor::{PlanSource, RunOptions};
+
+/// The clock, as the command line names it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ClockArg {
+    /// The arm driven, physics paced by the wall clock.
+    Realtime,
+    /// The camera placed; deterministic, equal to `vantage eval`.
+    Lockstep,
+}
+
+impl From<ClockArg> for Clock {
+    fn from(c: ClockArg) -> Clock {
+        match c {
+            ClockArg::Realtime => Clock::Realtime,
+            ClockArg::Lockstep => Clock::Lockstep,
+        }
+    }
+}
+
+/// `vantage run`'s arguments.
+#[derive(clap::Args)]
+pub struct Args {
+    /// The dataflow descriptor (six actors; default: the built-in launch/default.toml).
+    #[arg(long)]
+    launch: Option<PathBuf>,
+    /// Episodes (default: two per object). Episode i is trial i / objects of object i % objects, as in `vantage eval`.
+    #[arg(long)]
+    episodes: Option<usize>,
+    /// Built-in objects, comma-separated (default: the test objects).
+    #[arg(long, value_delimiter = ',')]
+    objects: Option<Vec<String>>,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Default: the descriptor's [run] clock.
+    #[arg(long, value_enum)]
+    clock: Option<ClockArg>,
+    /// Fault injection, e.g. `kill=random,every=1s`, `kill=fusion,at=3s`, `corrupt=sensor,rate=0.1`.
+    #[arg(long)]
+    chaos: Option<String>,
+    /// The run's folder (default: runs/run-ID).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Continue the killed run in this folder without repeating finished episodes.
+    #[arg(long, conflicts_with_all = ["out", "episodes", "objects", "chaos", "clock"])]
+    resume: Option<PathBuf>,
+    /// Print the run's summary as JSON on stdout.
+    #[arg(long)]
+    json: bool,
+    /// Seconds without an answer before a cycle is re-issued (a driven move can take several).
+    #[arg(long, default_value_t = 20.0)]
+    cycle_timeout: f64,
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    if !(args.cycle_timeout.is_finite() && args.cycle_timeout > 0.0) {
+        anyhow::bail!(
+            "--cycle-timeout {}: use a positive number of seconds",
+            args.cycle_timeout
+        );
+    }
+    let opts = RunOptions {
+        launch: PlanSource::named(args.launch.as_deref(), "default")?,
+        episodes: args.episodes,
+        objects: args
+            .objects
+            .map(|list| list.iter().map(|s| s.trim().to_string()).collect()),
+        seed: args.seed,
+        clock: args.clock.map(Clock::from),
+        chaos: args.chaos,
+        out: args.out,
+        resume: args.resume,
+        cycle_timeout: Duration::from_secs_f64(args.cycle_timeout),
+    };
+    let report = vantage_supervisor::run(&opts)?;
+    print_report(&report);
+    write_report(&report)?;
+    if args.json {
+        println!("{}", serde_json::to_string(&report.summary)?);
+    }
+    Ok(())
+}
+
+fn print_report(report: &RunReport) {
+    eprintln!(
+        "{:<22} {:>6} {:>9} {:>9} {:>9} {:>9}",
+        "stage (ms)", "count", "p50", "p90", "p99", "max"
+    );
+    for (stage, s) in report.latency.summaries() {
+        eprintln!(
+            "{stage:<22} {:>6} {:>9.3} {:>9.3} {:>9.3} {:>9.3}",
+            s.count, s.p50, s.p90, s.p99, s.max
+        );
+    }
+    let s = &report.summary;
+    eprintln!(
+        "{} episodes, {} with a good grasp ({} of {} hard ones), {} failed; {} cycle overruns of the 33 ms frame; restarts {:?}; {:.1} s",
+        s.episodes, s.succeeded, s.hard_succeeded, s.hard, s.failed, s.overruns, s.restarts, s.elapsed_s
+    );
+}
+
+fn write_report(report: &RunReport) -> anyhow::Result<()> {
+    report.write()?;
+    let svg = crate::figures::latency_bars(&report.latency.summaries())?;
+    let path = report.out.join("latency.svg");
+    std::fs::write(&path, svg).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
+}

@@ -1,0 +1,66 @@
+//! `vantage train`: fit the policy to labelled data (docs/method.md section 9).
+
+use std::path::PathBuf;
+use std::time::Instant;
+use vantage_experiments::dataset;
+use vantage_experiments::learn::fit_dataset;
+use vantage_experiments::EpisodeConfig;
+
+/// `vantage train`'s arguments.
+#[derive(clap::Args)]
+pub struct Args {
+    /// The dataset (`vantage gen-data`).
+    #[arg(long)]
+    data: PathBuf,
+    /// The policy file to write.
+    #[arg(long)]
+    out: PathBuf,
+    /// Seed of the cross-validation folds.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Print the training report as JSON on stdout.
+    #[arg(long)]
+    json: bool,
+    /// Beyond the paper: regress each direction's cost instead of classifying the label.
+    #[arg(long)]
+    regress: bool,
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let (data, out) = (&args.data, &args.out);
+    let (header, samples) = dataset::read(data)?;
+    if samples.len() < 8 {
+        anyhow::bail!(
+            "{}: {} samples; training needs at least 8",
+            data.display(),
+            samples.len()
+        );
+    }
+    let config = EpisodeConfig::new();
+    let started = Instant::now();
+    let policy = fit_dataset(&samples, config.haf, args.regress, args.seed)?;
+    let r = &policy.report;
+    eprintln!(
+        "{} samples of {} (seed {}); PCA kept {} components ({:.1}% of the variance), LDA {} dimensions",
+        r.samples,
+        header.objects.join(", "),
+        header.seed,
+        r.pca_components,
+        r.pca_explained * 100.0,
+        r.lda_dims
+    );
+    eprintln!(
+        "training accuracy {:.1}%, {}-fold cross-validated {:.1}% (always the most common label: {:.1}%), {:.1} s",
+        r.train_accuracy * 100.0,
+        r.cv_folds,
+        r.cv_accuracy * 100.0,
+        r.majority_accuracy * 100.0,
+        started.elapsed().as_secs_f64()
+    );
+    policy.save(out)?;
+    eprintln!("wrote {}", out.display());
+    if args.json {
+        println!("{}", serde_json::to_string(&policy.report)?);
+    }
+    Ok(())
+}
