@@ -13,9 +13,13 @@ use toml::Spanned;
 /// The type of an actor parameter.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ParamKind {
+    /// A whole number (a TOML integer).
     Int,
+    /// A number; an integer is accepted and converted.
     Float,
+    /// A string.
     Str,
+    /// A boolean.
     Bool,
 }
 
@@ -34,28 +38,39 @@ impl ParamKind {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(untagged)]
 pub enum ParamValue {
+    /// A boolean value.
     Bool(bool),
+    /// An integer value.
     Int(i64),
+    /// A floating-point value.
     Float(f64),
+    /// A string value.
     Str(String),
 }
 
 /// One parameter an actor kind accepts, with its default.
 #[derive(Debug, Clone)]
 pub struct ParamSpec {
+    /// Parameter name, as written under `[actors.NAME.params]`.
     pub name: &'static str,
+    /// The type a value must have.
     pub kind: ParamKind,
+    /// The value used when the descriptor does not set the parameter.
     pub default: ParamValue,
     /// Inclusive bounds for numbers.
     pub range: Option<(f64, f64)>,
+    /// One-line description of the parameter.
     pub doc: &'static str,
 }
 
 /// An actor kind that `vantage actor KIND` can run, and its parameters.
 #[derive(Debug, Clone)]
 pub struct ActorSpec {
+    /// Kind name, as in `vantage actor KIND` and a descriptor's `kind` key.
     pub kind: &'static str,
+    /// One-line description of what the kind does.
     pub doc: &'static str,
+    /// Every parameter the kind accepts, with its default.
     pub params: Vec<ParamSpec>,
 }
 
@@ -137,6 +152,8 @@ impl Params {
         Ok(params)
     }
 
+    /// The parameters as a JSON object, as a child gets them in `--params`
+    /// (read back by [`Params::from_json`]).
     pub fn to_json(&self) -> String {
         serde_json::to_string(&self.0).unwrap_or_else(|_| "{}".to_string())
     }
@@ -148,14 +165,27 @@ pub enum ParamError {
     /// `--params` is not a JSON object of parameter values.
     Json(serde_json::Error),
     /// The kind has no parameter of this name.
-    Unknown { kind: String, name: String },
+    Unknown {
+        /// The actor kind.
+        kind: String,
+        /// The parameter name given.
+        name: String,
+    },
     /// The value has the wrong type or lies outside the allowed range.
-    Value { name: String, reason: String },
+    Value {
+        /// The parameter's name.
+        name: String,
+        /// What is wrong with the value.
+        reason: String,
+    },
     /// An actor read a parameter as a type its spec does not give it (a bug
     /// in the actor, not in the input).
     WrongType {
+        /// The parameter's name.
         name: String,
+        /// The type the actor asked for (`an integer`, `a number`, `a string`, `a boolean`).
         expected: &'static str,
+        /// The value held, or `None` when the parameter is missing.
         found: Option<ParamValue>,
     },
 }
@@ -214,21 +244,27 @@ fn as_f64(v: &ParamValue) -> Option<f64> {
 /// When a dead actor is started again.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum RestartMode {
+    /// Never restart: a death is final.
     Never,
+    /// Restart after a non-zero exit or a signal; exit code 0 means the work is done.
     OnFailure,
+    /// Restart after any exit, code 0 included.
     Always,
 }
 
 /// Restart policy of one actor.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RestartPolicy {
+    /// When a dead actor is started again (default on-failure).
     pub mode: RestartMode,
     /// At most this many restarts within `window`; one more and the launcher gives up.
     pub max_restarts: u32,
+    /// Span over which restarts are counted against `max_restarts` (default 30 s).
     pub window: Duration,
     /// Delay before the first restart after a death; doubled for each further
     /// restart inside the window, up to `backoff_max`.
     pub backoff_initial: Duration,
+    /// Upper bound of the doubled delay (default 2 s; never below `backoff_initial`).
     pub backoff_max: Duration,
 }
 
@@ -251,7 +287,10 @@ pub struct ActorEntry {
     pub name: String,
     /// Actor kind, run as `vantage actor KIND`.
     pub kind: String,
+    /// Restart policy: keys `restart`, `max_restarts`, `restart_window_s`,
+    /// `backoff_initial_ms` and `backoff_max_ms`.
     pub restart: RestartPolicy,
+    /// The kind's parameters, validated, every default filled in.
     pub params: Params,
 }
 
@@ -267,12 +306,15 @@ pub enum ClockMode {
 /// A parsed and validated descriptor.
 #[derive(Debug, Clone)]
 pub struct Descriptor {
+    /// The file the descriptor was read from (used in messages).
     pub path: PathBuf,
+    /// How time advances (`[run] clock`; default lockstep).
     pub clock: ClockMode,
     /// How long the launcher waits for every actor to report ready.
     pub ready_timeout: Duration,
     /// How long actors get between SIGTERM and SIGKILL at shutdown.
     pub stop_timeout: Duration,
+    /// Every actor of the dataflow (at least one).
     pub actors: Vec<ActorEntry>,
     /// The raw `[chaos]` table, if any, for the fault injector to read.
     pub chaos: BTreeMap<String, ParamValue>,
@@ -281,9 +323,11 @@ pub struct Descriptor {
 /// A descriptor error, located in its file.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DescriptorError {
+    /// The descriptor file.
     pub file: PathBuf,
     /// 1-based line, 0 when the error concerns the whole file.
     pub line: usize,
+    /// What is wrong, often with the nearest valid key.
     pub message: String,
 }
 

@@ -17,7 +17,9 @@ pub enum Wake {
 /// What the handler wants next.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Flow {
+    /// Keep waiting for events.
     Continue,
+    /// End the loop: [`run`] returns [`Exit::Stopped`].
     Stop,
 }
 
@@ -35,7 +37,9 @@ pub enum Exit {
 pub enum LoopError<E> {
     /// Setting up or waiting on the wait set failed.
     Wait(IoxError),
+    /// Draining an input's notifications failed.
     Port(PortError),
+    /// The handler failed with this error.
     Handler(E),
 }
 

@@ -17,9 +17,19 @@ pub const SERVICE_ROOT: &str = "vantage";
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum RunIdError {
     /// Empty or longer than 32 characters.
-    Length { name: String, len: usize },
+    Length {
+        /// The id as given.
+        name: String,
+        /// Its length in bytes.
+        len: usize,
+    },
     /// A character other than a letter, digit, `-` or `_`.
-    Character { name: String, character: char },
+    Character {
+        /// The id as given.
+        name: String,
+        /// The first character that is not allowed.
+        character: char,
+    },
 }
 
 impl fmt::Display for RunIdError {
@@ -76,6 +86,7 @@ impl RunId {
         Self(format!("r{:x}-{:x}", std::process::id(), now & 0xffff_ffff))
     }
 
+    /// The id as given, as it appears in service names.
     pub fn as_str(&self) -> &str {
         &self.0
     }
@@ -158,12 +169,12 @@ impl IoxError {
     }
 }
 
-/// Creates this process's node. Its name is the actor name, which makes dead
-/// nodes attributable in logs. iceoryx2's own signal handling is off: the actor
-/// loop and the launcher install theirs.
 /// A vantage process's iceoryx2 node.
 pub type IoxNode = Node<ipc::Service>;
 
+/// Creates this process's node. Its name is the actor name, which makes dead
+/// nodes attributable in logs. iceoryx2's own signal handling is off: the actor
+/// loop and the launcher install theirs.
 pub fn node(name: &str) -> Result<IoxNode, IoxError> {
     let node_name =
         NodeName::new(name).map_err(|e| IoxError::new(format!("node name `{name}`"), e))?;
@@ -175,6 +186,7 @@ pub fn node(name: &str) -> Result<IoxNode, IoxError> {
         .map_err(|e| IoxError::new(format!("creating node `{name}`"), e))
 }
 
+/// The iceoryx2 service name for the full name `name` (see [`RunId::service`]).
 pub fn service_name(name: &str) -> Result<ServiceName, IoxError> {
     ServiceName::new(name).map_err(|e| IoxError::new(format!("service name `{name}`"), e))
 }

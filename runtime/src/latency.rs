@@ -16,10 +16,15 @@ pub struct LatencyRecorder {
 /// Quantiles of one stage, in milliseconds.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Summary {
+    /// Latencies recorded.
     pub count: u64,
+    /// Median, ms.
     pub p50: f64,
+    /// 90th percentile, ms.
     pub p90: f64,
+    /// 99th percentile, ms.
     pub p99: f64,
+    /// Largest latency recorded (values above 60 s count as 60 s), ms.
     pub max: f64,
 }
 
@@ -32,6 +37,7 @@ impl Default for LatencyRecorder {
 }
 
 impl LatencyRecorder {
+    /// An empty recorder.
     pub fn new() -> Self {
         Self {
             stages: BTreeMap::new(),
@@ -47,10 +53,12 @@ impl LatencyRecorder {
         h.saturating_record(ns.clamp(1, MAX_NS));
     }
 
+    /// The quantiles of `stage`; `None` when nothing was recorded for it.
     pub fn summary(&self, stage: &str) -> Option<Summary> {
         self.stages.get(stage).map(summarize)
     }
 
+    /// The quantiles of every stage, keyed by stage name.
     pub fn summaries(&self) -> BTreeMap<String, Summary> {
         self.stages
             .iter()
@@ -138,6 +146,7 @@ pub struct ChromeTrace {
 }
 
 impl ChromeTrace {
+    /// An empty trace.
     pub fn new() -> Self {
         Self::default()
     }
@@ -170,14 +179,17 @@ impl ChromeTrace {
         });
     }
 
+    /// Number of spans added.
     pub fn len(&self) -> usize {
         self.events.len()
     }
 
+    /// Whether no span was added.
     pub fn is_empty(&self) -> bool {
         self.events.is_empty()
     }
 
+    /// Writes the trace to `path` as Chrome trace JSON, with each track's name as a thread name.
     pub fn write(&self, path: &Path) -> std::io::Result<()> {
         let mut all: Vec<serde_json::Value> = self
             .tracks

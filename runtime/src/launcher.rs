@@ -21,7 +21,9 @@ use std::time::{Duration, Instant};
 /// How an actor process ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ExitInfo {
+    /// Exited with this status code (-1 when the status could not be read).
     Code(i32),
+    /// Killed by this signal number.
     Signal(i32),
 }
 
@@ -34,6 +36,7 @@ impl ExitInfo {
         }
     }
 
+    /// Whether the process exited with code 0.
     pub fn is_success(self) -> bool {
         self == ExitInfo::Code(0)
     }
@@ -54,24 +57,43 @@ pub enum LauncherEvent {
     /// An actor process died; `restart_in` is the backoff before it is started
     /// again, `None` when it will not be.
     Died {
+        /// Instance name of the actor.
         actor: String,
+        /// Pid of the process that died.
         pid: u32,
+        /// How it ended.
         exit: ExitInfo,
+        /// Delay before the restart; `None` when it will not be restarted.
         restart_in: Option<Duration>,
     },
     /// A restarted actor is ready again; `downtime` runs from its death.
     Restarted {
+        /// Instance name of the actor.
         actor: String,
+        /// Pid of the new process.
         pid: u32,
+        /// Restarts of this actor so far, this one included.
         restarts: u32,
+        /// Time from its death until it was ready again.
         downtime: Duration,
     },
     /// An actor is dead for good: its policy is `never`, or it used up its restarts.
-    GaveUp { actor: String, reason: String },
+    GaveUp {
+        /// Instance name of the actor.
+        actor: String,
+        /// Why: the policy, the restart limit, or a failed spawn.
+        reason: String,
+    },
     /// An actor ended with exit code 0 under policy `on-failure`: its work is done.
-    Finished { actor: String },
+    Finished {
+        /// Instance name of the actor.
+        actor: String,
+    },
     /// iceoryx2 reported dead nodes whose resources were removed.
-    CleanedDeadNodes { nodes: Vec<(String, u32)> },
+    CleanedDeadNodes {
+        /// Name and pid of each dead node whose resources were removed.
+        nodes: Vec<(String, u32)>,
+    },
 }
 
 impl std::fmt::Display for LauncherEvent {
@@ -121,14 +143,27 @@ pub enum LaunchError {
     Cleanup(IoxError),
     /// The actor's process could not be spawned.
     Spawn {
+        /// Instance name of the actor.
         actor: String,
+        /// The command that failed (`EXE actor KIND`).
         command: String,
+        /// The operating system's error.
         source: std::io::Error,
     },
     /// An actor exited before it announced it was ready.
-    EndedEarly { actor: String, exit: ExitInfo },
+    EndedEarly {
+        /// Instance name of the actor.
+        actor: String,
+        /// How it ended.
+        exit: ExitInfo,
+    },
     /// Actors did not announce readiness within the descriptor's timeout.
-    NotReady { actors: Vec<String>, timeout_s: f64 },
+    NotReady {
+        /// Instance names of the actors not ready.
+        actors: Vec<String>,
+        /// The ready timeout that passed, seconds.
+        timeout_s: f64,
+    },
 }
 
 impl std::fmt::Display for LaunchError {
@@ -196,6 +231,7 @@ struct ActorProc {
 pub struct LaunchOptions {
     /// The `vantage` executable to run as `EXE actor KIND ...`.
     pub exe: PathBuf,
+    /// The run every actor joins (passed as `--run`).
     pub run: RunId,
     /// Extra arguments appended to every actor's command line.
     pub extra_args: Vec<String>,
@@ -317,10 +353,12 @@ impl Launcher {
         Ok(launcher)
     }
 
+    /// The run the dataflow belongs to.
     pub fn run_id(&self) -> &RunId {
         &self.run
     }
 
+    /// The descriptor the dataflow was started from.
     pub fn descriptor(&self) -> &Descriptor {
         &self.desc
     }

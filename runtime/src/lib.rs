@@ -4,6 +4,7 @@
 //!
 //! It knows nothing of grasping: actors reach it only through [`port`],
 //! [`event_loop`] and the [`announce_ready`] readiness handshake.
+#![warn(missing_docs)]
 
 pub mod descriptor;
 pub mod event_loop;

@@ -27,7 +27,9 @@ pub struct TopicOptions {
     pub subscriber_buffer: usize,
     /// Samples a late subscriber receives on connecting.
     pub history: usize,
+    /// Most subscribers the topic admits.
     pub max_subscribers: usize,
+    /// Most publishers the topic admits.
     pub max_publishers: usize,
 }
 
@@ -45,21 +47,29 @@ impl Default for TopicOptions {
 /// A port error, always naming the topic.
 #[derive(Debug)]
 pub enum PortError {
+    /// Opening the topic's services or creating the port failed.
     Setup(IoxError),
     /// The payload does not fit the capacity the publisher was configured with.
     ExceedsCapacity {
+        /// Full service name of the topic.
         topic: String,
+        /// Elements the send asked for.
         requested: usize,
+        /// Elements each sample of the publisher can hold.
         capacity: usize,
     },
     /// Loaning, sending or notifying failed.
     Send {
+        /// Full service name of the topic.
         topic: String,
+        /// iceoryx2's error.
         source: Box<dyn std::error::Error + Send + Sync>,
     },
     /// Receiving or waiting for a notification failed.
     Receive {
+        /// Full service name of the topic.
         topic: String,
+        /// iceoryx2's error.
         source: Box<dyn std::error::Error + Send + Sync>,
     },
 }
@@ -122,7 +132,9 @@ fn notify(notifier: &Notifier<ipc::Service>, topic: &str) -> Result<(), PortErro
 
 /// Something an event loop can wait on.
 pub trait Wakeable {
+    /// The listener that the topic's publishers notify after each send.
     fn listener(&self) -> &Listener<ipc::Service>;
+    /// The topic's full service name, for messages.
     fn topic(&self) -> &str;
 }
 
@@ -149,6 +161,7 @@ pub struct Publisher<T: Debug + ZeroCopySend + 'static> {
 }
 
 impl<T: Debug + ZeroCopySend + Copy + 'static> Publisher<T> {
+    /// Opens (or creates) `topic` of `run` and a publisher on it, with its notifier.
     pub fn new(
         node: &Node<ipc::Service>,
         run: &RunId,
@@ -172,6 +185,7 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Publisher<T> {
         })
     }
 
+    /// Copies `value` into shared memory, sends it and wakes the subscribers.
     pub fn send(&self, value: T) -> Result<(), PortError> {
         self.inner.send_copy(value).map_err(|e| PortError::Send {
             topic: self.topic.clone(),
@@ -180,6 +194,7 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Publisher<T> {
         notify(&self.notifier, &self.topic)
     }
 
+    /// The full service name (`vantage/<run>/<topic>`).
     pub fn topic(&self) -> &str {
         &self.topic
     }
@@ -193,6 +208,7 @@ pub struct Subscriber<T: Debug + ZeroCopySend + 'static> {
 }
 
 impl<T: Debug + ZeroCopySend + Copy + 'static> Subscriber<T> {
+    /// Opens (or creates) `topic` of `run` and a subscriber on it, with its listener.
     pub fn new(
         node: &Node<ipc::Service>,
         run: &RunId,
@@ -325,10 +341,12 @@ where
         })
     }
 
+    /// The longest slice a sample can hold, in elements (at least 1).
     pub fn capacity(&self) -> usize {
         self.capacity
     }
 
+    /// The full service name (`vantage/<run>/<topic>`).
     pub fn topic(&self) -> &str {
         &self.topic
     }
@@ -395,9 +413,11 @@ pub struct SliceSample<H: Debug + ZeroCopySend + 'static, P: Debug + ZeroCopySen
 }
 
 impl<H: Debug + ZeroCopySend + 'static, P: Debug + ZeroCopySend + 'static> SliceSample<H, P> {
+    /// The header, read in place.
     pub fn header(&self) -> &H {
         self.inner.user_header()
     }
+    /// The slice of elements, read in place.
     pub fn payload(&self) -> &[P] {
         self.inner.payload()
     }
@@ -408,6 +428,7 @@ where
     H: Debug + ZeroCopySend + Copy + 'static,
     P: Debug + ZeroCopySend + Copy + 'static,
 {
+    /// Opens (or creates) `topic` of `run` and a subscriber on it, with its listener.
     pub fn new(
         node: &Node<ipc::Service>,
         run: &RunId,
@@ -431,6 +452,7 @@ where
         })
     }
 
+    /// The next sample if one is waiting (no blocking); it holds shared memory until dropped.
     pub fn receive(&self) -> Result<Option<SliceSample<H, P>>, PortError> {
         match self.inner.receive() {
             Ok(Some(inner)) => Ok(Some(SliceSample { inner })),

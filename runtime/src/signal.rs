@@ -23,6 +23,7 @@ pub fn install_termination_handler() {
     });
 }
 
+/// Whether SIGINT or SIGTERM has arrived since [`install_termination_handler`] ran.
 pub fn termination_requested() -> bool {
     TERMINATE.load(Ordering::SeqCst)
 }

@@ -15,6 +15,7 @@ use iceoryx2::prelude::ZeroCopySend;
 #[type_name("vantage.Tag.v1")]
 #[repr(C)]
 pub struct Tag {
+    /// The run's numeric id (FNV-1a of its name, `vantage_runtime::RunId::as_u64`).
     pub run: u64,
     /// Episode index within the run.
     pub episode: u32,
@@ -23,6 +24,7 @@ pub struct Tag {
     /// Increases each time the supervisor re-issues a request (after a
     /// timeout or an actor's death); answers to older attempts are ignored.
     pub attempt: u32,
+    /// Explicit padding before the 8-byte `seed`; senders write 0.
     pub _pad: u32,
     /// The trial's seed: every random draw of the episode derives from it.
     pub seed: u64,
@@ -31,9 +33,11 @@ pub struct Tag {
 }
 
 impl Tag {
+    /// Stamps `stage` as finished now (CLOCK_MONOTONIC ns), replacing any earlier stamp of it.
     pub fn stamp(&mut self, stage: Stage) {
         self.stamps_ns[stage as usize] = crate::monotonic_ns();
     }
+    /// Whether `other` names the same run, episode, cycle and attempt (seed and stamps aside).
     pub fn same_cycle(&self, other: &Tag) -> bool {
         (self.run, self.episode, self.cycle, self.attempt)
             == (other.run, other.episode, other.cycle, other.attempt)
@@ -55,13 +59,15 @@ pub enum RequestKind {
 #[type_name("vantage.CycleRequest.v1")]
 #[repr(C)]
 pub struct CycleRequest {
+    /// The cycle asked for: run, episode, cycle (0 for Start), attempt and trial seed.
     pub tag: Tag,
     /// `RequestKind` as its integer.
     pub kind: u32,
     /// Built-in object index (`vantage objects`).
     pub object_id: u32,
-    /// Viewsphere position of the initial view, radians (Start).
+    /// Azimuth theta of the initial view, radians (Start only).
     pub initial_theta_rad: f64,
+    /// Polar angle phi of the initial view, radians (Start only).
     pub initial_phi_rad: f64,
     /// The direction to move in (Step), `Direction` index.
     pub direction: u32,
@@ -73,6 +79,7 @@ pub struct CycleRequest {
 }
 
 impl CycleRequest {
+    /// The decoded `kind`; an unknown code is an `OutOfRange` error.
     pub fn kind(&self) -> Result<RequestKind, ValidationError> {
         match self.kind {
             1 => Ok(RequestKind::Start),
@@ -108,7 +115,9 @@ impl Validate for CycleRequest {
 #[type_name("vantage.CameraState.v1")]
 #[repr(C)]
 pub struct CameraState {
+    /// The request's tag, with the Motion stamp added.
     pub tag: Tag,
+    /// Built-in object index of the spawned object (`vantage objects`).
     pub object_id: u32,
     /// 1 when the asked direction was refused and replaced.
     pub replaced: u32,
@@ -116,12 +125,13 @@ pub struct CameraState {
     pub object_pose: Pose,
     /// Camera (optical) frame into world at capture.
     pub camera_pose: Pose,
-    /// Viewsphere positions (theta, phi), radians: now and at the episode's start.
+    /// Viewsphere position (theta, phi) of this cycle's view, radians.
     pub view_rad: [f64; 2],
+    /// Viewsphere position (theta, phi) of the episode's initial view, radians.
     pub start_rad: [f64; 2],
-    /// The direction asked for and the one made (`Direction` indices; the
-    /// initial view has both 0).
+    /// The direction the request asked for (`Direction` index; 0 for the initial view).
     pub asked: u32,
+    /// The direction made, 0 to 7: `asked`, or its random replacement when `replaced` is 1.
     pub made: u32,
     /// Seconds the move took (simulated time when driven, 0 when placed).
     pub move_s: f64,
@@ -144,19 +154,29 @@ impl Validate for CameraState {
 #[type_name("vantage.FrameHeader.v1")]
 #[repr(C)]
 pub struct FrameHeader {
+    /// The cycle's tag, with the Capture and SensorSend stamps added.
     pub tag: Tag,
+    /// The camera state the frame was rendered for.
     pub camera: CameraState,
+    /// Image width in pixels.
     pub width: u32,
+    /// Image height in pixels.
     pub height: u32,
     /// Points in the payload (`width * height`), so a reader can check for truncation.
     pub point_count: u32,
+    /// Explicit padding, so the layout has no hidden bytes; senders write 0.
     pub _pad: u32,
-    /// Pinhole intrinsics, pixels.
+    /// Horizontal focal length, pixels.
     pub fx: f32,
+    /// Vertical focal length, pixels.
     pub fy: f32,
+    /// Principal point column, pixels (pixel u's centre is at u + 0.5).
     pub cx: f32,
+    /// Principal point row, pixels (pixel v's centre is at v + 0.5).
     pub cy: f32,
+    /// Nearest depth the camera returns, metres; nearer surfaces read as no return.
     pub min_range_m: f32,
+    /// Farthest depth the camera returns, metres; farther surfaces read as no return.
     pub max_range_m: f32,
 }
 
@@ -168,16 +188,23 @@ pub struct FrameHeader {
 #[type_name("vantage.FusedHeader.v1")]
 #[repr(C)]
 pub struct FusedHeader {
+    /// The frame's tag, with the Fusion stamp added.
     pub tag: Tag,
+    /// The camera state of the frame just fused.
     pub camera: CameraState,
     /// Table plane n . p + d = 0, n up.
     pub plane: [f32; 4],
     /// The first view's object centroid: the viewsphere's centre.
     pub first_centroid: [f32; 3],
+    /// Frames fused in this episode so far, this one included (1 after the initial view).
     pub frames: u32,
+    /// Number of object points, which open the payload (and of viewpoints, which follow them).
     pub object: u32,
+    /// Number of table points (the plane's inliers), after the viewpoints.
     pub table: u32,
+    /// Number of unexplored points, which close the payload.
     pub unexplored: u32,
+    /// Explicit padding to a multiple of 8 bytes; senders write 0.
     pub _pad: u32,
 }
 
@@ -186,16 +213,26 @@ pub struct FusedHeader {
 #[type_name("vantage.GraspReport.v1")]
 #[repr(C)]
 pub struct GraspReport {
+    /// The fused cloud's tag, with the Grasp stamp added.
     pub tag: Tag,
+    /// 1 when a good grasp was found (then `failure` is 0), else 0.
     pub success: u32,
     /// `GraspFailure` code.
     pub failure: u32,
+    /// Grasp quality, degrees in [0, 180]; on failure the best pair seen (0 for too few points).
     pub quality_deg: f64,
+    /// Gripper frame into world (x closing axis, z approach, origin between the contacts);
+    /// the identity when there is no grasp.
     pub gripper_pose: Pose,
+    /// Distance between the two contacts, metres; 0 without a grasp.
     pub width_m: f64,
+    /// Object points in the fused cloud the planner worked on.
     pub object_points: u32,
+    /// The direction made to reach this view (`CameraState::made`; 0 for the initial view).
     pub made: u32,
+    /// The first view's object centroid (the viewsphere's centre), world frame, metres.
     pub first_centroid: [f64; 3],
+    /// Viewsphere position (theta, phi) of this view, radians.
     pub view_rad: [f64; 2],
 }
 
@@ -216,7 +253,11 @@ impl Validate for GraspReport {
 #[type_name("vantage.StateMsg.v1")]
 #[repr(C)]
 pub struct StateMsg {
+    /// The fused cloud's tag, with the Encoder stamp added.
     pub tag: Tag,
+    /// The HAF values (docs/method.md section 7), all finite: 25 object then 25 unexplored cell
+    /// heights (5 x 5 grids, index row * 5 + column, x along a row), then delta theta in
+    /// (-pi, pi] and delta phi, radians.
     pub values: [f32; STATE_LEN],
 }
 
@@ -240,8 +281,11 @@ impl Validate for StateMsg {
 #[type_name("vantage.DirectionReport.v1")]
 #[repr(C)]
 pub struct DirectionReport {
+    /// The state's tag, with the Policy stamp added.
     pub tag: Tag,
+    /// The chosen `Direction` index, 0 to 7 (validated).
     pub direction: u32,
+    /// Explicit padding to a multiple of 8 bytes; senders write 0.
     pub _pad: u32,
 }
 
@@ -301,9 +345,11 @@ impl NoticeReason {
 #[type_name("vantage.Notice.v1")]
 #[repr(C)]
 pub struct Notice {
+    /// The tag of the cycle that could not be served.
     pub tag: Tag,
     /// `NoticeReason` as its integer.
     pub reason: u32,
+    /// Explicit padding to a multiple of 8 bytes; senders write 0.
     pub _pad: u32,
 }
 

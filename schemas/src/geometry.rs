@@ -8,16 +8,21 @@ use iceoryx2::prelude::ZeroCopySend;
 #[type_name("vantage.Point.v1")]
 #[repr(C)]
 pub struct Point {
+    /// x coordinate, metres.
     pub x: f32,
+    /// y coordinate, metres.
     pub y: f32,
+    /// z coordinate, metres.
     pub z: f32,
 }
 
 impl Point {
+    /// The point (x, y, z), metres.
     pub const fn new(x: f32, y: f32, z: f32) -> Self {
         Self { x, y, z }
     }
 
+    /// Whether all three coordinates are finite (no NaN, no infinity).
     pub fn is_finite(&self) -> bool {
         self.x.is_finite() && self.y.is_finite() && self.z.is_finite()
     }
@@ -30,7 +35,10 @@ impl Point {
 #[type_name("vantage.Pose.v1")]
 #[repr(C)]
 pub struct Pose {
+    /// Origin of the child frame in the parent frame, metres.
     pub position_m: [f64; 3],
+    /// Rotation of the child frame into the parent: a unit quaternion, (x, y, z, w) order
+    /// (validation rejects a norm off 1 by more than 1e-6).
     pub orientation_xyzw: [f64; 4],
 }
 
@@ -41,6 +49,7 @@ impl Default for Pose {
 }
 
 impl Pose {
+    /// No translation, no rotation: the child frame is the parent frame.
     pub const IDENTITY: Pose = Pose {
         position_m: [0.0; 3],
         orientation_xyzw: [0.0, 0.0, 0.0, 1.0],
@@ -54,6 +63,7 @@ impl Pose {
 pub struct CloudHeader {
     /// Run identifier (also in every service name of the run).
     pub run: u64,
+    /// Episode index within the run.
     pub episode: u32,
     /// Exploration cycle within the episode: 0 is the initial view.
     pub cycle: u32,
@@ -66,6 +76,7 @@ pub struct CloudHeader {
     /// Organised image size in pixels; `width * height` may exceed the point count
     /// when pixels without a return are dropped (then `organized` is 0).
     pub width: u32,
+    /// Organised image height in pixels (see `width`).
     pub height: u32,
     /// Number of points in the payload, so a reader can check for truncation.
     pub point_count: u32,

@@ -11,6 +11,7 @@
 //! `CLOCK_MONOTONIC`, which every process on one Linux machine shares.
 //!
 //! This crate knows nothing of ports, processes or physics engines.
+#![warn(missing_docs)]
 
 mod cloud;
 mod command;

@@ -18,13 +18,18 @@ pub enum Stage {
     Capture = 2,
     /// Sensor sent the cloud (after loan and in-place write).
     SensorSend = 3,
+    /// Fusion fused the frame and sent the fused cloud.
     Fusion = 4,
+    /// Grasp synthesis answered for the fused cloud.
     Grasp = 5,
+    /// The encoder computed the HAF state.
     Encoder = 6,
+    /// The policy chose the next direction.
     Policy = 7,
 }
 
 impl Stage {
+    /// Every stage in pipeline order; a stage's index into `Tag::stamps_ns` is its discriminant.
     pub const ALL: [Stage; 8] = [
         Stage::Request,
         Stage::Motion,
@@ -36,6 +41,7 @@ impl Stage {
         Stage::Policy,
     ];
 
+    /// Lower-case name for latency reports and traces (`SensorSend` is `sensor`).
     pub fn name(self) -> &'static str {
         match self {
             Stage::Request => "request",
@@ -57,7 +63,9 @@ impl Stage {
 #[type_name("vantage.CloudReceipt.v1")]
 #[repr(C)]
 pub struct CloudReceipt {
+    /// The cloud header's `run`, echoed.
     pub run: u64,
+    /// The cloud header's `sequence`, echoed, so the sender can pair receipt and cloud.
     pub sequence: u64,
     /// Points in the payload as received.
     pub points: u64,

@@ -10,19 +10,32 @@ use std::fmt;
 /// Why a received message was rejected.
 #[derive(Debug, Clone, PartialEq)]
 pub enum ValidationError {
+    /// A value is NaN or infinite.
     NotFinite {
+        /// Name of the offending field.
         field: &'static str,
+        /// Index of the first non-finite element in the field.
         index: usize,
     },
+    /// A value lies outside its allowed range, or is not finite.
     OutOfRange {
+        /// Name of the offending field.
         field: &'static str,
+        /// The value received.
         value: f64,
+        /// Smallest allowed value, inclusive.
         min: f64,
+        /// Largest allowed value, inclusive.
         max: f64,
     },
+    /// A count that a header declares disagrees with what was received.
     LengthMismatch {
+        /// Name of the declaring field (`points`, `point_count`, `width * height`).
         field: &'static str,
+        /// The count the field declares.
         declared: usize,
+        /// The count checked against it: the payload's length; for `point_count`, width x height;
+        /// for `width * height`, the point count.
         actual: usize,
     },
 }
@@ -55,6 +68,7 @@ impl std::error::Error for ValidationError {}
 
 /// A message that can check itself after it was received.
 pub trait Validate {
+    /// Checks ranges, finiteness and lengths; `Err` names the first field that failed.
     fn validate(&self) -> Result<(), ValidationError>;
 }
 

@@ -12,7 +12,9 @@ use std::io::{Read, Write};
 use std::path::Path;
 use vantage_perception::{encode, FusionOutput, HafConfig, Plane, P3};
 
+/// The first 16 bytes of every dataset file.
 pub const MAGIC: &[u8; 16] = b"VANTAGE-DATASET\n";
+/// The format version this build writes and reads (a little-endian u32 after the magic).
 pub const VERSION: u32 = 1;
 /// No sample holds more points than this (a corrupt length is caught before allocating).
 const MAX_POINTS: u32 = 20_000_000;
@@ -21,14 +23,20 @@ const MAX_JSON: u32 = 1 << 20;
 /// What the generator was run with.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Header {
+    /// The generator's seed (`gen-data --seed`): every sample's trial seed derives from it.
     pub seed: u64,
+    /// Names of the objects labelled.
     pub objects: Vec<String>,
+    /// The move limit the labels were computed with (docs/method.md section 8).
     pub max_steps: usize,
+    /// Random walks per direction (docs/method.md section 8).
     pub random_searches: usize,
+    /// Fusion's voxel size the clouds were fused with, metres.
     pub voxel_size_m: f32,
     /// The policy the walks followed (none: random walks, as in the paper).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub walk_policy: Option<String>,
+    /// With `walk_policy`: the probability of a random move instead of the policy's, per move.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub epsilon: Option<f64>,
 }
@@ -36,26 +44,37 @@ pub struct Header {
 /// One labelled sample: its record; the points travel beside it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SampleRecord {
+    /// Name of the sample's object.
     pub object: String,
+    /// Seed of the sample's trial: its pose, initial view, moves and walks derive from it.
     pub trial_seed: u64,
     /// Random moves made before the sample was taken (0 to max_steps - 1).
     pub moves_before: usize,
-    /// Viewsphere positions (theta, phi), radians: the episode's start and now.
+    /// Viewsphere position (theta, phi) of the episode's initial view, radians.
     pub start: [f64; 2],
+    /// Viewsphere position (theta, phi) when the sample was taken, radians.
     pub view: [f64; 2],
+    /// The table plane of the fused data.
     pub plane: Plane,
+    /// The first view's object centroid (the viewsphere's centre), world frame, metres.
     pub first_centroid: [f32; 3],
     /// Per direction N..NW: the fewest moves to a good grasp (max_steps when none) ...
     pub steps: [usize; 8],
     /// ... and the quality there (or the best seen).
     pub qualities: [f32; 8],
+    /// The label, 0 (N) to 7 (NW): the direction with the fewest steps, ties to the higher
+    /// quality.
     pub label: usize,
 }
 
+/// A labelled sample: its record and its fused points.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Sample {
+    /// The labels and the fused data other than the points.
     pub record: SampleRecord,
+    /// Fused object points, world frame.
     pub object: Vec<P3>,
+    /// Unexplored points left, world frame.
     pub unexplored: Vec<P3>,
 }
 
@@ -83,6 +102,7 @@ pub struct Writer {
 }
 
 impl Writer {
+    /// Creates (or truncates) `path` and writes the magic line, the version and `header`.
     pub fn create(path: &Path, header: &Header) -> Result<Writer, DatasetError> {
         let shown = path.display().to_string();
         let file = std::fs::File::create(path).map_err(|source| DatasetError::Io {

@@ -13,14 +13,16 @@ use vantage_scene::objects::ObjectModel;
 /// Per object and method: the protocol's figures over the hard trials.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Summary {
+    /// Trials whose initial view had no good grasp: the only ones counted.
     pub hard_trials: usize,
     /// Cumulative share of hard trials that succeeded within k moves, k = 1..=max_steps.
     pub success_at: Vec<f64>,
     /// Mean moves of the hard trials that succeeded.
     pub mean_steps: f64,
-    /// With grasp execution: executed good grasps of hard trials, and the share that held.
+    /// With grasp execution: the good grasps of hard trials that were executed.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub executed: Option<usize>,
+    /// With grasp execution: the share of executed grasps that held, 0 to 1.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub held_rate: Option<f64>,
 }
@@ -60,8 +62,11 @@ pub fn summarize(episodes: &[&Episode], max_steps: usize) -> Summary {
 /// How to run an evaluation.
 #[derive(Debug, Clone, Copy)]
 pub struct EvalOptions {
+    /// Trials per object.
     pub trials: usize,
+    /// The evaluation's seed; each trial's seed derives from it (`trial_seed`).
     pub seed: u64,
+    /// Worker threads (0 runs one); the results do not depend on it.
     pub threads: usize,
     /// Execute every good grasp in physics (approach, close, lift, hold).
     pub execute: bool,

@@ -24,6 +24,7 @@ pub struct LabelConfig {
     /// ones. The labels then estimate Q of that policy, and training on them
     /// is a second step of policy improvement.
     pub walk_policy: Option<std::sync::Arc<vantage_episode::Policy>>,
+    /// With `walk_policy`: the probability of a random move, per move (default 0.2).
     pub epsilon: f64,
 }
 
@@ -42,7 +43,9 @@ impl Default for LabelConfig {
 /// (`max_steps` when none came) and the quality there (or the best seen).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Outcome {
+    /// Fewest moves to a good grasp, the first step included; `max_steps` when none came.
     pub steps: usize,
+    /// Quality of that grasp, degrees; without one, the best quality seen.
     pub quality: f32,
 }
 

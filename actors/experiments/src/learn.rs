@@ -20,8 +20,11 @@ pub struct FitOptions {
     pub lda_ridge: f64,
     /// L2 penalty of the logistic regression.
     pub l2: f64,
+    /// Gradient-descent iterations of the logistic regression (default 3000).
     pub iterations: usize,
+    /// Step size of the gradient descent (default 0.5).
     pub learning_rate: f64,
+    /// Cross-validation folds (default 5; at least 2, at most one per sample).
     pub folds: usize,
 }
 

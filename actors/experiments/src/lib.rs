@@ -8,6 +8,7 @@
 //! Camera moves are kinematic: the camera is placed at the viewsphere pose
 //! (after the arm's inverse kinematics has confirmed it is reachable), so an
 //! episode costs renders and perception, not seconds of simulated motion.
+#![warn(missing_docs)]
 
 pub mod dataset;
 mod error;
@@ -37,10 +38,14 @@ use vantage_schemas::Direction;
 /// A scene ready for episodes: the object settled on the table, and a
 /// renderer for it.
 pub struct Trial {
+    /// The object of the trial.
     pub object: ObjectModel,
+    /// The trial's seed: the object's pose, the initial view and every other draw derive from it.
     pub seed: u64,
+    /// Name of the rest the object settled in (`standing`, `lying`, ...).
     pub rest: &'static str,
     scene: Scene,
+    /// The physics world with the object settled, for reach checks and grasp execution.
     pub world: World,
     renderer: Renderer,
 }
@@ -122,8 +127,12 @@ impl Trial {
 /// every direction from the same state).
 #[derive(Debug, Clone)]
 pub struct Explorer {
+    /// The viewsphere the camera moves on; the first look re-centres it on the first view's
+    /// object centroid.
     pub sphere: Viewsphere,
+    /// The episode's initial view.
     pub start: View,
+    /// The current view.
     pub view: View,
     /// Moves made since the initial view.
     pub moves: usize,
@@ -162,7 +171,9 @@ impl Explorer {
 /// What one view gave: the fused data and the grasp planner's answer.
 #[derive(Debug, Clone)]
 pub struct Look {
+    /// The fused data after this view.
     pub fused: FusionOutput,
+    /// The planner's grasp, or why there is none.
     pub grasp: Result<Grasp, GraspError>,
 }
 
@@ -174,6 +185,7 @@ impl Look {
             Err(e) => e.best_quality(),
         }
     }
+    /// Whether the planner found a good grasp: at or above the threshold and collision-free.
     pub fn good(&self) -> bool {
         self.grasp.is_ok()
     }
@@ -182,9 +194,14 @@ impl Look {
 /// One episode's record.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Episode {
+    /// Name of the method that chose the moves: `policy`, `random`, `heuristic`,
+    /// `infogain` or `oracle`.
     pub method: String,
+    /// The object's name.
     pub object: String,
+    /// The trial's seed.
     pub seed: u64,
+    /// Name of the rest the object settled in.
     pub rest: String,
     /// The initial view had no good grasp (only hard cases count in the protocol).
     pub hard: bool,
@@ -192,9 +209,11 @@ pub struct Episode {
     pub success_after: Option<usize>,
     /// Best grasp quality after the initial view and after each move.
     pub qualities: Vec<f32>,
-    /// Directions asked for and made (a refused move is replaced by a random valid one).
+    /// Directions asked for, by name (`N` to `NW`), one per move.
     pub asked: Vec<String>,
+    /// Directions made, one per move: the asked one, or the random valid one that replaced it.
     pub made: Vec<String>,
+    /// Viewsphere position (theta, phi) of the initial view, radians.
     pub initial_view: [f64; 2],
     /// With grasp execution on: whether the good grasp held in physics.
     #[serde(skip_serializing_if = "Option::is_none")]

@@ -16,15 +16,21 @@ pub struct Observation<'a> {
     pub state: &'a [f32],
     /// Moves made so far in this episode.
     pub step: usize,
+    /// The exploration: viewsphere, initial and current view, moves made.
     pub explorer: &'a Explorer,
+    /// What the current view gave: the fused data and the planner's answer.
     pub look: &'a Look,
+    /// The trial: object, seed, rendered scene and physics world.
     pub trial: &'a Trial,
+    /// The episode settings.
     pub config: &'a EpisodeConfig,
 }
 
 /// A way of choosing the next direction.
 pub trait Method {
+    /// The method's name in records and reports (`random`, `heuristic`, `policy`, `infogain`).
     fn name(&self) -> &str;
+    /// The direction to ask for next; the episode loop replaces a refused one.
     fn choose(&mut self, obs: &Observation) -> Direction;
 }
 
@@ -69,8 +75,9 @@ impl Method for PolicyMethod {
 /// unexplored cloud into it, behind a depth buffer of the measured object
 /// points (what is known to be solid hides what lies behind it).
 pub struct InfoGainMethod {
-    /// Resolution of the simulated views (a coarse image is enough to count).
+    /// Columns of the simulated views, pixels (default 80; a coarse image is enough to count).
     pub width: usize,
+    /// Rows of the simulated views, pixels (default 60).
     pub height: usize,
 }
 
@@ -151,12 +158,14 @@ impl Method for InfoGainMethod {
 /// The methods of an evaluation, by name, with the policy loaded once.
 #[derive(Clone)]
 pub struct MethodSet {
+    /// Method names, in the order each trial runs them.
     pub names: Vec<String>,
     policy: Option<Arc<Policy>>,
     /// The oracle's search depth.
     pub oracle_depth: usize,
 }
 
+/// Every method name [`MethodSet::new`] accepts.
 pub const METHODS: [&str; 5] = ["policy", "random", "heuristic", "infogain", "oracle"];
 
 impl MethodSet {

@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct HafConfig {
+    /// Cells per side of each height grid (default 5; the 52-number state needs 5).
     pub cells: usize,
     /// The unexplored grid's side relative to the object grid's.
     pub unexplored_scale: f32,

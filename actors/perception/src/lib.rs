@@ -4,6 +4,7 @@
 //! plain data out, so the in-process evaluator and the actor processes run
 //! the same code. Every parameter lives in one serde config per core, with
 //! the defaults of docs/method.md.
+#![warn(missing_docs)]
 
 pub mod encoder;
 pub mod fusion;

@@ -17,16 +17,21 @@ use serde::{Deserialize, Serialize};
 pub struct ArmConfig {
     /// Where the first joint hangs, world frame.
     pub base_m: [f64; 3],
-    /// Base to shoulder, shoulder to elbow, elbow to wrist centre, wrist centre to flange.
+    /// Base to shoulder, metres (default 0.10).
     pub base_offset_m: f64,
+    /// Shoulder to elbow, metres (default 0.48).
     pub upper_arm_m: f64,
+    /// Elbow to wrist centre, metres (default 0.45).
     pub forearm_m: f64,
+    /// Wrist centre to flange, metres (default 0.10).
     pub wrist_m: f64,
     /// Joint limits, per joint, [lower, upper].
     pub limits_rad: [[f64; 2]; 6],
-    /// Position-motor gains and torque bound per joint.
+    /// Position-motor stiffness of every joint (default 4000).
     pub stiffness: f64,
+    /// Position-motor damping of every joint (default 400).
     pub damping: f64,
+    /// Largest torque of every joint motor, N m (default 400).
     pub max_torque_nm: f64,
     /// Joint-space speed limit for planned moves.
     pub max_joint_speed_rad_s: f64,
@@ -71,16 +76,20 @@ pub const JOINT_AXES: [[f64; 3]; 6] = [
 /// The gripper and camera on the flange.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ArmDesign {
+    /// The arm's geometry and drive settings.
     pub config: ArmConfig,
 }
 
 /// Palm 100 x 20 x 20 mm, fingers 20 wide, 40 deep, 10 thick (docs/method.md section 6).
 pub const PALM_HALF_M: [f64; 3] = [0.05, 0.01, 0.01];
+/// Half extents of each finger box, metres: thickness (along the closing axis), width,
+/// and depth (along the fingers).
 pub const FINGER_HALF_M: [f64; 3] = [0.005, 0.01, 0.02];
 /// Largest finger travel from the centre line: a full opening of 80 mm.
 pub const FINGER_TRAVEL_M: f64 = 0.04;
 
 impl ArmDesign {
+    /// The design of an arm with `config`.
     pub fn new(config: ArmConfig) -> Self {
         Self { config }
     }

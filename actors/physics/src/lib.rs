@@ -4,6 +4,7 @@
 //! camera. It moves the camera to viewsphere poses by multibody inverse
 //! kinematics and joint motors while physics steps, executes grasps, and
 //! snapshots and restores the whole world.
+#![warn(missing_docs)]
 
 pub mod arm;
 mod error;

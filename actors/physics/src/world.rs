@@ -24,24 +24,40 @@ pub enum Clock {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct MotionConfig {
+    /// Physics time step, seconds, in (0, 0.05] (default 1/240).
     pub dt_s: f64,
+    /// Whether steps are paced by the wall clock (default lockstep).
     pub clock: Clock,
+    /// The arm's geometry and drive settings.
     pub arm: ArmConfig,
-    /// The object has settled once its speeds stay below these for `settle_steps`.
+    /// Linear-speed threshold of settling, m/s (default 2 mm/s): the object has
+    /// settled once both its speeds stay below their thresholds for `settle_steps`.
     pub settle_linear_m_s: f64,
+    /// Angular-speed threshold of settling, rad/s (default 0.02).
     pub settle_angular_rad_s: f64,
+    /// Consecutive steps below both thresholds that count as settled (default 30).
     pub settle_steps: u32,
+    /// Simulated time settling may take before it fails, seconds (default 5).
     pub settle_max_s: f64,
-    /// A reached pose is within these of its target.
+    /// Largest distance of a reached camera pose from its target, metres (default
+    /// 5 mm); an inverse-kinematics solution must be within a fifth of it.
     pub pose_tolerance_m: f64,
+    /// Largest angle of a reached camera pose from its target, degrees (default 2;
+    /// a fifth of it for an inverse-kinematics solution).
     pub pose_tolerance_deg: f64,
     /// Longest a move may take before it is reported as failed.
     pub move_timeout_s: f64,
+    /// Force bound of each finger's motor, newtons (default 40).
     pub grip_force_n: f64,
+    /// How far an executed grasp lifts the object, metres (default 0.10).
     pub lift_m: f64,
+    /// How long the lifted object is held before the grasp is judged, seconds (default 1).
     pub hold_s: f64,
+    /// Distance of the pre-grasp pose back along the approach axis, metres (default 0.10).
     pub approach_offset_m: f64,
+    /// Friction coefficient of the object (default 0.8).
     pub object_friction: f64,
+    /// Friction coefficient of the palm and fingers (default 1.2).
     pub finger_friction: f64,
 }
 
@@ -72,9 +88,17 @@ impl Default for MotionConfig {
 #[derive(Debug, Clone, PartialEq)]
 pub enum MoveError {
     /// No joint configuration within the limits reaches the pose.
-    Unreachable { reason: String },
+    Unreachable {
+        /// Why no solution was found.
+        reason: String,
+    },
     /// The motors did not bring the arm there in time.
-    NotReached { error_m: f64, error_deg: f64 },
+    NotReached {
+        /// Remaining distance from the target, metres.
+        error_m: f64,
+        /// Remaining angle from the target, degrees.
+        error_deg: f64,
+    },
 }
 
 impl std::fmt::Display for MoveError {
@@ -96,19 +120,24 @@ impl std::error::Error for MoveError {}
 /// What a move did.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MoveReport {
+    /// Physics steps taken (0 when placed kinematically).
     pub steps: u64,
+    /// Simulated time the move took, seconds (0 when placed kinematically).
     pub sim_s: f64,
-    /// Final distance and angle of the moved frame from its target.
+    /// Final distance of the moved frame from its target, metres.
     pub error_m: f64,
+    /// Final angle of the moved frame from its target, degrees.
     pub error_deg: f64,
 }
 
 /// The result of executing a grasp in physics.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GraspOutcome {
+    /// Whether the object rose more than 80% of `lift_m`, still between the fingers.
     pub held: bool,
     /// How far the object rose, metres.
     pub lift_m: f64,
+    /// What happened, in words (`lifted and held`, or why not).
     pub reason: String,
 }
 
@@ -136,9 +165,13 @@ pub const HOME: [f64; 6] = [0.0, 1.2, -2.4, 0.0, 1.2, 0.0];
 
 /// The simulated world.
 pub struct World {
+    /// The rapier world: bodies, colliders, joints.
     pub physics: PhysicsWorld,
+    /// The motion settings (`clock` may be switched between moves).
     pub config: MotionConfig,
+    /// The arm's design: geometry, gripper and camera mounts.
     pub design: ArmDesign,
+    /// The fixed table.
     pub table: Table,
     h: Handles,
     time_s: f64,
@@ -163,6 +196,8 @@ fn wrap(a: f64) -> f64 {
 }
 
 impl World {
+    /// A world with the table and the arm at [`HOME`], fingers open, no object; a `dt_s`
+    /// outside (0, 0.05] is refused.
     pub fn new(config: MotionConfig, table: Table) -> Result<Self, PhysicsError> {
         if !(config.dt_s > 0.0 && config.dt_s <= 0.05) {
             return Err(PhysicsError::Config {
@@ -330,6 +365,7 @@ impl World {
         Ok(world)
     }
 
+    /// Simulated time since the world was built, seconds.
     pub fn time_s(&self) -> f64 {
         self.time_s
     }
@@ -389,6 +425,7 @@ impl World {
         pose_from_glam(self.physics.bodies[self.h.links[5]].position())
     }
 
+    /// The camera (optical) frame in the world, from the flange's pose in rapier now.
     pub fn camera_pose(&self) -> Isometry3<f64> {
         self.flange_pose() * self.design.camera_in_flange()
     }
@@ -801,6 +838,7 @@ impl World {
         })
     }
 
+    /// The object frame in the world now; `None` before an object is spawned.
     pub fn object_pose(&self) -> Option<Isometry3<f64>> {
         self.h
             .object
@@ -960,6 +998,7 @@ impl Default for Pacer {
 }
 
 impl Pacer {
+    /// A pacer whose first slot starts now.
     pub fn new() -> Self {
         Self {
             start: Instant::now(),

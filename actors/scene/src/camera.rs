@@ -26,9 +26,13 @@ use vantage_schemas::Point;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct NoiseModel {
+    /// Whether depths get noise; off by default (exact depths).
     pub enabled: bool,
+    /// Constant term a of the standard deviation, metres (default 1.2 mm).
     pub a_m: f32,
+    /// Quadratic coefficient b, per metre: b (z - z0)^2 metres are added to a (default 0.0019).
     pub b_per_m: f32,
+    /// Depth z0 of the smallest deviation (a), metres (default 0.4).
     pub z0_m: f32,
 }
 
@@ -48,12 +52,19 @@ impl Default for NoiseModel {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct CameraConfig {
+    /// Image width in pixels, 1 to 8192 (default 640).
     pub width: u32,
+    /// Image height in pixels, 1 to 8192 (default 480).
     pub height: u32,
+    /// Horizontal field of view, degrees in (1, 170) (default 58).
     pub hfov_deg: f32,
+    /// Vertical field of view, degrees in (1, 170) (default 45).
     pub vfov_deg: f32,
+    /// Nearest depth returned, metres (default 0.2); nearer surfaces give no return (0).
     pub min_range_m: f32,
+    /// Farthest depth returned, metres (default 3.0); farther surfaces give no return (0).
     pub max_range_m: f32,
+    /// Depth noise (off by default).
     pub noise: NoiseModel,
 }
 
@@ -105,11 +116,16 @@ impl CameraConfig {
     }
 }
 
+/// Pinhole intrinsics in pixels (pixel u's centre is at u + 0.5).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Intrinsics {
+    /// Horizontal focal length, pixels.
     pub fx: f32,
+    /// Vertical focal length, pixels.
     pub fy: f32,
+    /// Principal point column, pixels (width / 2).
     pub cx: f32,
+    /// Principal point row, pixels (height / 2).
     pub cy: f32,
 }
 
@@ -117,8 +133,11 @@ pub struct Intrinsics {
 /// world origin.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Table {
+    /// Half the table's extent along world x, metres (default 0.6).
     pub half_x_m: f32,
+    /// Half the table's extent along world y, metres (default 0.6).
     pub half_y_m: f32,
+    /// Height of the table top (world z), metres (default 0).
     pub top_z_m: f32,
 }
 
@@ -134,13 +153,16 @@ impl Default for Table {
 
 /// What the camera sees: the table and the object mesh in the world frame.
 pub struct Scene {
+    /// The table, intersected analytically.
     pub table: Table,
+    /// The object mesh, world frame.
     pub object: Mesh,
     /// The same mesh with parry's BVH, for reference ray casts.
     bvh: Option<TriMesh>,
 }
 
 impl Scene {
+    /// The scene of `table` and `object` (world frame); an invalid mesh is refused.
     pub fn new(table: Table, object: Mesh) -> Result<Self, SceneError> {
         object.validate("scene object")?;
         Ok(Self {
@@ -170,7 +192,9 @@ impl Scene {
 /// One depth frame: organised, row-major, `width * height` pixels.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DepthFrame {
+    /// Image width in pixels.
     pub width: u32,
+    /// Image height in pixels.
     pub height: u32,
     /// z-depth in metres along the optical axis; 0 where there is no return.
     pub depth_m: Vec<f32>,
@@ -203,6 +227,7 @@ impl DepthFrame {
             .collect()
     }
 
+    /// Number of pixels with a return (depth > 0).
     pub fn valid_count(&self) -> usize {
         self.depth_m.iter().filter(|&&d| d > 0.0).count()
     }
@@ -210,6 +235,7 @@ impl DepthFrame {
 
 /// Renders depth frames; keeps its buffers between frames.
 pub struct Renderer {
+    /// The camera settings it renders with (validated).
     pub config: CameraConfig,
     intr: Intrinsics,
     /// Per-pixel ray direction in the camera frame, scaled so that z = 1.
@@ -221,6 +247,7 @@ pub struct Renderer {
 const NEAR_CLIP_M: f32 = 0.01;
 
 impl Renderer {
+    /// A renderer for `config`, with its per-pixel rays; an invalid configuration is refused.
     pub fn new(config: CameraConfig) -> Result<Self, SceneError> {
         config.validate()?;
         let intr = config.intrinsics();
@@ -242,6 +269,7 @@ impl Renderer {
         })
     }
 
+    /// The pinhole intrinsics of `config`.
     pub fn intrinsics(&self) -> Intrinsics {
         self.intr
     }

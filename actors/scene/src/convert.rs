@@ -4,18 +4,22 @@
 use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use parry3d::math::{Pose, Rotation, Vector};
 
+/// nalgebra vector to a glam vector.
 pub fn vec_to_glam(v: &Vector3<f32>) -> Vector {
     Vector::new(v.x, v.y, v.z)
 }
 
+/// nalgebra point to a glam vector (parry's points are vectors).
 pub fn point_to_glam(p: &Point3<f32>) -> Vector {
     Vector::new(p.x, p.y, p.z)
 }
 
+/// glam vector to a nalgebra vector.
 pub fn vec_from_glam(v: Vector) -> Vector3<f32> {
     Vector3::new(v.x, v.y, v.z)
 }
 
+/// glam vector to a nalgebra point.
 pub fn point_from_glam(v: Vector) -> Point3<f32> {
     Point3::new(v.x, v.y, v.z)
 }

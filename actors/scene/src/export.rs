@@ -14,8 +14,11 @@ use vantage_schemas::Point;
 /// A cloud to write: organised (`width * height` points, all-zero where a
 /// pixel had no return) or not (`height` = 1).
 pub struct CloudFile<'a> {
+    /// The points, metres; (0, 0, 0) is a pixel without a return (PLY drops it, PCD writes NaN).
     pub points: &'a [Point],
+    /// Points per row (PCD's WIDTH).
     pub width: u32,
+    /// Rows (PCD's HEIGHT); 1 for an unorganised cloud.
     pub height: u32,
     /// Sensor pose in the points' frame (PCD's VIEWPOINT; a PLY comment).
     pub viewpoint: Isometry3<f64>,

@@ -1,6 +1,7 @@
 //! The simulated world shared by the motion and sensor actors: the object
 //! library and mesh loading, the pose sampler, the viewsphere, the depth
 //! camera, and point-cloud export. Pure code: no processes, no physics engine.
+#![warn(missing_docs)]
 
 pub mod camera;
 pub mod convert;

@@ -7,14 +7,18 @@ use std::path::Path;
 /// A triangle mesh in metres, counter-clockwise triangles seen from outside.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Mesh {
+    /// Vertex positions, metres.
     pub vertices: Vec<Point3<f32>>,
+    /// Vertex indices of each triangle, counter-clockwise seen from outside.
     pub triangles: Vec<[u32; 3]>,
 }
 
 /// Why a mesh was refused, with the file it came from.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MeshError {
+    /// Where the mesh came from: its file's path, or a name for a built mesh.
     pub source: String,
+    /// What is wrong with it.
     pub message: String,
 }
 
@@ -29,9 +33,11 @@ impl std::error::Error for MeshError {}
 /// Bounds a loaded mesh must respect after scaling: smaller than a sand grain
 /// or larger than the table is a wrong scale, not an object.
 pub const MIN_EXTENT_M: f32 = 0.005;
+/// Upper bound on the longest side of a mesh's bounding box, metres.
 pub const MAX_EXTENT_M: f32 = 0.5;
 
 impl Mesh {
+    /// Adds `other`'s vertices and triangles (indices shifted): one mesh of both.
     pub fn append(&mut self, other: &Mesh) {
         let base = self.vertices.len() as u32;
         self.vertices.extend_from_slice(&other.vertices);
@@ -43,6 +49,7 @@ impl Mesh {
         );
     }
 
+    /// A copy with every vertex moved by `iso`.
     pub fn transformed(&self, iso: &Isometry3<f32>) -> Mesh {
         Mesh {
             vertices: self.vertices.iter().map(|p| iso * p).collect(),
@@ -60,6 +67,7 @@ impl Mesh {
         )
     }
 
+    /// Sides of the axis-aligned bounding box along x, y, z, metres (zero for an empty mesh).
     pub fn extents(&self) -> Vector3<f32> {
         self.aabb()
             .map(|(lo, hi)| hi - lo)

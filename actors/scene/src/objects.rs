@@ -15,25 +15,36 @@ use std::path::Path;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Split {
+    /// For generating labelled data and training the policy.
     Train,
+    /// Held out for evaluation; every loaded mesh is a test object.
     Test,
 }
 
 /// A convex piece of an object's collision shape, in the object frame.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Part {
+    /// A box.
     Cuboid {
+        /// Half extents along the part's axes, metres.
         half: Vector3<f32>,
+        /// The box's centre and axes in the object frame.
         pose: Isometry3<f32>,
     },
     /// A cylinder along the part's local z axis, centred on the part origin.
     Cylinder {
+        /// Radius, metres.
         radius: f32,
+        /// Half the length along the part's z axis, metres.
         half_height: f32,
+        /// The cylinder's centre and axes in the object frame.
         pose: Isometry3<f32>,
     },
     /// The convex hull of these points (object frame); loaded meshes use it.
-    Hull { points: Vec<Point3<f32>> },
+    Hull {
+        /// The hull's points, object frame, metres.
+        points: Vec<Point3<f32>>,
+    },
 }
 
 impl Part {
@@ -65,18 +76,26 @@ impl Part {
 /// A way the object can rest on the table: a rotation of the object frame.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Rest {
+    /// Name of the rest (`standing`, `lying`, `lying-narrow`, `lying-y`).
     pub name: &'static str,
+    /// Rotation of the object frame into the resting orientation, before the sampled yaw.
     pub rotation: UnitQuaternion<f32>,
 }
 
 /// An object: the mesh the camera sees, the parts physics uses, how it rests.
 #[derive(Debug, Clone)]
 pub struct ObjectModel {
+    /// The built-in name, or a loaded mesh's file stem.
     pub name: String,
+    /// Training or test object.
     pub split: Split,
+    /// Human-readable description, with the size in millimetres.
     pub description: String,
+    /// The surface the camera sees, object frame.
     pub mesh: Mesh,
+    /// Convex pieces of the shape physics collides, object frame.
     pub parts: Vec<Part>,
+    /// The ways it can rest on the table; index 0 is standing.
     pub rests: Vec<Rest>,
     /// Total mass, kg.
     pub mass_kg: f32,
@@ -388,8 +407,11 @@ pub fn from_mesh(path: &Path, scale: f32) -> Result<ObjectModel, MeshError> {
 /// A sampled pose on the table.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ObjectPose {
+    /// Index of the rest in `ObjectModel::rests`.
     pub rest: usize,
+    /// The rest's name.
     pub rest_name: &'static str,
+    /// Rotation about world z applied after the rest, radians in [0, 2 pi).
     pub yaw_rad: f32,
     /// Object frame into world frame, the lowest point on z = `drop_height_m`.
     pub iso: Isometry3<f32>,
@@ -402,6 +424,8 @@ pub struct PoseSampler {
     pub max_offset_m: f32,
     /// Height of the lowest point above the table when the object is dropped.
     pub drop_height_m: f32,
+    /// The gripper's opening, metres (default 80 mm): rests it cannot grasp in principle are
+    /// not sampled.
     pub gripper_width_m: f32,
 }
 

@@ -1,12 +1,14 @@
 //! A small deterministic random generator (SplitMix64 seeding xoshiro256**),
 //! so every episode is reproducible from its seed without a dependency.
 
+/// A xoshiro256** generator seeded through SplitMix64: a seed gives the same sequence everywhere.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Rng {
     s: [u64; 4],
 }
 
 impl Rng {
+    /// A generator whose state SplitMix64 draws from `seed`.
     pub fn new(seed: u64) -> Self {
         let mut x = seed;
         let mut next = || {
@@ -26,6 +28,7 @@ impl Rng {
         Self::new(seed ^ k.wrapping_mul(0xd6e8_feb8_6659_fd93))
     }
 
+    /// The next 64 random bits (xoshiro256**).
     pub fn next_u64(&mut self) -> u64 {
         let s = &mut self.s;
         let result = s[1].wrapping_mul(5).rotate_left(7).wrapping_mul(9);
@@ -44,6 +47,7 @@ impl Rng {
         (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
     }
 
+    /// Uniform in [lo, hi).
     pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
         lo + (hi - lo) * self.uniform()
     }

@@ -10,12 +10,18 @@ use vantage_schemas::Direction;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ViewsphereConfig {
+    /// Sphere radius, metres (default 0.40).
     pub radius_m: f64,
+    /// Great-circle arc of one move, degrees (default 20).
     pub step_deg: f64,
+    /// Smallest polar angle of the workspace, degrees from world +z (default 5).
     pub phi_min_deg: f64,
+    /// Largest polar angle of the workspace, degrees from world +z (default 80).
     pub phi_max_deg: f64,
-    /// Initial polar angle is uniform in this range (degrees).
+    /// Lower end of the initial polar-angle range, degrees (default 20): the
+    /// initial phi is uniform between it and `initial_phi_max_deg`.
     pub initial_phi_min_deg: f64,
+    /// Upper end of the initial polar-angle range, degrees (default 70).
     pub initial_phi_max_deg: f64,
 }
 
@@ -35,17 +41,21 @@ impl Default for ViewsphereConfig {
 /// A point on the viewsphere: polar angle from world +z and azimuth.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct View {
+    /// Azimuth about world +z, from +x toward +y, radians in (-pi, pi].
     pub theta_rad: f64,
+    /// Polar angle from world +z, radians in [0, pi].
     pub phi_rad: f64,
 }
 
 impl View {
+    /// Unit vector from the sphere's centre toward the view.
     pub fn unit(&self) -> Vector3<f64> {
         let (st, ct) = self.theta_rad.sin_cos();
         let (sp, cp) = self.phi_rad.sin_cos();
         Vector3::new(sp * ct, sp * st, cp)
     }
 
+    /// The view in the direction of the unit vector `u` from the centre.
     pub fn from_unit(u: &Vector3<f64>) -> View {
         View {
             theta_rad: u.y.atan2(u.x),
@@ -54,27 +64,37 @@ impl View {
     }
 }
 
-/// Why a move was not made as asked.
+/// What a move did: made as asked, or replaced.
 #[derive(Debug, Clone, PartialEq)]
 pub enum MoveOutcome {
     /// Made as asked.
-    Moved { direction: Direction, view: View },
+    Moved {
+        /// The direction asked for, and made.
+        direction: Direction,
+        /// The view reached.
+        view: View,
+    },
     /// The asked direction left the workspace; `direction` is the random
     /// replacement that was made instead.
     Replaced {
+        /// The direction asked for, which left the workspace or could not be reached.
         refused: Direction,
+        /// The direction made instead.
         direction: Direction,
+        /// The view reached.
         view: View,
     },
 }
 
 impl MoveOutcome {
+    /// The view reached.
     pub fn view(&self) -> View {
         match self {
             MoveOutcome::Moved { view, .. } | MoveOutcome::Replaced { view, .. } => *view,
         }
     }
 
+    /// The direction made: the asked one, or its replacement.
     pub fn direction(&self) -> Direction {
         match self {
             MoveOutcome::Moved { direction, .. } | MoveOutcome::Replaced { direction, .. } => {
@@ -87,15 +107,19 @@ impl MoveOutcome {
 /// The viewsphere around a centre.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Viewsphere {
+    /// Centre of the sphere, world frame, metres: the camera always looks at it.
     pub centre: Point3<f64>,
+    /// Radius, step and workspace.
     pub config: ViewsphereConfig,
 }
 
 impl Viewsphere {
+    /// The viewsphere of `config` around `centre`.
     pub fn new(centre: Point3<f64>, config: ViewsphereConfig) -> Self {
         Self { centre, config }
     }
 
+    /// The camera position for `view`, world frame, metres.
     pub fn position(&self, view: &View) -> Point3<f64> {
         self.centre + view.unit() * self.config.radius_m
     }
@@ -141,6 +165,7 @@ impl Viewsphere {
         View::from_unit(&(u * a.cos() + t * a.sin()))
     }
 
+    /// Whether `view`'s polar angle lies in [phi_min_deg, phi_max_deg]; reach is not checked here.
     pub fn in_workspace(&self, view: &View) -> bool {
         let phi = view.phi_rad.to_degrees();
         phi >= self.config.phi_min_deg - 1e-9 && phi <= self.config.phi_max_deg + 1e-9

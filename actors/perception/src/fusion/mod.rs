@@ -72,16 +72,20 @@ impl FusionError {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct FusionConfig {
+    /// Voxel side of the fused grid, and spacing of the unexplored points, metres (default 7.5 mm).
     pub voxel_size_m: f32,
     /// RANSAC inlier band (half-width) of the table plane.
     pub plane_band_m: f32,
+    /// RANSAC hypotheses for the table plane (default 100; 0 never finds one).
     pub plane_iterations: usize,
     /// The table's normal is within this of world up.
     pub plane_max_tilt_deg: f32,
     /// Workspace crop: a box centred on `crop_centre_m` (x, y) on the table,
     /// `crop_half_m` to each side and `crop_height_m` above the table.
     pub crop_centre_m: [f32; 2],
+    /// Half side of the crop box in x and y, metres (default 0.2).
     pub crop_half_m: f32,
+    /// Height of the crop box above the table, metres (default 0.4).
     pub crop_height_m: f32,
     /// Object points lie at least this far above the plane.
     pub object_min_height_m: f32,
@@ -109,36 +113,51 @@ impl Default for FusionConfig {
 /// return), the pinhole intrinsics and the camera pose at capture.
 #[derive(Debug, Clone, Copy)]
 pub struct DepthView<'a> {
+    /// Image width in pixels.
     pub width: u32,
+    /// Image height in pixels.
     pub height: u32,
+    /// Horizontal focal length, pixels.
     pub fx: f32,
+    /// Vertical focal length, pixels.
     pub fy: f32,
+    /// Principal point column, pixels (pixel u's centre is at u + 0.5).
     pub cx: f32,
+    /// Principal point row, pixels (pixel v's centre is at v + 0.5).
     pub cy: f32,
+    /// z-depth of each pixel, metres, row-major, `width * height` of them; 0 is no return.
     pub depth: &'a [f32],
     /// Camera frame (x right, y down, z forward) into world.
     pub camera_pose: Isometry3<f64>,
+    /// The camera's nearest range, metres: an unexplored point nearer than it is not carved.
     pub min_range_m: f32,
+    /// The camera's farthest range, metres: an unexplored point farther than it is not carved.
     pub max_range_m: f32,
 }
 
 /// What fusion hands to grasp synthesis and the encoder.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FusionOutput {
+    /// Object points: voxel centroids more than `object_min_height_m` above the plane, world frame.
     pub object: Vec<P3>,
     /// For each object point, the position of the camera that saw it last.
     pub object_views: Vec<P3>,
+    /// Table points: voxel centroids within `plane_band_m` of the plane, world frame.
     pub table: Vec<P3>,
+    /// The table plane, refitted after every frame.
     pub plane: Plane,
+    /// Unexplored points that no view has shown free or on a surface yet, world frame.
     pub unexplored: Vec<P3>,
     /// Centroid of the object points of the first view: the viewsphere's centre.
     pub first_centroid: P3,
+    /// Frames fused in the episode so far, this one included.
     pub frames: usize,
 }
 
 /// An episode's fusion state.
 #[derive(Debug, Clone)]
 pub struct Fusion {
+    /// The settings it fuses with.
     pub config: FusionConfig,
     grid: DenseVoxelGrid,
     unexplored: Vec<P3>,
@@ -148,6 +167,7 @@ pub struct Fusion {
 }
 
 impl Fusion {
+    /// An empty episode's fusion: no frame yet, the crop's voxel grid allocated.
     pub fn new(config: FusionConfig) -> Self {
         let (cx, cy, h) = (
             config.crop_centre_m[0],

@@ -7,11 +7,14 @@ use serde::{Deserialize, Serialize};
 /// A plane n . p + d = 0 with unit normal `n` pointing up (toward the camera side).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Plane {
+    /// Unit normal (x, y, z), pointing up.
     pub normal: [f32; 3],
+    /// Offset, metres: n . p + d is the height of p above the plane.
     pub d: f32,
 }
 
 impl Plane {
+    /// The normal as a vector.
     pub fn n(&self) -> Vector3<f32> {
         Vector3::from(self.normal)
     }
@@ -21,6 +24,7 @@ impl Plane {
         self.n().dot(&p.coords) + self.d
     }
 
+    /// Angle between the two planes' normals, degrees in [0, 180].
     pub fn angle_to_deg(&self, other: &Plane) -> f32 {
         self.n()
             .dot(&other.n())

@@ -9,6 +9,7 @@ use crate::P3;
 /// normals toward the camera).
 #[derive(Debug, Clone)]
 pub struct VoxelGrid {
+    /// Voxel side, metres.
     pub size: f32,
     cells: VoxelMap<Cell>,
 }
@@ -21,6 +22,7 @@ struct Cell {
 }
 
 impl VoxelGrid {
+    /// An empty grid of voxels of side `size` metres.
     pub fn new(size: f32) -> Self {
         Self {
             size,
@@ -28,6 +30,7 @@ impl VoxelGrid {
         }
     }
 
+    /// Hash key of the voxel holding `p`: its indices floor(p / size), packed 21 bits each.
     pub fn key(&self, p: &P3) -> u64 {
         let inv = 1.0 / self.size;
         voxel_key(
@@ -37,6 +40,7 @@ impl VoxelGrid {
         )
     }
 
+    /// Adds `p` to its voxel and records `view` as the viewpoint that saw the voxel last.
     pub fn insert(&mut self, p: &P3, view: &P3) {
         let cell = self.cells.entry(self.key(p)).or_insert(Cell {
             sum: [0.0; 3],
@@ -50,10 +54,12 @@ impl VoxelGrid {
         cell.view = [view.x, view.y, view.z];
     }
 
+    /// Number of occupied voxels.
     pub fn len(&self) -> usize {
         self.cells.len()
     }
 
+    /// Whether no voxel is occupied.
     pub fn is_empty(&self) -> bool {
         self.cells.is_empty()
     }
@@ -82,6 +88,7 @@ impl VoxelGrid {
 /// workspace crop, where it takes every pixel of every frame.
 #[derive(Debug, Clone)]
 pub struct DenseVoxelGrid {
+    /// Voxel side, metres.
     pub size: f32,
     /// Voxel boundaries are world multiples of `size`, as in [`VoxelGrid`];
     /// `first` is the index of the grid's first voxel on each axis.
@@ -174,10 +181,12 @@ impl DenseVoxelGrid {
         true
     }
 
+    /// Number of occupied voxels.
     pub fn len(&self) -> usize {
         self.occupied.len()
     }
 
+    /// Whether no voxel is occupied.
     pub fn is_empty(&self) -> bool {
         self.occupied.is_empty()
     }

@@ -11,9 +11,14 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct GripperModel {
+    /// Finger width, across the closing axis, metres (default 20 mm).
     pub finger_width_m: f32,
+    /// Finger length along the approach axis, metres (default 40 mm).
     pub finger_depth_m: f32,
+    /// Finger thickness along the closing axis, metres (default 10 mm).
     pub finger_thickness_m: f32,
+    /// Palm box along the closing, finger-width and approach axes, metres
+    /// (default 100 x 20 x 20 mm).
     pub palm_m: [f32; 3],
     /// Gap between a contact and its finger pad.
     pub pad_clearance_m: f32,
@@ -57,21 +62,32 @@ impl GBox {
 
 /// The clouds a pose is checked against, each with its index.
 pub struct Obstacles<'a> {
+    /// Object points, world frame.
     pub object: &'a [P3],
+    /// kd-tree over `object`.
     pub object_index: &'a Index,
+    /// Table points, world frame.
     pub table: &'a [P3],
+    /// kd-tree over `table`.
     pub table_index: &'a Index,
+    /// Unexplored points, world frame.
     pub unexplored: &'a [P3],
+    /// kd-tree over `unexplored`.
     pub unexplored_index: &'a Index,
+    /// The table plane.
     pub plane: &'a Plane,
 }
 
 /// Why a pose collides (for diagnostics and tests).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Collision {
+    /// An object point outside the region between the pads lies in a box.
     Object,
+    /// A table point lies in a box.
     Table,
+    /// A box corner is closer to the table plane than `table_margin_m`, or below it.
     Plane,
+    /// An unexplored point lies in a box.
     Unexplored,
 }
 
@@ -191,8 +207,11 @@ impl GripperModel {
 
 /// Obstacle points near one grasp centre.
 pub struct Nearby {
+    /// Object points within reach.
     pub object: Vec<P3>,
+    /// Table points within reach.
     pub table: Vec<P3>,
+    /// Unexplored points within reach.
     pub unexplored: Vec<P3>,
 }
 

@@ -22,21 +22,29 @@ use std::fmt;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct GraspConfig {
+    /// Voxel size, metres (default 7.5 mm, as fusion's); synthesis does not read it.
     pub voxel_size_m: f32,
+    /// Nearest object points whose PCA gives each normal (default 10).
     pub normal_neighbours: usize,
+    /// Shortest distance between a pair's contacts, metres (default 5 mm).
     pub min_width_m: f32,
+    /// Longest distance between a pair's contacts: the gripper's opening, metres (default 80 mm).
     pub max_gripper_width_m: f32,
+    /// Quality at or above which a pair is good, degrees (default 150).
     pub quality_threshold_deg: f32,
     /// A contact needs this many object points within `patch_radius_m`...
     pub patch_min_points: usize,
+    /// Radius of the contact patch, metres (default 10 mm).
     pub patch_radius_m: f32,
     /// ...and a surface variation below this.
     pub max_surface_variation: f32,
+    /// Approach directions tried around the closing axis (default 12; none from below the table).
     pub approach_samples: usize,
     /// Fewer object points than this: no synthesis.
     pub min_points: usize,
     /// At most this many pairs go through the collision check, best first.
     pub max_pairs_checked: usize,
+    /// The gripper's geometry, for the collision check.
     pub gripper: GripperModel,
 }
 
@@ -62,30 +70,44 @@ impl Default for GraspConfig {
 /// A good grasp.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Grasp {
+    /// Antipodal quality of the pair, degrees, at least `quality_threshold_deg`.
     pub quality_deg: f32,
+    /// The two contact points, world frame.
     pub contacts: [P3; 2],
     /// Gripper frame into world: x closing axis, z approach, origin between the contacts.
     pub pose: Isometry3<f32>,
+    /// Distance between the contacts, metres.
     pub width_m: f32,
-    /// Pairs at or above the threshold, and how many were collision-checked.
+    /// Pairs at or above the threshold.
     pub candidates: usize,
+    /// Pairs collision-checked, best first, up to and including this one.
     pub checked: usize,
 }
 
 /// Why there is no good grasp.
 #[derive(Debug, Clone, PartialEq)]
 pub enum GraspError {
+    /// The object cloud has fewer points than `min_points`.
     TooFewPoints {
+        /// Object points in the cloud.
         points: usize,
+        /// The least synthesis needs (`min_points`).
         needed: usize,
     },
+    /// No pair of valid contacts reached the threshold.
     NoPairAboveThreshold {
+        /// Best quality of any pair, degrees.
         best_quality_deg: f32,
+        /// The threshold, degrees.
         threshold_deg: f32,
     },
+    /// Every good pair checked collided in all its approach directions.
     AllCollided {
+        /// Good pairs found.
         candidates: usize,
+        /// Good pairs collision-checked (at most `max_pairs_checked`).
         checked: usize,
+        /// Quality of the best good pair, degrees.
         best_quality_deg: f32,
     },
 }

@@ -6,6 +6,8 @@
 
 use nalgebra::{Point3, Vector3};
 
+/// The quality, degrees in [0, 180], of contacts `pi` and `pj` with outward unit normals
+/// `ni` and `nj` (0 when the points coincide).
 pub fn quality(pi: &Point3<f32>, ni: &Vector3<f32>, pj: &Point3<f32>, nj: &Vector3<f32>) -> f32 {
     let d = pj - pi;
     let len = d.norm();
