@@ -350,5 +350,84 @@ fn the_binary_runs_from_any_directory_with_the_built_in_policy_and_descriptor() 
         .output()
         .unwrap();
     assert!(ok(&out)["methods"]["policy"].is_object());
+    // A descriptor's relative policy file is found next to the descriptor,
+    // whatever the working directory.
+    let conf = dir.join("conf");
+    std::fs::create_dir_all(&conf).unwrap();
+    std::fs::copy("policies/default.json", conf.join("mine.json")).unwrap();
+    let text = std::fs::read_to_string("launch/default.toml").unwrap();
+    let text = text.replace(
+        "[actors.policy.params]",
+        "[actors.policy.params]\npolicy_file = \"mine.json\"",
+    );
+    assert!(
+        text.contains("mine.json"),
+        "launch/default.toml has no policy params table"
+    );
+    let desc = common::write(&conf, "d.toml", &text);
+    let out = Command::new(common::EXE)
+        .current_dir(&dir)
+        .args([
+            "run",
+            "--clock",
+            "lockstep",
+            "--episodes",
+            "1",
+            "--json",
+            "--launch",
+        ])
+        .arg(desc.strip_prefix(&dir).unwrap())
+        .output()
+        .unwrap();
+    assert_eq!(ok(&out)["episodes"], 1);
+    std::fs::remove_file(conf.join("mine.json")).unwrap();
+    let out = Command::new(common::EXE)
+        .current_dir(&dir)
+        .args(["run", "--clock", "lockstep", "--episodes", "1", "--launch"])
+        .arg(&desc)
+        .output()
+        .unwrap();
+    let says = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && says.contains("conf/mine.json"),
+        "{says}"
+    );
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn a_frozen_actor_is_named_killed_and_restarted_and_outcomes_do_not_change() {
+    let dir = common::temp_dir("freeze");
+    let run = |name: &str, chaos: Option<&str>| {
+        let out = dir.join(name);
+        let mut args = vec!["run", "--clock", "lockstep", "--episodes", "10", "--json"];
+        args.extend(["--out", out.to_str().unwrap()]);
+        if let Some(c) = chaos {
+            args.extend(["--chaos", c]);
+        }
+        let output = vantage(&args);
+        let says = String::from_utf8_lossy(&output.stderr).to_string();
+        (ok(&output), journal(&out), says)
+    };
+    let (_, clean, _) = run("clean", None);
+    // SIGSTOP: the process lives but answers nothing; only its silent
+    // heartbeat gives it away.
+    let (doc, frozen, says) = run("frozen", Some("kill=each,every=300ms,signal=stop"));
+    assert!(says.contains("chaos: SIGSTOP to"), "{says}");
+    assert!(
+        says.contains("sent no heartbeat for") && says.contains("killed as frozen"),
+        "{says}"
+    );
+    let restarts: u64 = doc["restarts"]
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|v| v.as_u64().unwrap())
+        .sum();
+    assert!(restarts >= 1, "{doc}");
+    assert_eq!(doc["lost"], 0);
+    let mut frozen = frozen;
+    frozen.sort_by_key(|e| e["index"].as_u64());
+    same_outcomes(&clean, &frozen);
     std::fs::remove_dir_all(dir).ok();
 }

@@ -95,6 +95,9 @@ fn eval_on_two_objects_and_five_trials_has_the_contract_fields() {
         .unwrap();
     assert!(!bad.status.success());
     let says = String::from_utf8_lossy(&bad.stderr);
-    assert!(says.contains("invalid value 'oracel'") && says.contains("oracle"), "{says}");
+    assert!(
+        says.contains("invalid value 'oracel'") && says.contains("oracle"),
+        "{says}"
+    );
     std::fs::remove_dir_all(dir).ok();
 }

@@ -9,5 +9,6 @@ mod eval_cli;
 mod ipc_exchange;
 mod launcher_kill;
 mod learn_cli;
+mod run_folder;
 mod supervision;
 mod world_cli;

@@ -19,6 +19,9 @@ pub enum ParamKind {
     Float,
     /// A string.
     Str,
+    /// A file path; a relative one in a descriptor file is taken relative
+    /// to that file's folder, so a descriptor works from any directory.
+    Path,
     /// A boolean.
     Bool,
 }
@@ -29,6 +32,7 @@ impl ParamKind {
             ParamKind::Int => "an integer",
             ParamKind::Float => "a number",
             ParamKind::Str => "a string",
+            ParamKind::Path => "a path",
             ParamKind::Bool => "a boolean",
         }
     }
@@ -221,7 +225,7 @@ fn coerce(spec: &ParamSpec, value: ParamValue) -> Result<ParamValue, String> {
         (ParamKind::Float, ParamValue::Int(v)) => ParamValue::Float(v as f64),
         (ParamKind::Int, v @ ParamValue::Int(_))
         | (ParamKind::Float, v @ ParamValue::Float(_))
-        | (ParamKind::Str, v @ ParamValue::Str(_))
+        | (ParamKind::Str | ParamKind::Path, v @ ParamValue::Str(_))
         | (ParamKind::Bool, v @ ParamValue::Bool(_)) => v,
         (kind, other) => return Err(format!("expected {}, found {other:?}", kind.name())),
     };
@@ -231,6 +235,19 @@ fn coerce(spec: &ParamSpec, value: ParamValue) -> Result<ParamValue, String> {
         }
     }
     Ok(value)
+}
+
+/// A relative path parameter of a descriptor file, made absolute against
+/// the file's folder (built-in descriptors have no folder: left as given).
+fn relative_to_descriptor(file: &Path, value: ParamValue) -> ParamValue {
+    match (&value, file.parent()) {
+        (ParamValue::Str(p), Some(dir)) if !p.is_empty() && file.is_file() => {
+            let joined = dir.join(p);
+            let abs = std::path::absolute(&joined).unwrap_or(joined);
+            ParamValue::Str(abs.display().to_string())
+        }
+        _ => value,
+    }
 }
 
 fn as_f64(v: &ParamValue) -> Option<f64> {
@@ -314,6 +331,10 @@ pub struct Descriptor {
     pub ready_timeout: Duration,
     /// How long actors get between SIGTERM and SIGKILL at shutdown.
     pub stop_timeout: Duration,
+    /// How long a ready actor may go without a heartbeat before the
+    /// launcher takes it for frozen, kills it and applies its restart
+    /// policy (`[run] heartbeat_timeout_s`; default 0.75 s).
+    pub heartbeat_timeout: Duration,
     /// Every actor of the dataflow (at least one).
     pub actors: Vec<ActorEntry>,
     /// The raw `[chaos]` table, if any, for the fault injector to read.
@@ -446,7 +467,12 @@ fn type_name(v: &DeValue<'_>) -> &'static str {
     }
 }
 
-const RUN_KEYS: [&str; 3] = ["clock", "ready_timeout_s", "stop_timeout_s"];
+const RUN_KEYS: [&str; 4] = [
+    "clock",
+    "ready_timeout_s",
+    "stop_timeout_s",
+    "heartbeat_timeout_s",
+];
 const TOP_KEYS: [&str; 3] = ["run", "actors", "chaos"];
 const ACTOR_KEYS: [&str; 7] = [
     "kind",
@@ -540,6 +566,7 @@ pub fn parse(
         clock: ClockMode::Lockstep,
         ready_timeout: Duration::from_secs(20),
         stop_timeout: Duration::from_secs(2),
+        heartbeat_timeout: Duration::from_millis(750),
         actors: Vec::new(),
         chaos: BTreeMap::new(),
     };
@@ -572,6 +599,12 @@ pub fn parse(
                         "stop_timeout_s" => {
                             desc.stop_timeout =
                                 Duration::from_secs_f64(number(&ctx, entry, "[run]", 0.0, 60.0)?)
+                        }
+                        "heartbeat_timeout_s" => {
+                            // Below 0.3 s a busy machine's scheduling delays
+                            // would look like freezes.
+                            let s = number(&ctx, entry, "[run]", 0.3, 3600.0)?;
+                            desc.heartbeat_timeout = Duration::from_secs_f64(s)
                         }
                         other => {
                             return Err(ctx.err(
@@ -725,9 +758,12 @@ fn parse_actor(
                             ),
                         )
                     })?;
-                    let value = coerce(pspec, raw).map_err(|e| {
+                    let mut value = coerce(pspec, raw).map_err(|e| {
                         ctx.err(pv.span(), format!("{where_}: parameter `{pname}`: {e}"))
                     })?;
+                    if pspec.kind == ParamKind::Path {
+                        value = relative_to_descriptor(ctx.file, value);
+                    }
                     entry.params.0.insert(pname.to_string(), value);
                 }
             }

@@ -89,6 +89,15 @@ pub enum LauncherEvent {
         /// Instance name of the actor.
         actor: String,
     },
+    /// A ready actor sent no heartbeat for longer than the descriptor's
+    /// `heartbeat_timeout_s` (stopped, or frozen): it was killed, and its
+    /// death follows as a `Died` event.
+    Unresponsive {
+        /// Instance name of the actor.
+        actor: String,
+        /// How long it had been silent.
+        silent: Duration,
+    },
     /// iceoryx2 reported dead nodes whose resources were removed.
     CleanedDeadNodes {
         /// Name and pid of each dead node whose resources were removed.
@@ -124,6 +133,10 @@ impl std::fmt::Display for LauncherEvent {
                 format!("actor `{actor}` {reason}: giving up")
             }
             LauncherEvent::Finished { actor } => format!("actor `{actor}` finished"),
+            LauncherEvent::Unresponsive { actor, silent } => format!(
+                "actor `{actor}` sent no heartbeat for {:.0} ms: killed as frozen",
+                silent.as_secs_f64() * 1e3
+            ),
             LauncherEvent::CleanedDeadNodes { nodes } => {
                 let list: Vec<String> = nodes
                     .iter()
@@ -206,6 +219,10 @@ enum Msg {
         idx: usize,
         generation: u64,
     },
+    Alive {
+        idx: usize,
+        generation: u64,
+    },
     Exited {
         idx: usize,
         generation: u64,
@@ -224,6 +241,10 @@ struct ActorProc {
     restart_at: Option<Instant>,
     died_at: Option<Instant>,
     gave_up: bool,
+    /// The last heartbeat (or the ready line) of the current process.
+    alive_at: Instant,
+    /// Killed for silence; its exit is still to come.
+    silenced: bool,
 }
 
 /// Options for starting a dataflow.
@@ -246,6 +267,8 @@ pub struct Launcher {
     tx: Sender<Msg>,
     rx: Receiver<Msg>,
     last_node_scan: Instant,
+    /// When liveness was last judged (see `silence_frozen`).
+    last_liveness_check: Instant,
     shut_down: bool,
     /// Raw pointers are !Send: the launcher must stay on the thread that forked
     /// its children (see the module docs).
@@ -293,6 +316,8 @@ impl Launcher {
                 restart_at: None,
                 died_at: None,
                 gave_up: false,
+                alive_at: Instant::now(),
+                silenced: false,
             })
             .collect();
         let mut launcher = Launcher {
@@ -303,6 +328,7 @@ impl Launcher {
             tx,
             rx,
             last_node_scan: Instant::now(),
+            last_liveness_check: Instant::now(),
             shut_down: false,
             _not_send: std::marker::PhantomData,
         };
@@ -335,6 +361,11 @@ impl Launcher {
                     launcher.actors[idx].pid = None;
                     launcher.shutdown();
                     return Err(LaunchError::EndedEarly { actor: name, exit });
+                }
+                Some(Msg::Alive { idx, generation })
+                    if launcher.actors[idx].generation == generation =>
+                {
+                    launcher.actors[idx].alive_at = Instant::now();
                 }
                 Some(_) => {}
                 None => {
@@ -375,9 +406,16 @@ impl Launcher {
     /// or None when it is not running. The death is then seen and handled
     /// like any other: reported as [`LauncherEvent::Died`], restarted by policy.
     pub fn kill(&self, actor: &str) -> Option<u32> {
+        self.signal(actor, libc::SIGKILL)
+    }
+
+    /// Sends `signal` to a running actor (fault injection: SIGSTOP freezes
+    /// it, which its silent heartbeat then reveals); returns its pid, or
+    /// None when it is not running.
+    pub fn signal(&self, actor: &str, signal: i32) -> Option<u32> {
         let pid = self.pid(actor)?;
         // SAFETY: kill(2) on our own child's pid; no memory is involved.
-        unsafe { libc::kill(pid as i32, libc::SIGKILL) };
+        unsafe { libc::kill(pid as i32, signal) };
         Some(pid)
     }
 
@@ -400,6 +438,7 @@ impl Launcher {
         let a = &mut self.actors[idx];
         a.generation += 1;
         a.ready = false;
+        a.silenced = false;
         let generation = a.generation;
         let mut cmd = Command::new(&self.opts.exe);
         cmd.arg("actor")
@@ -443,9 +482,15 @@ impl Launcher {
             if let Some(stdout) = stdout {
                 for line in std::io::BufReader::new(stdout).lines() {
                     let Ok(line) = line else { break };
-                    if line.trim() == crate::READY_LINE {
-                        let _ = tx.send(Msg::Ready { idx, generation });
-                    } else {
+                    let sent = match line.trim() {
+                        crate::READY_LINE => tx.send(Msg::Ready { idx, generation }),
+                        crate::ALIVE_LINE => tx.send(Msg::Alive { idx, generation }),
+                        _ => Ok(()),
+                    };
+                    if sent.is_err() {
+                        break;
+                    }
+                    if ![crate::READY_LINE, crate::ALIVE_LINE].contains(&line.trim()) {
                         // Actors log to stderr; anything else on stdout is shown, not lost.
                         eprintln!("[{name}] {line}");
                     }
@@ -489,6 +534,12 @@ impl Launcher {
             if let Some(msg) = msg {
                 self.handle(msg, &mut events);
             }
+            // Everything already queued first: a heartbeat waiting in the
+            // queue is a live actor, however late this poll comes.
+            while let Ok(msg) = self.rx.try_recv() {
+                self.handle(msg, &mut events);
+            }
+            self.silence_frozen(&mut events);
             self.restart_due(&mut events);
             if self.last_node_scan.elapsed() >= Duration::from_millis(500) {
                 self.last_node_scan = Instant::now();
@@ -510,14 +561,52 @@ impl Launcher {
         }
     }
 
+    /// Kills every ready actor whose heartbeat stopped; its exit then goes
+    /// the way of any death (its restart policy applies).
+    fn silence_frozen(&mut self, events: &mut Vec<LauncherEvent>) {
+        let timeout = self.desc.heartbeat_timeout;
+        // A launcher that was not polled for a while (its thread busy or
+        // descheduled) saw nothing in that gap: it cannot judge silence
+        // across it, so the clocks restart.
+        let gap = self.last_liveness_check.elapsed();
+        self.last_liveness_check = Instant::now();
+        if gap > timeout / 2 {
+            for a in &mut self.actors {
+                let grace = Instant::now().checked_sub(timeout / 2);
+                a.alive_at = a.alive_at.max(grace.unwrap_or(a.alive_at));
+            }
+        }
+        for a in &mut self.actors {
+            let silent = a.alive_at.elapsed();
+            let Some(pid) = a.pid.filter(|_| a.ready && !a.silenced && silent > timeout) else {
+                continue;
+            };
+            // SAFETY: kill has no memory preconditions; the pid is our child,
+            // not yet reaped (its waiter thread has not reported an exit).
+            unsafe { libc::kill(pid as i32, libc::SIGKILL) };
+            a.silenced = true;
+            events.push(LauncherEvent::Unresponsive {
+                actor: a.entry.name.clone(),
+                silent,
+            });
+        }
+    }
+
     fn handle(&mut self, msg: Msg, events: &mut Vec<LauncherEvent>) {
         match msg {
+            Msg::Alive { idx, generation } => {
+                let a = &mut self.actors[idx];
+                if a.generation == generation {
+                    a.alive_at = Instant::now();
+                }
+            }
             Msg::Ready { idx, generation } => {
                 let a = &mut self.actors[idx];
                 if a.generation != generation {
                     return;
                 }
                 a.ready = true;
+                a.alive_at = Instant::now();
                 if let (Some(died), Some(pid)) = (a.died_at.take(), a.pid) {
                     events.push(LauncherEvent::Restarted {
                         actor: a.entry.name.clone(),

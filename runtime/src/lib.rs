@@ -20,11 +20,32 @@ pub use iox::{RunId, RunIdError};
 /// exist: the launcher waits for it before it calls a dataflow started.
 pub const READY_LINE: &str = "vantage-actor-ready";
 
-/// Tells the launcher that this actor is ready (see [`READY_LINE`]).
+/// The line an actor prints on stdout every [`HEARTBEAT_PERIOD`] once ready.
+pub const ALIVE_LINE: &str = "vantage-actor-alive";
+
+/// How often a ready actor tells the launcher it is alive.
+pub const HEARTBEAT_PERIOD: std::time::Duration = std::time::Duration::from_millis(100);
+
+/// Tells the launcher that this actor is ready (see [`READY_LINE`]), then
+/// keeps telling it that the process lives (see [`ALIVE_LINE`]). The
+/// heartbeat runs on its own thread: a stopped process (SIGSTOP, a
+/// debugger, a frozen VM) goes silent, while an actor busy in a long
+/// handler (a driven arm move takes seconds) does not.
 pub fn announce_ready() {
     use std::io::Write;
-    let mut out = std::io::stdout().lock();
+    let line = |text: &str| {
+        let mut out = std::io::stdout().lock();
+        writeln!(out, "{text}").and_then(|()| out.flush())
+    };
     // If stdout is gone the launcher is gone too; nothing useful to do then.
-    let _ = writeln!(out, "{READY_LINE}");
-    let _ = out.flush();
+    let _ = line(READY_LINE);
+    static HEARTBEAT: std::sync::Once = std::sync::Once::new();
+    HEARTBEAT.call_once(|| {
+        std::thread::spawn(move || {
+            // Stops when nobody reads any more (the launcher ended).
+            while line(ALIVE_LINE).is_ok() {
+                std::thread::sleep(HEARTBEAT_PERIOD);
+            }
+        });
+    });
 }

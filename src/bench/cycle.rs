@@ -10,7 +10,7 @@ use vantage_supervisor::{PlanSource, RunOptions};
 /// to direction) and, with kills, the recovery time.
 pub fn run(
     episodes: usize,
-    kill_every: Option<&str>,
+    chaos: Option<String>,
     clock: ClockArg,
     json: bool,
 ) -> anyhow::Result<()> {
@@ -21,7 +21,7 @@ pub fn run(
         objects: None,
         seed: 0,
         clock: Some(clock.into()),
-        chaos: kill_every.map(|d| format!("kill=each,every={d}")),
+        chaos,
         out: Some(out.clone()),
         resume: None,
         cycle_timeout: Duration::from_secs(20),

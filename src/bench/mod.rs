@@ -60,6 +60,10 @@ pub enum Bench {
         /// Also kill each actor in turn this long after the last recovery (e.g. 2s) to time recovery.
         #[arg(long)]
         kill_every: Option<String>,
+        /// With --kill-every: freeze the actor (SIGSTOP) instead of killing it,
+        /// to time the heartbeat's detection and the restart.
+        #[arg(long, requires = "kill_every")]
+        freeze: bool,
         /// realtime is the goal's mode.
         #[arg(long, value_enum, default_value = "realtime")]
         clock: ClockArg,
@@ -119,8 +123,13 @@ pub fn run(what: Bench) -> anyhow::Result<()> {
             json,
             episodes,
             kill_every,
+            freeze,
             clock,
-        } => cycle::run(episodes, kill_every.as_deref(), clock, json),
+        } => {
+            let signal = if freeze { ",signal=stop" } else { "" };
+            let chaos = kill_every.map(|d| format!("kill=each,every={d}{signal}"));
+            cycle::run(episodes, chaos, clock, json)
+        }
         Bench::Physics { json, seconds } => physics::run(json, seconds),
     }
 }

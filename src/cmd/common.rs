@@ -73,3 +73,12 @@ pub fn setup(object: &str, seed: u64) -> anyhow::Result<Setup> {
         rest: pose.rest_name,
     })
 }
+
+/// A number as a message shows it: huge ones in exponent form.
+pub fn shown(x: f64) -> String {
+    if x.is_finite() && x.abs() >= 1e7 {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}

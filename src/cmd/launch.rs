@@ -1,6 +1,7 @@
 //! `vantage launch`: start a dataflow descriptor's actors and supervise
 //! them (restarts by the descriptor's policy) until a signal or `--for`.
 
+use crate::cmd::common::shown;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 use vantage_runtime::launcher::{LaunchOptions, Launcher, LauncherEvent};
@@ -31,6 +32,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         None => RunId::generate(),
     };
     let (duration, json) = (args.duration, args.json);
+    if let Some(d) = duration.filter(|d| !(d.is_finite() && (0.0..=1e7).contains(d))) {
+        anyhow::bail!("--for {}: use 0 to 10000000 seconds", shown(d));
+    }
     let exe = std::env::current_exe()
         .map_err(|e| anyhow::anyhow!("cannot find the vantage executable: {e}"))?;
     let started = Instant::now();
@@ -47,7 +51,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         launcher.descriptor().actors.len(),
         started.elapsed().as_secs_f64() * 1e3
     );
-    let deadline = duration.map(|s| started + Duration::from_secs_f64(s.max(0.0)));
+    let deadline = duration.map(|s| started + Duration::from_secs_f64(s));
     let mut log = Vec::new();
     let mut failure = None;
     while !vantage_runtime::signal::termination_requested() {

@@ -1,5 +1,6 @@
 //! `vantage run`: parse, call the supervisor library, print what it reports.
 
+use crate::cmd::common::shown;
 use std::path::PathBuf;
 use std::time::Duration;
 use vantage_supervisor::driver::RunReport;
@@ -48,7 +49,7 @@ pub struct Args {
     #[arg(long)]
     out: Option<PathBuf>,
     /// Continue the killed run in this folder without repeating finished episodes.
-    #[arg(long, conflicts_with_all = ["out", "episodes", "objects", "chaos", "clock"])]
+    #[arg(long, conflicts_with_all = ["out", "episodes", "objects", "chaos", "clock", "seed", "launch"])]
     resume: Option<PathBuf>,
     /// Print the run's summary as JSON on stdout.
     #[arg(long)]
@@ -59,10 +60,12 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
-    if !(args.cycle_timeout.is_finite() && args.cycle_timeout > 0.0) {
+    let timeout = args.cycle_timeout;
+    // Longer than an hour is no timeout at all for a cycle of seconds.
+    if !(timeout.is_finite() && (0.01..=3600.0).contains(&timeout)) {
         anyhow::bail!(
-            "--cycle-timeout {}: use a positive number of seconds",
-            args.cycle_timeout
+            "--cycle-timeout {}: use 0.01 to 3600 seconds",
+            shown(timeout)
         );
     }
     let opts = RunOptions {

@@ -37,8 +37,10 @@ impl Actor for Fusion {
 
     fn open(ports: &Ports<'_>, params: &Params) -> Result<(Self::Inbox, Self), ShellError> {
         let frames = ports.cloud_subscriber(topics::FRAME, topics::cloud_topic())?;
+        let config: FusionConfig = config_params::config(params)?;
+        config.validate()?;
         let fusion = Fusion {
-            config: config_params::config(params)?,
+            config,
             fused: ports.cloud_publisher(
                 topics::FUSED,
                 topics::FUSED_CAPACITY,

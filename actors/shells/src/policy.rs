@@ -70,10 +70,10 @@ impl Actor for Policy {
         );
         let file = param(
             "policy_file",
-            ParamKind::Str,
+            ParamKind::Path,
             ParamValue::Str(String::new()),
             None,
-            "the policy file for method `policy` (empty: the shipped policy, built in)",
+            "the policy file for method `policy`, relative to the descriptor (empty: the shipped policy, built in)",
         );
         (
             "chooses the next direction: the learned policy or a baseline",

@@ -1,8 +1,10 @@
 //! Fault injection: the `--chaos` spec and its kill schedule.
 //!
-//! `kill=NAME|random|each,every=DUR|at=DUR` and `corrupt=sensor,rate=R`,
-//! clauses separated by `;`. Kills go through the launcher, which then sees
-//! the death as it sees any other.
+//! `kill=NAME|random|each,every=DUR|at=DUR[,signal=kill|stop]` and
+//! `corrupt=sensor,rate=R`, clauses separated by `;`. Kills go through the
+//! launcher, which then sees the death as it sees any other; `signal=stop`
+//! freezes the actor instead (SIGSTOP), which the launcher notices by its
+//! silent heartbeat.
 
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
@@ -32,6 +34,8 @@ pub struct ChaosSpec {
     pub at: Option<Duration>,
     /// Share of the sensor's clouds sent corrupt.
     pub corrupt_rate: f64,
+    /// Freeze the actor (SIGSTOP) instead of killing it.
+    pub freeze: bool,
 }
 
 /// A chaos clause that cannot be read.
@@ -52,7 +56,7 @@ pub enum ChaosError {
     #[error("chaos corrupt={0}: only the sensor's clouds can be corrupted")]
     CorruptTarget(String),
     /// `every=` or `at=` is not a positive duration.
-    #[error("chaos {key}: `{value}` is not a positive duration (e.g. 500ms, 2s)")]
+    #[error("chaos {key}: `{value}` is not a duration from 1ns to 86400s (e.g. 500ms, 2s)")]
     Duration {
         /// `every` or `at`.
         key: &'static str,
@@ -62,8 +66,11 @@ pub enum ChaosError {
     /// `rate=` is not a number from 0 to 1.
     #[error("chaos rate={0}: use a number from 0 to 1")]
     Rate(String),
+    /// `signal=` other than kill or stop.
+    #[error("chaos signal={0}: use kill (SIGKILL) or stop (SIGSTOP, a freeze)")]
+    Signal(String),
     /// A key chaos does not have.
-    #[error("chaos: unknown key `{0}` (kill, every, at, corrupt, rate)")]
+    #[error("chaos: unknown key `{0}` (kill, every, at, signal, corrupt, rate)")]
     UnknownKey(String),
     /// A kill without a time.
     #[error("chaos `{0}`: kill needs every=DUR or at=DUR")]
@@ -73,7 +80,11 @@ pub enum ChaosError {
     NothingToDo(String),
 }
 
-/// A positive duration such as `500ms` or `2s` (a bare number is seconds).
+/// The longest duration a chaos clause takes: a day.
+pub const MAX_DURATION_S: f64 = 86_400.0;
+
+/// A positive duration such as `500ms` or `2s` (a bare number is seconds),
+/// at most [`MAX_DURATION_S`].
 pub fn duration(s: &str) -> Option<Duration> {
     let s = s.trim();
     let (num, scale) = if let Some(v) = s.strip_suffix("ms") {
@@ -84,7 +95,9 @@ pub fn duration(s: &str) -> Option<Duration> {
         (s, 1.0)
     };
     let v: f64 = num.parse().ok()?;
-    (v.is_finite() && v > 0.0).then(|| Duration::from_secs_f64(v * scale))
+    let secs = v * scale;
+    (secs.is_finite() && secs > 0.0 && secs <= MAX_DURATION_S)
+        .then(|| Duration::from_secs_f64(secs))
 }
 
 impl ChaosSpec {
@@ -130,6 +143,13 @@ impl ChaosSpec {
                 "corrupt" if v == "sensor" => corrupts = true,
                 "corrupt" => return Err(ChaosError::CorruptTarget(v.to_string())),
                 "every" => self.every = Some(when("every")?),
+                "signal" => {
+                    self.freeze = match v {
+                        "kill" => false,
+                        "stop" => true,
+                        _ => return Err(ChaosError::Signal(v.to_string())),
+                    }
+                }
                 "at" => self.at = Some(when("at")?),
                 "rate" => {
                     let r = v.parse::<f64>().ok().filter(|r| (0.0..=1.0).contains(r));
@@ -238,7 +258,12 @@ mod tests {
             ("kill=sensor", "kill needs every=DUR or at=DUR"),
             ("corrupt=fusion", "only the sensor's clouds"),
             ("rate=2", "use a number from 0 to 1"),
-            ("every=-1s", "not a positive duration"),
+            ("every=-1s", "not a duration from 1ns to 86400s"),
+            (
+                "kill=fusion,every=99999999999999999999s",
+                "not a duration from 1ns to 86400s",
+            ),
+            ("kill=fusion,every=nans", "not a duration"),
             ("kil=sensor", "unknown key `kil`"),
             ("every=1s", "needs kill=... or corrupt=..."),
         ] {

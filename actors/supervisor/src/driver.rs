@@ -6,13 +6,14 @@
 use crate::chaos::{self, ChaosSpec, KillSchedule};
 use crate::error::write_json;
 use crate::journal::{self, Journal, RunEpisode};
+use crate::lock::RunLock;
 use crate::machine::{Action, EpisodeMachine, EpisodeSpec, Event, MachineConfig};
-use crate::plan::{Clock, Plan, PlanSource};
+use crate::plan::{digest, Clock, Plan, PlanSource};
 use crate::stages::{record_cycle, FRAME_NS};
 use crate::summary::{RunSummary, StageStats};
 use crate::SupervisorError;
 use std::collections::{BTreeMap, BTreeSet, VecDeque};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 use vantage_episode::{initial_sphere, EpisodeConfig, Stream};
 use vantage_runtime::descriptor::{Descriptor, ParamValue};
@@ -87,10 +88,12 @@ struct Prepared {
     plan: Plan,
     desc: Descriptor,
     out: PathBuf,
-    done: BTreeMap<usize, RunEpisode>,
+    recorded: journal::Recorded,
     ids: Vec<u32>,
     chaos: ChaosSpec,
     method: String,
+    /// Held for the whole run: one run per folder.
+    _lock: RunLock,
 }
 
 /// Runs the closed loop: launches the descriptor's actors, runs every
@@ -113,7 +116,7 @@ pub fn run(opts: &RunOptions) -> Result<RunReport, SupervisorError> {
         p.desc.actors.len(),
         started.elapsed().as_secs_f64() * 1e3,
         p.plan.episodes,
-        p.done.len(),
+        p.recorded.done.len(),
         p.plan.clock.name(),
         p.method,
         Journal::path_in(&p.out).display()
@@ -132,50 +135,18 @@ pub fn run(opts: &RunOptions) -> Result<RunReport, SupervisorError> {
 
 /// Checks everything a run needs before anything is launched or written.
 fn prepare(opts: &RunOptions, run: &RunId) -> Result<Prepared, SupervisorError> {
-    let config = EpisodeConfig::new();
-    let (plan, mut desc, out, done) = match &opts.resume {
-        Some(dir) => {
-            let plan = Plan::load(dir)?;
-            let done = journal::read(&Journal::path_in(dir))?;
-            // The killed run's own descriptor, so the plan continues unchanged.
-            let desc = plan.launch.load()?;
-            (plan, desc, dir.clone(), done)
-        }
-        None => {
-            let objects = opts.objects.clone().unwrap_or_else(|| {
-                objects::library()
-                    .into_iter()
-                    .filter(|o| o.split == Split::Test)
-                    .map(|o| o.name)
-                    .collect()
-            });
-            let desc = opts.launch.load()?;
-            let chaos = opts
-                .chaos
-                .clone()
-                .or_else(|| (!desc.chaos.is_empty()).then(|| chaos::from_table(&desc.chaos)));
-            let plan = Plan {
-                launch: opts.launch.clone(),
-                episodes: opts.episodes.unwrap_or(2 * objects.len()),
-                objects,
-                seed: opts.seed,
-                clock: opts.clock.unwrap_or(desc.clock.into()),
-                chaos,
-                max_steps: config.max_steps,
-            };
-            let out = match &opts.out {
-                Some(d) => d.clone(),
-                None => PathBuf::from("runs").join(format!("run-{}", run.as_str())),
-            };
-            (plan, desc, out, BTreeMap::new())
-        }
+    let (plan, mut desc, out) = match &opts.resume {
+        Some(dir) => resumed_plan(dir)?,
+        None => new_plan(opts, run)?,
     };
     let ids = object_ids(&plan)?;
     for kind in ActorKind::CLOSED_LOOP {
-        if !desc.actors.iter().any(|a| a.kind == kind.name()) {
+        let count = desc.actors.iter().filter(|a| a.kind == kind.name()).count();
+        if count != 1 {
             return Err(SupervisorError::NotClosedLoop {
                 descriptor: plan.launch.shown(),
                 kind: kind.name(),
+                count,
             });
         }
     }
@@ -185,36 +156,109 @@ fn prepare(opts: &RunOptions, run: &RunId) -> Result<Prepared, SupervisorError> 
         None => ChaosSpec::default(),
     };
     if chaos.corrupt_rate > 0.0 {
-        for a in desc
-            .actors
-            .iter_mut()
-            .filter(|a| a.kind == ActorKind::Sensor.name())
-        {
-            a.params
-                .0
-                .insert("corrupt_rate".into(), ParamValue::Float(chaos.corrupt_rate));
+        let sensors = desc.actors.iter_mut();
+        for a in sensors.filter(|a| a.kind == ActorKind::Sensor.name()) {
+            let rate = ParamValue::Float(chaos.corrupt_rate);
+            a.params.0.insert("corrupt_rate".into(), rate);
         }
     }
-    if opts.resume.is_none() {
-        // Only a plan that passed every check gets a run folder.
-        std::fs::create_dir_all(&out).map_err(SupervisorError::file(&out))?;
-        plan.save(&out)?;
-    }
-    let method = desc
-        .actors
-        .iter()
-        .find(|a| a.kind == ActorKind::Policy.name())
-        .and_then(|a| a.params.string("method").ok())
-        .unwrap_or_else(|| "policy".into());
+    // Only a plan that passed every check gets a run folder.
+    let (lock, recorded) = claim_folder(&plan, &out, opts.resume.is_some())?;
     Ok(Prepared {
+        method: plan.method.clone(),
         plan,
         desc,
         out,
-        done,
+        recorded,
         ids,
         chaos,
-        method,
+        _lock: lock,
     })
+}
+
+/// The plan of a killed run, with its own descriptor, so it continues unchanged.
+fn resumed_plan(dir: &Path) -> Result<(Plan, Descriptor, PathBuf), SupervisorError> {
+    let mut plan = Plan::load(dir)?;
+    let text = plan.launch.text()?;
+    if !plan.descriptor_digest.is_empty() && digest(&text) != plan.descriptor_digest {
+        return Err(SupervisorError::PlanMismatch {
+            dir: dir.to_path_buf(),
+            fields: "descriptor (its file changed since the run began)".into(),
+        });
+    }
+    let desc = plan.launch.load()?;
+    if plan.method.is_empty() {
+        plan.method = policy_method(&desc);
+    }
+    Ok((plan, desc, dir.to_path_buf()))
+}
+
+/// The plan the command line asks for.
+fn new_plan(
+    opts: &RunOptions,
+    run: &RunId,
+) -> Result<(Plan, Descriptor, PathBuf), SupervisorError> {
+    let objects = opts.objects.clone().unwrap_or_else(|| {
+        let test = objects::library()
+            .into_iter()
+            .filter(|o| o.split == Split::Test);
+        test.map(|o| o.name).collect()
+    });
+    let desc = opts.launch.load()?;
+    let table_chaos = (!desc.chaos.is_empty()).then(|| chaos::from_table(&desc.chaos));
+    let plan = Plan {
+        launch: opts.launch.clone(),
+        episodes: opts.episodes.unwrap_or(2 * objects.len()),
+        objects,
+        seed: opts.seed,
+        clock: opts.clock.unwrap_or(desc.clock.into()),
+        chaos: opts.chaos.clone().or(table_chaos),
+        max_steps: EpisodeConfig::new().max_steps,
+        method: policy_method(&desc),
+        descriptor_digest: digest(&opts.launch.text()?),
+    };
+    let out = match &opts.out {
+        Some(d) => d.clone(),
+        None => PathBuf::from("runs").join(format!("run-{}", run.as_str())),
+    };
+    Ok((plan, desc, out))
+}
+
+/// Creates and locks the run folder; a folder that already holds a run
+/// continues it only when its plan is the same one.
+fn claim_folder(
+    plan: &Plan,
+    out: &Path,
+    resuming: bool,
+) -> Result<(RunLock, journal::Recorded), SupervisorError> {
+    std::fs::create_dir_all(out).map_err(SupervisorError::file(out))?;
+    let lock = RunLock::take(out)?;
+    if !resuming {
+        if out.join("run.json").exists() {
+            let differ = Plan::load(out)?.differences(plan);
+            if !differ.is_empty() {
+                return Err(SupervisorError::PlanMismatch {
+                    dir: out.to_path_buf(),
+                    fields: differ.join(", "),
+                });
+            }
+            eprintln!("{}: continuing the run planned there", out.display());
+        } else {
+            plan.save(out)?;
+        }
+    }
+    let recorded = journal::read(&Journal::path_in(out), plan)?;
+    Ok((lock, recorded))
+}
+
+/// How the descriptor's policy actor chooses.
+fn policy_method(desc: &Descriptor) -> String {
+    let policy = desc
+        .actors
+        .iter()
+        .find(|a| a.kind == ActorKind::Policy.name());
+    let method = policy.and_then(|a| a.params.string("method").ok());
+    method.unwrap_or_else(|| "policy".into())
 }
 
 /// The library index of each planned object (actors find objects by index).
@@ -322,6 +366,10 @@ struct Supervise<'a> {
     issued: Instant,
     died_at: Option<Instant>,
     kill_schedule: KillSchedule,
+    /// Chaos freezes (SIGSTOP) rather than kills.
+    freeze: bool,
+    /// When the last injected fault was sent, until its recovery.
+    fault_at: Option<Instant>,
     cycle_timeout: Duration,
     acc: Accum,
 }
@@ -349,17 +397,19 @@ impl<'a> Supervise<'a> {
                 max_attempts: MAX_ATTEMPTS,
             },
             stateful,
-            journal: Journal::open(&p.out)?,
+            journal: Journal::open(&p.out, &p.recorded)?,
             todo: (0..p.plan.episodes)
-                .filter(|i| !p.done.contains_key(i))
+                .filter(|i| !p.recorded.done.contains_key(i))
                 .collect(),
             current: None,
             issued: Instant::now(),
             died_at: None,
             kill_schedule: KillSchedule::new(&p.chaos, names, p.plan.seed, Instant::now()),
+            freeze: p.chaos.freeze,
+            fault_at: None,
             cycle_timeout,
             acc: Accum {
-                episodes: p.done.values().cloned().collect(),
+                episodes: p.recorded.done.values().cloned().collect(),
                 ..Default::default()
             },
             p,
@@ -422,9 +472,16 @@ impl<'a> Supervise<'a> {
     fn tick(&mut self, ports: &Ports) -> Result<(), SupervisorError> {
         let now = Instant::now();
         if let Some(target) = self.kill_schedule.due(now) {
-            if let Some(pid) = self.launcher.kill(&target) {
+            let (signal, name) = match self.freeze {
+                true => (libc::SIGSTOP, "SIGSTOP"),
+                false => (libc::SIGKILL, "SIGKILL"),
+            };
+            if let Some(pid) = self.launcher.signal(&target, signal) {
                 self.acc.kills += 1;
-                eprintln!("chaos: SIGKILL to `{target}` (pid {pid})");
+                // Recovery is timed from the fault itself: for a freeze that
+                // includes the heartbeat's detection.
+                self.fault_at.get_or_insert(now);
+                eprintln!("chaos: {name} to `{target}` (pid {pid})");
             }
         }
         for event in self.launcher.poll(Duration::ZERO) {
@@ -483,7 +540,9 @@ impl<'a> Supervise<'a> {
                     }
                 }
                 Action::Recovered => {
-                    if let Some(d) = self.died_at.take() {
+                    let fault = self.fault_at.take();
+                    if let Some(d) = fault.or(self.died_at.take()) {
+                        self.died_at = None;
                         self.acc
                             .latency
                             .record("recovery", d.elapsed().as_nanos() as u64);

@@ -12,13 +12,15 @@ pub enum SupervisorError {
     /// No built-in descriptor has this name.
     #[error("no built-in descriptor `{0}` (built in: default, chaos, probe)")]
     NoBuiltinDescriptor(String),
-    /// The descriptor lacks an actor the closed loop needs.
-    #[error("{}: the closed loop needs an actor of kind `{kind}`", descriptor.display())]
+    /// The descriptor lacks an actor the closed loop needs, or has two.
+    #[error("{}: the closed loop needs exactly one actor of kind `{kind}`, the descriptor has {count}", descriptor.display())]
     NotClosedLoop {
         /// The descriptor.
         descriptor: PathBuf,
-        /// The missing kind.
+        /// The kind.
         kind: &'static str,
+        /// How many actors of that kind the descriptor has.
+        count: usize,
     },
     /// `--resume` of a folder without run.json.
     #[error("--resume {}: {source} (is it a run folder?)", dir.display())]
@@ -27,6 +29,22 @@ pub enum SupervisorError {
         dir: PathBuf,
         /// Why run.json could not be read.
         source: std::io::Error,
+    },
+    /// The run folder holds another plan than the one asked for.
+    #[error("{}: this folder holds a run with a different {fields} (see its run.json); choose another --out, or --resume it as it was planned", dir.display())]
+    PlanMismatch {
+        /// The run folder.
+        dir: PathBuf,
+        /// The fields that differ, comma-separated.
+        fields: String,
+    },
+    /// Another run owns the folder.
+    #[error("{}: in use by another run (process {holder}); wait for it or choose another --out", dir.display())]
+    Locked {
+        /// The run folder.
+        dir: PathBuf,
+        /// The pid the lock file names.
+        holder: String,
     },
     /// The running executable, which the launcher starts actors from, cannot be found.
     #[error("cannot find the vantage executable: {0}")]

@@ -2,9 +2,10 @@
 //! is written, so a killed run loses at most the episode in flight.
 
 use crate::machine::Outcome;
+use crate::plan::Plan;
 use crate::SupervisorError;
 use std::collections::BTreeMap;
-use std::io::{BufRead, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// One finished episode, as the journal records it.
@@ -68,6 +69,19 @@ impl RunEpisode {
     }
 }
 
+/// What a run folder's journal already holds.
+#[derive(Debug, Default)]
+pub struct Recorded {
+    /// Finished episodes by plan index.
+    pub done: BTreeMap<usize, RunEpisode>,
+    /// Bytes of the file that hold whole records; a torn tail beyond is cut
+    /// before anything is appended.
+    pub keep: u64,
+    /// The last record is whole but lacks its newline (the run was killed
+    /// between the two writes); one is added before appending.
+    pub unterminated: bool,
+}
+
 /// The journal of a run folder, open for appending.
 pub struct Journal {
     path: PathBuf,
@@ -80,14 +94,29 @@ impl Journal {
         dir.join("episodes.jsonl")
     }
 
-    /// Opens (creating if needed) the journal of run folder `dir`.
-    pub fn open(dir: &Path) -> Result<Journal, SupervisorError> {
+    /// Opens (creating if needed) the journal of run folder `dir`, cut back
+    /// to the whole records of `recorded`.
+    pub fn open(dir: &Path, recorded: &Recorded) -> Result<Journal, SupervisorError> {
         let path = Self::path_in(dir);
-        let file = std::fs::OpenOptions::new()
+        let mut file = std::fs::OpenOptions::new()
             .create(true)
             .append(true)
             .open(&path)
             .map_err(SupervisorError::file(&path))?;
+        let len = file.metadata().map_err(SupervisorError::file(&path))?.len();
+        if len > recorded.keep {
+            eprintln!(
+                "{}: cutting a torn last record ({} bytes) before appending",
+                path.display(),
+                len - recorded.keep
+            );
+            file.set_len(recorded.keep)
+                .map_err(SupervisorError::file(&path))?;
+        }
+        if recorded.unterminated {
+            file.write_all(b"\n")
+                .map_err(SupervisorError::file(&path))?;
+        }
         Ok(Journal { path, file })
     }
 
@@ -97,53 +126,97 @@ impl Journal {
             path: self.path.clone(),
             source: std::io::Error::other(e),
         })?;
-        writeln!(self.file, "{line}")
+        // One write per record, so a kill tears at most this line.
+        self.file
+            .write_all(format!("{line}\n").as_bytes())
             .and_then(|_| self.file.flush())
             .and_then(|_| self.file.sync_data())
             .map_err(SupervisorError::file(&self.path))
     }
 }
 
-/// Finished episodes of a journal by index; a torn last line (the run was
-/// killed while writing) is ignored, any other bad line is an error.
-pub fn read(path: &Path) -> Result<BTreeMap<usize, RunEpisode>, SupervisorError> {
-    let mut done = BTreeMap::new();
-    let Ok(file) = std::fs::File::open(path) else {
-        return Ok(done);
+/// Reads a journal against its plan. Every newline-terminated line must be
+/// a whole record of an episode in the plan (its object and seed as the plan
+/// says), each episode at most once; only the bytes after the last newline
+/// may be torn (a kill or a full disk mid-write), and those are cut.
+pub fn read(path: &Path, plan: &Plan) -> Result<Recorded, SupervisorError> {
+    let mut recorded = Recorded::default();
+    let bytes = match std::fs::read(path) {
+        Ok(b) => b,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(recorded),
+        Err(e) => return Err(SupervisorError::file(path)(e)),
     };
-    let lines: Vec<String> = std::io::BufReader::new(file)
-        .lines()
-        .collect::<Result<_, _>>()
-        .map_err(SupervisorError::file(path))?;
-    for (n, line) in lines.iter().enumerate() {
-        match serde_json::from_str::<RunEpisode>(line) {
+    let bad = |line: usize, message: String| SupervisorError::Parse {
+        path: path.to_path_buf(),
+        line,
+        message,
+    };
+    let mut lines: Vec<&[u8]> = bytes.split(|&b| b == b'\n').collect();
+    // What follows the last newline: empty, a whole unterminated record, or torn.
+    let tail = lines.pop().unwrap_or_default();
+    let mut first_line = BTreeMap::new();
+    let mut add = |n: usize, e: RunEpisode| -> Result<(), SupervisorError> {
+        check_in_plan(&e, plan).map_err(|m| bad(n, m))?;
+        if let Some(earlier) = first_line.insert(e.index, n) {
+            return Err(bad(
+                n,
+                format!("episode {} is already recorded on line {earlier}", e.index),
+            ));
+        }
+        recorded.done.insert(e.index, e);
+        Ok(())
+    };
+    for (k, line) in lines.iter().enumerate() {
+        let e = serde_json::from_slice::<RunEpisode>(line)
+            .map_err(|e| bad(k + 1, format!("not a whole episode record: {e}")))?;
+        add(k + 1, e)?;
+    }
+    recorded.keep = (bytes.len() - tail.len()) as u64;
+    if !tail.is_empty() {
+        match serde_json::from_slice::<RunEpisode>(tail) {
             Ok(e) => {
-                done.insert(e.index, e);
+                add(lines.len() + 1, e)?;
+                recorded.keep = bytes.len() as u64;
+                recorded.unterminated = true;
             }
-            Err(_) if n + 1 == lines.len() => {
-                eprintln!("{}:{}: ignoring a torn last line", path.display(), n + 1);
-            }
-            Err(e) => {
-                return Err(SupervisorError::Parse {
-                    path: path.to_path_buf(),
-                    line: n + 1,
-                    message: e.to_string(),
-                })
-            }
+            Err(_) => eprintln!(
+                "{}:{}: the last record is torn; it will be cut and its episode run again",
+                path.display(),
+                lines.len() + 1
+            ),
         }
     }
-    Ok(done)
+    Ok(recorded)
+}
+
+/// Why a record does not belong to the plan, if it does not.
+fn check_in_plan(e: &RunEpisode, plan: &Plan) -> Result<(), String> {
+    if e.index >= plan.episodes {
+        return Err(format!(
+            "episode index {} is outside the plan's 0 to {}",
+            e.index,
+            plan.episodes.saturating_sub(1)
+        ));
+    }
+    let (o, _, seed) = plan.episode(e.index);
+    if e.object != plan.objects[o] || e.seed != seed {
+        return Err(format!(
+            "episode {} is `{}` with seed {}, but the plan has `{}` with seed {seed}",
+            e.index, e.object, e.seed, plan.objects[o]
+        ));
+    }
+    Ok(())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    fn episode(index: usize) -> RunEpisode {
+    fn episode(index: usize, plan: &Plan) -> RunEpisode {
         RunEpisode {
             index,
             object: "drill".into(),
-            seed: 9,
+            seed: plan.episode(index).2,
             method: "policy".into(),
             hard: true,
             success_after: Some(2),
@@ -157,28 +230,103 @@ mod tests {
         }
     }
 
-    #[test]
-    fn episodes_read_back_equal_and_a_torn_last_line_is_ignored_but_not_another() {
-        let dir = std::env::temp_dir().join(format!("vantage-journal-{}", std::process::id()));
+    fn plan() -> Plan {
+        Plan {
+            launch: crate::PlanSource::Builtin("default"),
+            objects: vec!["drill".into()],
+            episodes: 3,
+            seed: 0,
+            clock: crate::plan::Clock::Lockstep,
+            chaos: None,
+            max_steps: 5,
+            method: "policy".into(),
+            descriptor_digest: String::new(),
+        }
+    }
+
+    fn folder(name: &str) -> PathBuf {
+        let dir =
+            std::env::temp_dir().join(format!("vantage-journal-{name}-{}", std::process::id()));
+        std::fs::remove_dir_all(&dir).ok();
         std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    #[test]
+    fn a_torn_tail_is_cut_before_appending_and_the_journal_reads_back_whole() {
+        let (dir, plan) = (folder("torn"), plan());
         let path = Journal::path_in(&dir);
-        std::fs::remove_file(&path).ok();
-        let mut j = Journal::open(&dir).unwrap();
-        j.append(&episode(0)).unwrap();
-        j.append(&episode(1)).unwrap();
-        let done = read(&path).unwrap();
-        assert_eq!(done.get(&1), Some(&episode(1)));
-        std::fs::OpenOptions::new()
+        let mut j = Journal::open(&dir, &Recorded::default()).unwrap();
+        j.append(&episode(0, &plan)).unwrap();
+        drop(j);
+        // A kill mid-write leaves half a record.
+        let mut f = std::fs::OpenOptions::new()
             .append(true)
             .open(&path)
-            .unwrap()
-            .write_all(b"{\"index\": 2, \"obj")
             .unwrap();
-        assert_eq!(read(&path).unwrap().len(), 2);
-        let text = std::fs::read_to_string(&path).unwrap();
-        std::fs::write(&path, format!("garbage\n{text}")).unwrap();
-        let e = read(&path).unwrap_err().to_string();
-        assert!(e.contains("episodes.jsonl:1:"), "{e}");
+        f.write_all(b"{\"index\": 1, \"obj").unwrap();
+        let recorded = read(&path, &plan).unwrap();
+        assert_eq!(recorded.done.len(), 1);
+        let mut j = Journal::open(&dir, &recorded).unwrap();
+        j.append(&episode(1, &plan)).unwrap();
+        let again = read(&path, &plan).unwrap();
+        assert_eq!(again.done.get(&1), Some(&episode(1, &plan)));
+        assert_eq!(again.keep, std::fs::metadata(&path).unwrap().len());
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn a_whole_record_without_its_newline_is_kept_and_terminated() {
+        let (dir, plan) = (folder("nl"), plan());
+        let path = Journal::path_in(&dir);
+        let line = serde_json::to_string(&episode(0, &plan)).unwrap();
+        std::fs::write(&path, line).unwrap();
+        let recorded = read(&path, &plan).unwrap();
+        assert!(recorded.unterminated && recorded.done.contains_key(&0));
+        let mut j = Journal::open(&dir, &recorded).unwrap();
+        j.append(&episode(2, &plan)).unwrap();
+        assert_eq!(read(&path, &plan).unwrap().done.len(), 2);
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn bad_duplicate_and_foreign_lines_are_refused_with_their_line() {
+        let (dir, plan) = (folder("bad"), plan());
+        let path = Journal::path_in(&dir);
+        let line = |e: &RunEpisode| serde_json::to_string(e).unwrap() + "\n";
+        let cases = [
+            (
+                line(&episode(0, &plan)).replace("\"seed\":", "\"seed\":\"x\",\"s\":"),
+                "episodes.jsonl:1: not a whole",
+            ),
+            ("garbage\n".to_string(), "not a whole episode record"),
+            (
+                line(&episode(0, &plan)) + &line(&episode(0, &plan)),
+                "already recorded on line 1",
+            ),
+            (
+                line(&RunEpisode {
+                    index: 7,
+                    ..episode(0, &plan)
+                }),
+                "outside the plan's 0 to 2",
+            ),
+            (
+                line(&RunEpisode {
+                    seed: 1,
+                    ..episode(0, &plan)
+                }),
+                "but the plan has `drill`",
+            ),
+        ];
+        for (text, says) in cases {
+            std::fs::write(&path, &text).unwrap();
+            let e = read(&path, &plan).unwrap_err().to_string();
+            assert!(
+                e.contains(says) && e.contains("episodes.jsonl:"),
+                "{text}: {e}"
+            );
+        }
         std::fs::remove_dir_all(&dir).ok();
     }
 }

@@ -16,6 +16,7 @@ pub mod chaos;
 pub mod driver;
 mod error;
 pub mod journal;
+pub mod lock;
 pub mod machine;
 pub mod plan;
 pub mod stages;

@@ -36,15 +36,28 @@ impl PlanSource {
 
     /// Reads and checks the descriptor.
     pub fn load(&self) -> Result<Descriptor, SupervisorError> {
-        let catalog = vantage_shells::catalog();
-        Ok(match self {
-            PlanSource::Builtin(name) => {
-                let text = vantage_shells::builtin_descriptor(name)
-                    .ok_or_else(|| SupervisorError::NoBuiltinDescriptor(name.to_string()))?;
-                descriptor::parse(&self.shown(), text, &catalog)?
-            }
-            PlanSource::File(path) => descriptor::load(path, &catalog)?,
-        })
+        let text = self.text()?;
+        Ok(descriptor::parse(
+            &self.shown(),
+            &text,
+            &vantage_shells::catalog(),
+        )?)
+    }
+
+    /// The descriptor's text.
+    pub fn text(&self) -> Result<String, SupervisorError> {
+        match self {
+            PlanSource::Builtin(name) => vantage_shells::builtin_descriptor(name)
+                .map(str::to_string)
+                .ok_or_else(|| SupervisorError::NoBuiltinDescriptor(name.to_string())),
+            PlanSource::File(path) => std::fs::read_to_string(path).map_err(|e| {
+                SupervisorError::Descriptor(descriptor::DescriptorError {
+                    file: path.clone(),
+                    line: 0,
+                    message: format!("cannot read the descriptor: {e}"),
+                })
+            }),
+        }
     }
 
     /// The descriptor's name in messages and in run.json.
@@ -141,6 +154,22 @@ pub struct Plan {
     pub chaos: Option<String>,
     /// Moves per episode.
     pub max_steps: usize,
+    /// How the policy actor chooses (its `method` parameter).
+    #[serde(default)]
+    pub method: String,
+    /// FNV-1a digest of the descriptor's text, so a resumed run notices a
+    /// descriptor file that changed under it (empty in older run folders).
+    #[serde(default)]
+    pub descriptor_digest: String,
+}
+
+/// A 64-bit FNV-1a digest in hex: enough to notice an edited descriptor.
+pub fn digest(text: &str) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in text.bytes() {
+        h = (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    format!("{h:016x}")
 }
 
 impl Plan {
@@ -152,9 +181,45 @@ impl Plan {
         (o, t, vantage_episode::trial_seed(self.seed, o, t))
     }
 
-    /// Writes run.json into `dir`.
+    /// The fields in which `other` differs from this plan, by name.
+    pub fn differences(&self, other: &Plan) -> Vec<&'static str> {
+        let fields = [
+            ("launch", self.launch != other.launch),
+            ("objects", self.objects != other.objects),
+            ("episodes", self.episodes != other.episodes),
+            ("seed", self.seed != other.seed),
+            ("clock", self.clock != other.clock),
+            ("chaos", self.chaos != other.chaos),
+            ("max_steps", self.max_steps != other.max_steps),
+            ("method", self.method != other.method),
+            (
+                "descriptor",
+                self.descriptor_digest != other.descriptor_digest,
+            ),
+        ];
+        fields
+            .into_iter()
+            .filter(|(_, d)| *d)
+            .map(|(f, _)| f)
+            .collect()
+    }
+
+    /// Writes run.json into `dir` atomically: a temporary file, synced,
+    /// renamed over the old one, so a full disk or a kill never leaves a
+    /// partial run.json.
     pub fn save(&self, dir: &Path) -> Result<(), SupervisorError> {
-        write_json(&dir.join("run.json"), self)
+        let (tmp, path) = (dir.join("run.json.tmp"), dir.join("run.json"));
+        let written = write_json(&tmp, self).and_then(|()| {
+            let sync = |p: &Path| std::fs::File::open(p).and_then(|f| f.sync_all());
+            sync(&tmp)
+                .and_then(|()| std::fs::rename(&tmp, &path))
+                .and_then(|()| sync(dir))
+                .map_err(SupervisorError::file(&path))
+        });
+        if written.is_err() {
+            std::fs::remove_file(&tmp).ok();
+        }
+        written
     }
 
     /// Reads run.json from run folder `dir`.
@@ -189,6 +254,8 @@ mod tests {
             clock: Clock::Lockstep,
             chaos: Some("kill=each,every=1s".into()),
             max_steps: 5,
+            method: "policy".into(),
+            descriptor_digest: digest("x"),
         };
         plan.save(&dir).unwrap();
         let text = std::fs::read_to_string(dir.join("run.json")).unwrap();
@@ -211,5 +278,28 @@ mod tests {
             "{e}"
         );
         std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn differences_name_every_field_that_changed() {
+        let a = Plan {
+            launch: PlanSource::Builtin("default"),
+            objects: vec!["drill".into()],
+            episodes: 3,
+            seed: 7,
+            clock: Clock::Lockstep,
+            chaos: None,
+            max_steps: 5,
+            method: "policy".into(),
+            descriptor_digest: digest("a"),
+        };
+        assert!(a.differences(&a.clone()).is_empty());
+        let b = Plan {
+            seed: 8,
+            descriptor_digest: digest("b"),
+            ..a.clone()
+        };
+        assert_eq!(a.differences(&b), ["seed", "descriptor"]);
+        assert_ne!(digest("a"), digest("b"));
     }
 }

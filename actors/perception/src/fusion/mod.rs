@@ -53,7 +53,24 @@ pub enum FusionError {
     /// The first view shows nothing above the table.
     #[error("the first view shows no object above the table")]
     NoObject,
+    /// A setting is outside what fusion can work with.
+    #[error("fusion: {field} = {value}: {allowed}")]
+    Config {
+        /// The setting's name (a fusion actor parameter).
+        field: &'static str,
+        /// Its value.
+        value: f64,
+        /// What it may be.
+        allowed: String,
+    },
 }
+
+/// The memory the dense voxel grid may take: 256 MiB, about 13 million
+/// 20-byte voxels (the default 7.5 mm grid takes 4.7 MB).
+pub const GRID_BUDGET_BYTES: f64 = 256.0 * 1024.0 * 1024.0;
+
+/// The unexplored points the unexplored box may hold (the default holds 37 thousand).
+pub const MAX_UNEXPLORED_POINTS: f64 = 4_000_000.0;
 
 impl FusionError {
     /// Whether the frame itself was invalid (as opposed to a valid frame of
@@ -106,6 +123,61 @@ impl Default for FusionConfig {
             object_min_height_m: 0.005,
             unexplored_box_m: [0.25, 0.25, 0.25],
         }
+    }
+}
+
+impl FusionConfig {
+    /// Checks every setting's range, and that the voxel grid and the
+    /// unexplored box fit [`GRID_BUDGET_BYTES`] and [`MAX_UNEXPLORED_POINTS`].
+    pub fn validate(&self) -> Result<(), FusionError> {
+        let bad = |field, value: f32, allowed: &str| {
+            Err(FusionError::Config {
+                field,
+                value: value as f64,
+                allowed: allowed.to_string(),
+            })
+        };
+        let within = |v: f32, lo: f32, hi: f32| v.is_finite() && v >= lo && v <= hi;
+        let lengths = [
+            ("voxel_size_m", self.voxel_size_m, 0.0005, 0.1),
+            ("plane_band_m", self.plane_band_m, 0.0001, 0.1),
+            ("crop_half_m", self.crop_half_m, 0.01, 2.0),
+            ("crop_height_m", self.crop_height_m, 0.01, 2.0),
+            ("object_min_height_m", self.object_min_height_m, 0.0, 0.1),
+            ("plane_max_tilt_deg", self.plane_max_tilt_deg, 0.0, 89.0),
+            ("crop_centre_m_0", self.crop_centre_m[0], -2.0, 2.0),
+            ("crop_centre_m_1", self.crop_centre_m[1], -2.0, 2.0),
+            ("unexplored_box_m_0", self.unexplored_box_m[0], 0.01, 1.0),
+            ("unexplored_box_m_1", self.unexplored_box_m[1], 0.01, 1.0),
+            ("unexplored_box_m_2", self.unexplored_box_m[2], 0.01, 1.0),
+        ];
+        for (field, v, lo, hi) in lengths {
+            if !within(v, lo, hi) {
+                return bad(field, v, &format!("use {lo} to {hi}"));
+            }
+        }
+        if self.plane_iterations > 100_000 {
+            return bad(
+                "plane_iterations",
+                self.plane_iterations as f32,
+                "use 0 to 100000",
+            );
+        }
+        // The grid spans the crop and 0.1 m below and above it (see `Fusion::new`).
+        let v = self.voxel_size_m as f64;
+        let side = |extent: f32| (extent as f64 / v).ceil() + 1.0;
+        let cells = side(2.0 * self.crop_half_m).powi(2) * side(self.crop_height_m + 0.2);
+        if cells * 20.0 > GRID_BUDGET_BYTES {
+            let gib = cells * 20.0 / GRID_BUDGET_BYTES / 4.0;
+            let allowed = format!("the voxel grid would take {gib:.1} GiB of its 0.25 GiB budget: use a larger voxel or a smaller crop");
+            return bad("voxel_size_m", self.voxel_size_m, &allowed);
+        }
+        let points: f64 = self.unexplored_box_m.iter().map(|&e| side(e)).product();
+        if points > MAX_UNEXPLORED_POINTS {
+            let allowed = format!("the unexplored box would hold {points:.0} points, more than {MAX_UNEXPLORED_POINTS}: use a larger voxel or a smaller box");
+            return bad("voxel_size_m", self.voxel_size_m, &allowed);
+        }
+        Ok(())
     }
 }
 
@@ -326,5 +398,37 @@ impl Fusion {
             first_centroid: self.first_centroid.unwrap_or_else(P3::origin),
             frames: self.frames,
         })
+    }
+}
+
+#[cfg(test)]
+mod config_tests {
+    use super::*;
+
+    #[test]
+    fn the_defaults_pass_and_each_unusable_setting_is_refused_by_name() {
+        assert!(FusionConfig::default().validate().is_ok());
+        let with = |f: fn(&mut FusionConfig)| {
+            let mut c = FusionConfig::default();
+            f(&mut c);
+            c.validate().unwrap_err().to_string()
+        };
+        // 10 micrometre voxels used to allocate petabytes; zero or below was accepted.
+        let tiny = with(|c| c.voxel_size_m = 0.00001);
+        assert!(
+            tiny.contains("voxel_size_m") && tiny.contains("0.0005 to 0.1"),
+            "{tiny}"
+        );
+        assert!(with(|c| c.voxel_size_m = 0.0).contains("voxel_size_m"));
+        assert!(with(|c| c.voxel_size_m = -1.0).contains("voxel_size_m"));
+        assert!(with(|c| c.voxel_size_m = f32::NAN).contains("voxel_size_m"));
+        // Within its own range, but too fine for the crop's memory budget.
+        let crop = with(|c| {
+            c.voxel_size_m = 0.001;
+            c.crop_half_m = 1.0;
+        });
+        assert!(crop.contains("GiB of its 0.25 GiB budget"), "{crop}");
+        assert!(with(|c| c.crop_half_m = 0.0).contains("crop_half_m"));
+        assert!(with(|c| c.plane_iterations = 1 << 30).contains("plane_iterations"));
     }
 }
