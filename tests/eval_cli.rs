@@ -101,3 +101,87 @@ fn eval_on_two_objects_and_five_trials_has_the_contract_fields() {
     );
     std::fs::remove_dir_all(dir).ok();
 }
+
+#[test]
+fn a_trial_that_cannot_be_set_up_is_recorded_and_redrawn_and_the_rest_is_kept() {
+    let dir = common::temp_dir("redraw");
+    // 200 mm wide in every rest: no pose the 80 mm gripper could grasp.
+    let s = 0.1;
+    let mut obj = String::new();
+    for x in [-s, s] {
+        for y in [-s, s] {
+            for z in [0.0, 2.0 * s] {
+                obj.push_str(&format!("v {x} {y} {z}\n"));
+            }
+        }
+    }
+    for f in [
+        [1, 2, 4],
+        [1, 4, 3],
+        [5, 7, 8],
+        [5, 8, 6],
+        [1, 5, 6],
+        [1, 6, 2],
+        [3, 4, 8],
+        [3, 8, 7],
+        [1, 3, 7],
+        [1, 7, 5],
+        [2, 6, 8],
+        [2, 8, 4],
+    ] {
+        obj.push_str(&format!("f {} {} {}\n", f[0], f[1], f[2]));
+    }
+    let mesh = common::write(&dir, "bigbox.obj", &obj);
+    let out = dir.join("results");
+    let run = Command::new(common::EXE)
+        .args([
+            "eval",
+            "--trials",
+            "2",
+            "--methods",
+            "random",
+            "--json",
+            "--objects",
+        ])
+        .arg(format!("{},glass", mesh.display()))
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let doc: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    assert_eq!(
+        doc["given_up"],
+        serde_json::json!([["bigbox", 0], ["bigbox", 1]])
+    );
+    let replaced = doc["replaced"].as_array().unwrap();
+    assert_eq!(
+        replaced.len(),
+        2 * 11,
+        "every draw of both trials is recorded"
+    );
+    assert!(replaced[0]["reason"]
+        .as_str()
+        .unwrap()
+        .contains("cannot be grasped"));
+    // The glass's trials ran and are kept.
+    let lines = std::fs::read_to_string(out.join("episodes.jsonl")).unwrap();
+    assert_eq!(lines.lines().count(), 2);
+    // An unusable --out is refused before any trial runs.
+    let started = std::time::Instant::now();
+    let bad = Command::new(common::EXE)
+        .args(["eval", "--trials", "200", "--out", "/proc/vantage-x"])
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--out /proc/vantage-x"));
+    assert!(
+        started.elapsed().as_secs() < 10,
+        "the trials ran before --out was checked"
+    );
+    std::fs::remove_dir_all(dir).ok();
+}

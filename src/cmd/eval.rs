@@ -2,10 +2,15 @@
 
 use crate::cmd::common::{objects_or, progress_bar, threads};
 use clap::ValueEnum;
-use std::io::Write;
+use std::fs::File;
+use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 use std::time::Instant;
-use vantage_experiments::{evaluate, EpisodeConfig, EvalOptions, EvalReport, EvalSetup, MethodSet};
+use vantage_experiments::{
+    evaluate, Episode, EpisodeConfig, EvalOptions, EvalReport, EvalSetup, MethodSet, Observers,
+    MAX_REDRAWS,
+};
 use vantage_scene::objects::Split;
 
 /// The methods an evaluation can compare.
@@ -93,8 +98,29 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         threads,
         execute: args.execute,
     };
-    let progress = |n: usize| bar.set_position(n as u64);
-    let episodes = evaluate(&objects, &set, opts, &config, &progress)?;
+    // The folder is opened before the first trial, and every finished
+    // trial's episodes go to episodes.jsonl as they come.
+    let journal = match &args.out {
+        Some(dir) => Some(Mutex::new(open_episodes(dir)?)),
+        None => None,
+    };
+    let finished = |episodes: &[Episode]| -> std::io::Result<()> {
+        let Some(journal) = &journal else {
+            return Ok(());
+        };
+        let mut file = journal
+            .lock()
+            .map_err(|_| std::io::Error::other("poisoned"))?;
+        for e in episodes {
+            writeln!(file, "{}", serde_json::to_string(e)?)?;
+        }
+        file.flush()
+    };
+    let observers = Observers {
+        progress: &|n: usize| bar.set_position(n as u64),
+        finished: &finished,
+    };
+    let evaluation = evaluate(&objects, &set, opts, &config, &observers)?;
     bar.finish_and_clear();
     let setup = EvalSetup {
         trials: args.trials,
@@ -106,14 +132,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let names: Vec<String> = objects.iter().map(|o| o.name.clone()).collect();
     let elapsed = started.elapsed().as_secs_f64();
-    let report = EvalReport::new(&names, &methods, &episodes, setup, elapsed);
+    let report = EvalReport::new(&names, &methods, &evaluation, setup, elapsed);
     print_table(&report);
     eprintln!(
         "{} episodes in {elapsed:.1} s on {threads} threads",
-        episodes.len()
+        evaluation.episodes.len()
     );
     if let Some(dir) = &args.out {
-        write_folder(dir, &report, &episodes)?;
+        write_folder(dir, &report)?;
     }
     if args.json {
         println!("{}", report.to_json());
@@ -172,15 +198,34 @@ fn print_table(report: &EvalReport) {
     for (o, r) in &report.hard_case_rate {
         eprintln!("hard-case rate {o}: {:.1}%", r * 100.0);
     }
+    if !report.replaced.is_empty() {
+        eprintln!(
+            "{} draws could not be run and were drawn again:",
+            report.replaced.len()
+        );
+        for r in &report.replaced {
+            eprintln!(
+                "  {} trial {} (seed {}): {}",
+                r.object, r.trial, r.seed, r.reason
+            );
+        }
+    }
+    for (o, t) in &report.given_up {
+        eprintln!("{o} trial {t}: given up after {MAX_REDRAWS} redraws");
+    }
 }
 
-/// results.json, episodes.jsonl, results.csv and the two figures.
-fn write_folder(
-    dir: &Path,
-    report: &EvalReport,
-    episodes: &[vantage_experiments::Episode],
-) -> anyhow::Result<()> {
-    std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("{}: {e}", dir.display()))?;
+/// Creates the results folder and its episodes.jsonl, before any trial runs.
+fn open_episodes(dir: &Path) -> anyhow::Result<BufWriter<File>> {
+    std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("--out {}: {e}", dir.display()))?;
+    let path = dir.join("episodes.jsonl");
+    let file = File::create(&path).map_err(|e| anyhow::anyhow!("--out {}: {e}", path.display()))?;
+    Ok(BufWriter::new(file))
+}
+
+/// results.json, results.csv and the two figures (episodes.jsonl is
+/// written as the trials finish).
+fn write_folder(dir: &Path, report: &EvalReport) -> anyhow::Result<()> {
     let write = |name: &str, bytes: &[u8]| {
         let path = dir.join(name);
         std::fs::write(&path, bytes).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
@@ -189,11 +234,6 @@ fn write_folder(
         "results.json",
         serde_json::to_string_pretty(&report.to_json())?.as_bytes(),
     )?;
-    let mut lines = Vec::new();
-    for e in episodes {
-        writeln!(lines, "{}", serde_json::to_string(e)?)?;
-    }
-    write("episodes.jsonl", &lines)?;
     write("results.csv", report.csv().as_bytes())?;
     write(
         "success_after_max_steps.svg",

@@ -92,9 +92,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let labels = generate(jobs, &config, &lc, writer, &|| bar.inc(1));
     bar.finish_and_clear();
-    let labels = labels.map_err(|e| {
+    let generated = labels.map_err(|e| {
         anyhow::anyhow!("{e} (the samples before it are in {})", args.out.display())
     })?;
+    let labels = &generated.labels;
+    if !generated.redrawn.is_empty() {
+        eprintln!(
+            "{} draws could not be set up and were drawn again:",
+            generated.redrawn.len()
+        );
+        for r in &generated.redrawn {
+            eprintln!("  {r}");
+        }
+    }
     let elapsed = started.elapsed().as_secs_f64();
     for o in &objects {
         let counts: Vec<String> = Direction::ALL

@@ -4,7 +4,8 @@
 #[derive(Debug, thiserror::Error)]
 pub enum EpisodeError {
     /// The object's pose could not be drawn (no reachable rest).
-    #[error("object `{object}`: {source}")]
+    // The sampler's own message names the object.
+    #[error("{source}")]
     Pose {
         /// The object's name.
         object: String,

@@ -45,6 +45,12 @@ pub enum Stream {
     },
     /// The supervisor's fault-injection schedule (kill targets).
     Chaos,
+    /// The seed of the `attempt`-th redraw of a trial that could not be set
+    /// up (its object never settled, or no rest was reachable).
+    Redraw {
+        /// The redraw's number, from 1.
+        attempt: usize,
+    },
 }
 
 impl Stream {
@@ -59,7 +65,13 @@ impl Stream {
             Stream::Method { k } => 2_000 + k as u64,
             Stream::Noise { frame } => 3_000 + frame as u64,
             Stream::Chaos => 0x5eed,
+            Stream::Redraw { attempt } => 4_000 + attempt as u64,
         }
+    }
+
+    /// The seed a trial of `seed` is redrawn with, the `attempt`-th time.
+    pub fn redraw(seed: u64, attempt: usize) -> u64 {
+        Stream::Redraw { attempt }.rng(seed).next_u64()
     }
 
     /// The generator of this stream for `seed`.

@@ -50,6 +50,9 @@ pub enum ExperimentError {
         /// What failed.
         source: Box<ExperimentError>,
     },
+    /// Results could not be written as they came.
+    #[error("writing results: {0}")]
+    Output(#[source] std::io::Error),
     /// A worker thread of an evaluation panicked.
     #[error("an evaluation worker panicked")]
     WorkerPanicked,

@@ -6,8 +6,10 @@ use crate::methods::MethodSet;
 use crate::ExperimentError;
 use crate::{run_episode, run_oracle, Episode, EpisodeConfig, Trial};
 use serde::Serialize;
+use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
+use vantage_episode::Stream;
 use vantage_scene::objects::ObjectModel;
 
 /// Per object and method: the protocol's figures over the hard trials.
@@ -74,23 +76,63 @@ pub struct EvalOptions {
 
 pub use vantage_episode::trial_seed;
 
+/// A trial that could not be run as drawn (its object never came to rest,
+/// no rest was reachable, ...) and was drawn again with the next seed.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Replacement {
+    /// The object.
+    pub object: String,
+    /// The trial's index.
+    pub trial: usize,
+    /// The seed that failed.
+    pub seed: u64,
+    /// Why it failed.
+    pub reason: String,
+}
+
+/// Redraws of one trial before it is given up (each is recorded).
+pub const MAX_REDRAWS: usize = 10;
+
+/// What an evaluation produced.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Evaluation {
+    /// Every episode, in (object, trial, method) order.
+    pub episodes: Vec<Episode>,
+    /// Every draw that was replaced, and why.
+    pub replaced: Vec<Replacement>,
+    /// Trials given up after [`MAX_REDRAWS`] redraws, as (object, trial).
+    pub given_up: Vec<(String, usize)>,
+}
+
+/// Who hears about an evaluation as it runs.
+pub struct Observers<'a> {
+    /// Called after each trial with the number of trials done.
+    pub progress: &'a (dyn Fn(usize) + Sync),
+    /// Called with each trial's episodes, in job order, as soon as every
+    /// earlier trial is done too: a caller that writes them keeps every
+    /// finished trial whatever happens later.
+    pub finished: &'a (dyn Fn(&[Episode]) -> std::io::Result<()> + Sync),
+}
+
 /// Runs `trials` episodes of every method on every object, the same trials
 /// (object pose and initial view from the trial's seed) for every method, on
-/// `threads` threads. `progress` is called after each trial with the number done.
+/// `threads` threads. A trial that cannot be run is recorded and drawn
+/// again ([`Replacement`]), never aborting the evaluation.
 pub fn evaluate(
     objects: &[ObjectModel],
     methods: &MethodSet,
     opts: EvalOptions,
     config: &EpisodeConfig,
-    progress: &(dyn Fn(usize) + Sync),
-) -> Result<Vec<Episode>, ExperimentError> {
+    observers: &Observers<'_>,
+) -> Result<Evaluation, ExperimentError> {
     // One job per (object, trial): settle once, run every method on the same scene.
-    let jobs: Vec<(usize, u64)> = (0..objects.len())
-        .flat_map(|o| (0..opts.trials).map(move |t| (o, trial_seed(opts.seed, o, t))))
+    let jobs: Vec<(usize, usize)> = (0..objects.len())
+        .flat_map(|o| (0..opts.trials).map(move |t| (o, t)))
         .collect();
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
-    let results = Mutex::new(vec![Vec::new(); jobs.len()]);
+    // Finished jobs wait here until every earlier one is done too.
+    let ordered = Mutex::new((0usize, BTreeMap::<usize, TrialRun>::new(), Vec::new()));
     let error = Mutex::new(None::<ExperimentError>);
     std::thread::scope(|scope| {
         for _ in 0..opts.threads.max(1) {
@@ -99,24 +141,14 @@ pub fn evaluate(
                 if k >= jobs.len() || error.lock().map(|e| e.is_some()).unwrap_or(true) {
                     break;
                 }
-                let (o, seed) = jobs[k];
-                match run_trial(&objects[o], seed, methods, opts.execute, config) {
-                    Ok(eps) => {
-                        if let Ok(mut r) = results.lock() {
-                            r[k] = eps;
-                        }
-                    }
-                    Err(e) => {
-                        if let Ok(mut slot) = error.lock() {
-                            slot.get_or_insert(ExperimentError::Trial {
-                                object: objects[o].name.clone(),
-                                seed,
-                                source: Box::new(e),
-                            });
-                        }
+                let (o, t) = jobs[k];
+                let run = run_job(&objects[o], o, t, methods, opts, config);
+                if let Err(e) = deliver(&ordered, k, run, observers) {
+                    if let Ok(mut slot) = error.lock() {
+                        slot.get_or_insert(e);
                     }
                 }
-                progress(done.fetch_add(1, Ordering::Relaxed) + 1);
+                (observers.progress)(done.fetch_add(1, Ordering::Relaxed) + 1);
             });
         }
     });
@@ -126,12 +158,88 @@ pub fn evaluate(
     {
         return Err(e);
     }
-    Ok(results
+    let (_, _, runs) = ordered
         .into_inner()
-        .map_err(|_| ExperimentError::WorkerPanicked)?
-        .into_iter()
-        .flatten()
-        .collect())
+        .map_err(|_| ExperimentError::WorkerPanicked)?;
+    let mut evaluation = Evaluation {
+        episodes: Vec::new(),
+        replaced: Vec::new(),
+        given_up: Vec::new(),
+    };
+    for run in runs {
+        evaluation.episodes.extend(run.episodes);
+        evaluation.replaced.extend(run.replaced);
+        evaluation.given_up.extend(run.given_up);
+    }
+    Ok(evaluation)
+}
+
+/// One job's outcome: its episodes, or the draws it took.
+struct TrialRun {
+    episodes: Vec<Episode>,
+    replaced: Vec<Replacement>,
+    given_up: Option<(String, usize)>,
+}
+
+/// Trial `t` of object `o`, drawn again (up to [`MAX_REDRAWS`] times) when
+/// a draw cannot be run.
+fn run_job(
+    object: &ObjectModel,
+    o: usize,
+    t: usize,
+    methods: &MethodSet,
+    opts: EvalOptions,
+    config: &EpisodeConfig,
+) -> TrialRun {
+    let first = trial_seed(opts.seed, o, t);
+    let mut replaced = Vec::new();
+    for attempt in 0..=MAX_REDRAWS {
+        let seed = match attempt {
+            0 => first,
+            a => Stream::redraw(first, a),
+        };
+        match run_trial(object, seed, methods, opts.execute, config) {
+            Ok(episodes) => {
+                return TrialRun {
+                    episodes,
+                    replaced,
+                    given_up: None,
+                }
+            }
+            Err(e) => replaced.push(Replacement {
+                object: object.name.clone(),
+                trial: t,
+                seed,
+                reason: e.to_string(),
+            }),
+        }
+    }
+    TrialRun {
+        episodes: Vec::new(),
+        replaced,
+        given_up: Some((object.name.clone(), t)),
+    }
+}
+
+/// Hands job `k`'s run, and every later one already waiting, to the
+/// observers in job order.
+fn deliver(
+    ordered: &Mutex<(usize, BTreeMap<usize, TrialRun>, Vec<TrialRun>)>,
+    k: usize,
+    run: TrialRun,
+    observers: &Observers<'_>,
+) -> Result<(), ExperimentError> {
+    let mut guard = ordered
+        .lock()
+        .map_err(|_| ExperimentError::WorkerPanicked)?;
+    let (next, waiting, delivered) = &mut *guard;
+    waiting.insert(k, run);
+    while let Some(ready) = waiting.remove(next) {
+        (observers.finished)(&ready.episodes).map_err(ExperimentError::Output)?;
+        delivered.push(ready);
+        *next += 1;
+    }
+    Ok(())
 }
 
 /// Every method on one trial.
@@ -193,8 +301,14 @@ mod tests {
             threads,
             execute: false,
         };
-        let a = evaluate(&objects, &methods, opts(1), &config, &|_| {}).unwrap();
-        let b = evaluate(&objects, &methods, opts(2), &config, &|_| {}).unwrap();
+        let observers = Observers {
+            progress: &|_| {},
+            finished: &|_| Ok(()),
+        };
+        let a = evaluate(&objects, &methods, opts(1), &config, &observers).unwrap();
+        let b = evaluate(&objects, &methods, opts(2), &config, &observers).unwrap();
+        assert!(a.replaced.is_empty() && a.given_up.is_empty());
+        let (a, b) = (a.episodes, b.episodes);
         assert_eq!(a.len(), 2 * 3 * 2);
         assert_eq!(a, b);
         // Every method saw the same trials: same poses and initial views.

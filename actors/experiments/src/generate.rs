@@ -12,6 +12,16 @@ use vantage_scene::objects::ObjectModel;
 /// Per (object name, label index): how many samples got that label.
 pub type LabelCounts = BTreeMap<(String, usize), usize>;
 
+/// What a labelling run produced besides its samples.
+#[derive(Debug, Default)]
+pub struct Generated {
+    /// How many samples got each label.
+    pub labels: LabelCounts,
+    /// Draws replaced because their trial could not be set up, each with
+    /// its object and reason.
+    pub redrawn: Vec<String>,
+}
+
 /// What to label.
 #[derive(Debug, Clone, Copy)]
 pub struct Jobs<'a> {
@@ -36,7 +46,7 @@ pub fn generate(
     lc: &LabelConfig,
     writer: Writer,
     progress: &(dyn Fn() + Sync),
-) -> Result<LabelCounts, ExperimentError> {
+) -> Result<Generated, ExperimentError> {
     let Jobs {
         objects,
         counts,
@@ -51,7 +61,7 @@ pub fn generate(
     let pending = Mutex::new((0usize, BTreeMap::<usize, Sample>::new(), writer));
     let next = AtomicUsize::new(0);
     let error = Mutex::new(None::<ExperimentError>);
-    let labels = Mutex::new(LabelCounts::new());
+    let labels = Mutex::new(Generated::default());
     std::thread::scope(|scope| {
         for _ in 0..threads.max(1) {
             scope.spawn(|| loop {
@@ -61,10 +71,14 @@ pub fn generate(
                 }
                 let (o, s) = jobs[k];
                 let labelled = label_sample(&objects[o], seed, o, s, config, lc);
-                let written = labelled.and_then(|sample| {
+                let written = labelled.and_then(|labelled| {
+                    let sample = labelled.sample;
                     if let Ok(mut l) = labels.lock() {
                         let key = (sample.record.object.clone(), sample.record.label);
-                        *l.entry(key).or_default() += 1;
+                        *l.labels.entry(key).or_default() += 1;
+                        let object = &objects[o].name;
+                        l.redrawn
+                            .extend(labelled.redrawn.iter().map(|r| format!("`{object}` {r}")));
                     }
                     let mut p = pending
                         .lock()

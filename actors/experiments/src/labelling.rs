@@ -134,6 +134,17 @@ pub fn direction_outcome(
     })
 }
 
+/// A labelled sample and the draws it took.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Labelled {
+    /// The sample.
+    pub sample: Sample,
+    /// Draws whose trial could not be set up (the object never came to
+    /// rest, no rest was reachable), each with its reason; each was
+    /// replaced by the next draw.
+    pub redrawn: Vec<String>,
+}
+
 /// One labelled sample of `object` (docs/method.md section 8, steps 1 to 4).
 pub fn label_sample(
     object: &ObjectModel,
@@ -142,10 +153,17 @@ pub fn label_sample(
     s: usize,
     config: &EpisodeConfig,
     lc: &LabelConfig,
-) -> Result<Sample, ExperimentError> {
+) -> Result<Labelled, ExperimentError> {
+    let mut redrawn = Vec::new();
     'attempt: for a in 0..lc.max_attempts {
         let trial_seed = sample_seed(seed, o, s, a);
-        let mut trial = Trial::new(object, trial_seed, config)?;
+        let mut trial = match Trial::new(object, trial_seed, config) {
+            Ok(trial) => trial,
+            Err(e) => {
+                redrawn.push(format!("seed {trial_seed}: {e}"));
+                continue;
+            }
+        };
         let mut rng = Stream::InitialView.rng(trial_seed);
         let mut ex = Explorer::new(&mut rng, config);
         // Samples from every stage of an exploration: 0 to max_steps - 1 earlier moves.
@@ -170,7 +188,7 @@ pub fn label_sample(
             *slot = direction_outcome(&mut trial, &ex, k, config, lc)?;
         }
         let fused = look.fused;
-        return Ok(Sample {
+        let sample = Sample {
             record: SampleRecord {
                 object: object.name.clone(),
                 trial_seed,
@@ -185,7 +203,8 @@ pub fn label_sample(
             },
             object: fused.object,
             unexplored: fused.unexplored,
-        });
+        };
+        return Ok(Labelled { sample, redrawn });
     }
     Err(ExperimentError::NoHardSample {
         object: object.name.clone(),
@@ -231,8 +250,8 @@ mod tests {
             ..LabelConfig::default()
         };
         let prism = object("square_prism");
-        let a = label_sample(&prism, 5, 0, 0, &config, &lc).unwrap();
-        let b = label_sample(&prism, 5, 0, 0, &config, &lc).unwrap();
+        let a = label_sample(&prism, 5, 0, 0, &config, &lc).unwrap().sample;
+        let b = label_sample(&prism, 5, 0, 0, &config, &lc).unwrap().sample;
         assert_eq!(a, b);
         let r = &a.record;
         assert!(r.steps.iter().all(|&s| (1..=config.max_steps).contains(&s)));
@@ -274,8 +293,10 @@ mod tests {
             ..lc.clone()
         };
         let c = label_sample(&prism, 5, 0, 0, &config, &guided).unwrap();
-        assert_eq!(c.object, a.object);
+        assert!(c.redrawn.is_empty());
         assert_eq!(c, label_sample(&prism, 5, 0, 0, &config, &guided).unwrap());
+        let c = c.sample;
+        assert_eq!(c.object, a.object);
         let r = &c.record;
         assert_eq!(r.steps[r.label], *r.steps.iter().min().unwrap());
     }

@@ -20,7 +20,9 @@ pub mod methods;
 pub mod report;
 
 pub use error::{DatasetError, ExperimentError};
-pub use eval::{evaluate, summarize, EvalOptions, Summary};
+pub use eval::{
+    evaluate, summarize, EvalOptions, Evaluation, Observers, Replacement, Summary, MAX_REDRAWS,
+};
 pub use methods::{Method, MethodSet, Observation};
 pub use report::{EvalReport, EvalSetup, MethodReport};
 

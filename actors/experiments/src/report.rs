@@ -3,7 +3,7 @@
 //! setup that produced them. `vantage eval` prints it, writes it as
 //! results.json and results.csv, and draws its figures from it.
 
-use crate::eval::{summarize, Summary};
+use crate::eval::{summarize, Evaluation, Replacement, Summary};
 use crate::Episode;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -45,6 +45,12 @@ pub struct EvalReport {
     pub hard_case_rate: BTreeMap<String, f64>,
     /// Wall-clock seconds the evaluation took.
     pub elapsed_s: f64,
+    /// Draws that could not be run and were drawn again, with the reason.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub replaced: Vec<Replacement>,
+    /// Trials given up after every redraw failed, as (object, trial).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub given_up: Vec<(String, usize)>,
     /// How it was run.
     #[serde(flatten)]
     pub setup: EvalSetup,
@@ -62,10 +68,11 @@ impl EvalReport {
     pub fn new(
         objects: &[String],
         methods: &[String],
-        episodes: &[Episode],
+        evaluation: &Evaluation,
         setup: EvalSetup,
         elapsed_s: f64,
     ) -> EvalReport {
+        let episodes = &evaluation.episodes;
         let of = |m: &str, o: Option<&str>| -> Vec<&Episode> {
             let mine = episodes.iter().filter(|e| e.method == m);
             mine.filter(|e| o.is_none_or(|o| e.object == o)).collect()
@@ -96,6 +103,8 @@ impl EvalReport {
             methods: methods_report,
             hard_case_rate,
             elapsed_s,
+            replaced: evaluation.replaced.clone(),
+            given_up: evaluation.given_up.clone(),
             setup,
             method_order: methods.to_vec(),
             object_order: objects.to_vec(),
