@@ -104,18 +104,38 @@ fn gen_data_then_train_is_reproducible_and_the_policy_drives_eval() {
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!(v["methods"]["policy"]["objects"]["glass"]["success_at"].is_array());
 
-    // A truncated dataset and a missing policy name the file and what is wrong.
+    // A dataset torn in its last sample (a killed gen-data) keeps the whole
+    // samples before it; a damaged one, and a missing policy, name the file
+    // and what is wrong.
     let bytes = std::fs::read(&a).unwrap();
     let cut = dir.join("cut.vds");
     std::fs::write(&cut, &bytes[..bytes.len() - 7]).unwrap();
     let out = vantage(
-        &["train", "--data"],
+        &["train", "--json", "--data"],
         &[&cut, Path::new("--out"), &dir.join("x.json")],
+    );
+    ok(&out);
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        e.contains("cut.vds")
+            && e.contains("ignoring the torn last sample")
+            && e.contains("sample 9"),
+        "{e}"
+    );
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(report["samples"], 9);
+    let mut damaged = bytes.clone();
+    damaged[3] ^= 0xff;
+    let bad = dir.join("bad.vds");
+    std::fs::write(&bad, &damaged).unwrap();
+    let out = vantage(
+        &["train", "--data"],
+        &[&bad, Path::new("--out"), &dir.join("x.json")],
     );
     assert!(!out.status.success());
     let e = String::from_utf8_lossy(&out.stderr);
     assert!(
-        e.contains("cut.vds") && e.contains("truncated") && e.contains("sample 9"),
+        e.contains("bad.vds") && e.contains("not a vantage dataset"),
         "{e}"
     );
     let out = vantage(

@@ -12,10 +12,7 @@ use vantage_scene::viewsphere::{Viewsphere, ViewsphereConfig};
 /// Objects from a LIST (built-in names or mesh@scale), or the given split.
 pub fn objects_or(list: Option<&[String]>, split: Split) -> anyhow::Result<Vec<ObjectModel>> {
     match list {
-        Some(list) => Ok(list
-            .iter()
-            .map(|s| objects::resolve(s.trim()))
-            .collect::<Result<_, _>>()?),
+        Some(list) => Ok(objects::resolve_all(list)?),
         None => Ok(objects::library()
             .into_iter()
             .filter(|o| o.split == split)

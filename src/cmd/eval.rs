@@ -88,7 +88,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     let mut config = EpisodeConfig::new();
     config.max_steps = args.max_steps;
-    let set = MethodSet::new(&methods, args.policy.as_deref(), args.oracle_depth)?;
+    let set = MethodSet::new(
+        &methods,
+        args.policy.as_deref(),
+        args.oracle_depth,
+        &config.haf,
+    )?;
     let threads = threads(args.threads);
     let started = Instant::now();
     let bar = progress_bar(objects.len() * args.trials, "trials");

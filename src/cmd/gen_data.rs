@@ -56,7 +56,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         anyhow::bail!("--epsilon {}: use 0 to 1", args.epsilon);
     }
     let walk_policy = match &args.walk_policy {
-        Some(p) => Some(Arc::new(Policy::load(p)?)),
+        Some(p) => {
+            let policy = Policy::load(p)?;
+            policy.check_encoder(&config.haf, &p.display().to_string())?;
+            Some(Arc::new(policy))
+        }
         None => None,
     };
     let lc = LabelConfig {

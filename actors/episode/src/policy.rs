@@ -53,6 +53,14 @@ pub enum PolicyError {
         /// What is wrong with it.
         problem: String,
     },
+    /// The policy was trained on states of an encoder with other settings.
+    #[error("policy file {origin}: trained on HAF states with {differ}; the encoder here uses other values, so its states would mean something else")]
+    Encoder {
+        /// The file (or "the shipped policy").
+        origin: String,
+        /// The settings that differ, as `field = policy's value (encoder's value)`.
+        differ: String,
+    },
     /// The policy could not be written.
     #[error("writing {path}: {source}")]
     Write {
@@ -201,6 +209,31 @@ impl Policy {
         Ok(())
     }
 
+    /// Checks that this policy's states come from an encoder configured as
+    /// `haf`; `origin` names the policy in errors.
+    pub fn check_encoder(&self, haf: &HafConfig, origin: &str) -> Result<(), PolicyError> {
+        if self.haf == *haf {
+            return Ok(());
+        }
+        let (mine, theirs) = (serde_json::to_value(self.haf), serde_json::to_value(haf));
+        let (Ok(serde_json::Value::Object(mine)), Ok(theirs)) = (mine, theirs) else {
+            let differ = format!("{:?} (encoder: {haf:?})", self.haf);
+            return Err(PolicyError::Encoder {
+                origin: origin.to_string(),
+                differ,
+            });
+        };
+        let differ: Vec<String> = mine
+            .iter()
+            .filter(|(k, v)| theirs.get(k.as_str()) != Some(*v))
+            .map(|(k, v)| format!("{k} = {v} ({})", theirs[k.as_str()]))
+            .collect();
+        Err(PolicyError::Encoder {
+            origin: origin.to_string(),
+            differ: differ.join(", "),
+        })
+    }
+
     /// Parses and checks a policy from its JSON text; `origin` names it in errors.
     pub fn from_json(text: &str, origin: &str) -> Result<Policy, PolicyError> {
         let p: Policy = serde_json::from_str(text).map_err(|e| PolicyError::Parse {
@@ -229,6 +262,8 @@ impl Policy {
 
     /// Writes the policy as pretty JSON.
     pub fn save(&self, path: &Path) -> Result<(), PolicyError> {
+        // What could not be loaded back is never written (a diverged fit).
+        self.check(&path.display().to_string())?;
         let write = |source| PolicyError::Write {
             path: path.to_path_buf(),
             source,
@@ -242,6 +277,25 @@ impl Policy {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_policy_of_another_encoder_or_with_non_finite_numbers_is_refused() {
+        let p = Policy::shipped().unwrap();
+        assert!(p.check_encoder(&p.haf, "x").is_ok());
+        let other = HafConfig {
+            unexplored_scale: 2.0,
+            ..p.haf
+        };
+        let e = p.check_encoder(&other, "x").unwrap_err().to_string();
+        assert!(e.contains("unexplored_scale = 1.5 (2.0)"), "{e}");
+        // A diverged fit is never written.
+        let mut bad = p.clone();
+        bad.weights[3] = f64::NAN;
+        let path = std::env::temp_dir().join(format!("vantage-nan-{}.json", std::process::id()));
+        let e = bad.save(&path).unwrap_err().to_string();
+        assert!(e.contains("weights") && e.contains("not finite"), "{e}");
+        assert!(!path.exists());
+    }
 
     #[test]
     fn the_shipped_policy_loads_and_a_damaged_one_names_its_field() {

@@ -185,6 +185,7 @@ pub fn read(path: &Path) -> Result<(Header, Vec<Sample>), DatasetError> {
         bytes: &bytes,
         at: 0,
         name: &name,
+        truncated: false,
     };
     if r.take(16, "the magic line")? != MAGIC {
         return Err(corrupt("not a vantage dataset (bad magic line)".into()));
@@ -200,9 +201,21 @@ pub fn read(path: &Path) -> Result<(Header, Vec<Sample>), DatasetError> {
     while r.at < bytes.len() {
         let k = samples.len();
         let what = format!("sample {k}");
-        let record: SampleRecord = r.json(&what)?;
-        let object = r.points(&format!("{what}, object points"))?;
-        let unexplored = r.points(&format!("{what}, unexplored points"))?;
+        let parts = r.json::<SampleRecord>(&what).and_then(|record| {
+            let object = r.points(&format!("{what}, object points"))?;
+            let unexplored = r.points(&format!("{what}, unexplored points"))?;
+            Ok((record, object, unexplored))
+        });
+        let (record, object, unexplored) = match parts {
+            Ok(parts) => parts,
+            // A run killed while appending leaves the last sample short:
+            // the whole ones before it are kept.
+            Err(e) if r.truncated => {
+                eprintln!("{name}: ignoring the torn last sample ({e})");
+                break;
+            }
+            Err(e) => return Err(e),
+        };
         let bad = |field: &str| corrupt(format!("{what}: field `{field}` is out of range"));
         if record.label >= 8 {
             return Err(bad("label"));
@@ -235,6 +248,8 @@ struct Cursor<'a> {
     bytes: &'a [u8],
     at: usize,
     name: &'a str,
+    /// A read ran past the end of the file.
+    truncated: bool,
 }
 
 impl<'a> Cursor<'a> {
@@ -247,6 +262,7 @@ impl<'a> Cursor<'a> {
 
     fn take(&mut self, n: usize, what: &str) -> Result<&'a [u8], DatasetError> {
         if self.at + n > self.bytes.len() {
+            self.truncated = true;
             return Err(self.corrupt(format!(
                 "truncated in {what} (byte {}: {n} bytes needed, {} left)",
                 self.at,

@@ -294,7 +294,7 @@ mod tests {
         let config = EpisodeConfig::new();
         let objects = [object("rectangular_prism"), object("glass")];
         let names = vec!["random".to_string(), "heuristic".to_string()];
-        let methods = MethodSet::new(&names, None, 3).unwrap();
+        let methods = MethodSet::new(&names, None, 3, &config.haf).unwrap();
         let opts = |threads| EvalOptions {
             trials: 3,
             seed: 7,
@@ -325,9 +325,9 @@ mod tests {
             "cumulative: {:?}",
             s.success_at
         );
-        assert!(MethodSet::new(&["greedy".to_string()], None, 3).is_err());
+        assert!(MethodSet::new(&["greedy".to_string()], None, 3, &config.haf).is_err());
         // Without a file, method `policy` uses the shipped policy.
-        let shipped = MethodSet::new(&["policy".to_string()], None, 3).unwrap();
+        let shipped = MethodSet::new(&["policy".to_string()], None, 3, &config.haf).unwrap();
         assert!(shipped.make("policy").is_some());
     }
 }

@@ -302,6 +302,13 @@ fn fit_once(
             s.len()
         )));
     }
+    for (i, s) in states.iter().enumerate() {
+        if let Some(j) = s.iter().position(|v| !v.is_finite()) {
+            return Err(ExperimentError::Training(format!(
+                "sample {i}: state number {j} is not finite (the dataset holds a number too large for the encoder)"
+            )));
+        }
+    }
     if let Some((i, l)) = labels.iter().enumerate().find(|(_, &l)| l >= CLASSES) {
         return Err(ExperimentError::Training(format!(
             "sample {i}: label {l} is not a direction (0 to 7)"

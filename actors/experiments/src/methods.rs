@@ -174,6 +174,7 @@ impl MethodSet {
         names: &[String],
         policy: Option<&std::path::Path>,
         oracle_depth: usize,
+        haf: &vantage_perception::HafConfig,
     ) -> Result<MethodSet, ExperimentError> {
         for n in names {
             if !METHODS.contains(&n.as_str()) {
@@ -185,11 +186,12 @@ impl MethodSet {
         }
         let policy = if names.iter().any(|n| n == "policy") {
             // Without a file, the policy that ships inside the binary.
-            let loaded = match policy {
-                Some(path) => Policy::load(path),
-                None => Policy::shipped(),
+            let (loaded, origin) = match policy {
+                Some(path) => (Policy::load(path)?, path.display().to_string()),
+                None => (Policy::shipped()?, "(shipped)".to_string()),
             };
-            Some(Arc::new(loaded?))
+            loaded.check_encoder(haf, &origin)?;
+            Some(Arc::new(loaded))
         } else {
             None
         };

@@ -364,6 +364,33 @@ pub fn resolve(spec: &str) -> Result<ObjectModel, SceneError> {
     Ok(from_mesh(Path::new(path), scale)?)
 }
 
+/// Objects named on the command line, each by [`resolve`], with distinct
+/// names: a mesh whose file name is already taken (by a built-in object or
+/// an earlier mesh) is named by its path as given, so results never merge
+/// two objects.
+pub fn resolve_all(specs: &[String]) -> Result<Vec<ObjectModel>, SceneError> {
+    let builtin: Vec<String> = library().into_iter().map(|o| o.name).collect();
+    let mut out: Vec<ObjectModel> = Vec::new();
+    for spec in specs.iter().map(|s| s.trim()) {
+        let mut object = resolve(spec)?;
+        let is_mesh = !builtin.contains(&spec.to_string());
+        let taken = |name: &str, out: &[ObjectModel]| {
+            (is_mesh && builtin.iter().any(|b| b == name)) || out.iter().any(|o| o.name == name)
+        };
+        if taken(&object.name, &out) {
+            let path = spec.rsplit_once('@').map_or(spec, |(p, _)| p).to_string();
+            object.name = path;
+            let mut k = 2;
+            while taken(&object.name, &out) {
+                object.name = format!("{spec}#{k}");
+                k += 1;
+            }
+        }
+        out.push(object);
+    }
+    Ok(out)
+}
+
 /// An object from a mesh file: its convex hull for physics, solid for grasping.
 pub fn from_mesh(path: &Path, scale: f32) -> Result<ObjectModel, MeshError> {
     let mut mesh = Mesh::load(path, scale)?;
@@ -586,6 +613,19 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("scale `big` is not a number"), "{e}");
+        // A mesh named like a built-in object, twice: three distinct names.
+        let drill = d.join("drill.obj");
+        std::fs::copy(&path, &drill).unwrap();
+        let mesh = format!("{}@0.001", drill.display());
+        let specs = ["drill".to_string(), mesh.clone(), mesh];
+        let names: Vec<String> = resolve_all(&specs)
+            .unwrap()
+            .into_iter()
+            .map(|o| o.name)
+            .collect();
+        assert_eq!(names[0], "drill");
+        assert_eq!(names[1], drill.display().to_string());
+        assert_eq!(names[2], format!("{}@0.001#2", drill.display()));
         std::fs::remove_dir_all(d).ok();
     }
 }

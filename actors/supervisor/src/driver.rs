@@ -162,6 +162,7 @@ fn prepare(opts: &RunOptions, run: &RunId) -> Result<Prepared, SupervisorError> 
             a.params.0.insert("corrupt_rate".into(), rate);
         }
     }
+    check_policy_encoder(&desc)?;
     // Only a plan that passed every check gets a run folder.
     let (lock, recorded) = claim_folder(&plan, &out, opts.resume.is_some())?;
     Ok(Prepared {
@@ -249,6 +250,28 @@ fn claim_folder(
     }
     let recorded = journal::read(&Journal::path_in(out), plan)?;
     Ok((lock, recorded))
+}
+
+/// A learned policy must have been trained on states of an encoder set up
+/// as the descriptor's encoder is; otherwise its choices mean nothing.
+fn check_policy_encoder(desc: &Descriptor) -> Result<(), SupervisorError> {
+    let of = |kind: ActorKind| desc.actors.iter().find(|a| a.kind == kind.name());
+    let (Some(policy), Some(encoder)) = (of(ActorKind::Policy), of(ActorKind::Encoder)) else {
+        return Ok(());
+    };
+    if policy.params.string("method").ok().as_deref() != Some("policy") {
+        return Ok(());
+    }
+    let file = policy.params.string("policy_file").unwrap_or_default();
+    let (model, origin) = match file.as_str() {
+        "" => (vantage_episode::Policy::shipped()?, "(shipped)".to_string()),
+        path => (
+            vantage_episode::Policy::load(Path::new(path))?,
+            file.clone(),
+        ),
+    };
+    let haf = vantage_shells::config_params::config(&encoder.params)?;
+    Ok(model.check_encoder(&haf, &origin)?)
 }
 
 /// How the descriptor's policy actor chooses.

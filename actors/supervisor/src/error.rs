@@ -49,6 +49,12 @@ pub enum SupervisorError {
     /// The running executable, which the launcher starts actors from, cannot be found.
     #[error("cannot find the vantage executable: {0}")]
     Executable(#[source] std::io::Error),
+    /// The descriptor's policy file cannot be used with its encoder.
+    #[error(transparent)]
+    Policy(#[from] vantage_episode::PolicyError),
+    /// An actor's parameters do not form its configuration.
+    #[error(transparent)]
+    Shell(#[from] vantage_shells::ShellError),
     /// The chaos clause is not usable.
     #[error(transparent)]
     Chaos(#[from] crate::chaos::ChaosError),
