@@ -195,3 +195,32 @@ fn flags_a_resume_would_ignore_and_numbers_that_panicked_are_refused_by_name() {
         assert!(stderr(&out).contains(says), "{args:?}: {}", stderr(&out));
     }
 }
+
+#[test]
+fn a_second_launch_under_a_live_run_id_is_refused_instead_of_joining_it() {
+    let dir = common::temp_dir("join");
+    let desc = common::write(
+        &dir,
+        "probe.toml",
+        &std::fs::read_to_string("launch/probe.toml").unwrap(),
+    );
+    let run = common::run_id("join");
+    let mut first = common::Launch::start(&desc, &run);
+    assert!(first
+        .wait_for("actors ready", Duration::from_secs(30))
+        .is_some());
+    let second = vantage(&[
+        "launch",
+        desc.to_str().unwrap(),
+        "--run",
+        &run,
+        "--for",
+        "1",
+    ]);
+    unsafe { libc::kill(first.child.id() as i32, libc::SIGTERM) };
+    first.child.wait().unwrap();
+    assert!(!second.status.success());
+    let says = stderr(&second);
+    assert!(says.contains(&format!("run `{run}` is live")), "{says}");
+    std::fs::remove_dir_all(dir).ok();
+}

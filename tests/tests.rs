@@ -9,6 +9,7 @@ mod eval_cli;
 mod ipc_exchange;
 mod launcher_kill;
 mod learn_cli;
+mod private_memory;
 mod run_folder;
 mod supervision;
 mod world_cli;

@@ -7,9 +7,6 @@ use iceoryx2::prelude::*;
 use std::fmt;
 use std::sync::OnceLock;
 
-/// Prefix of every file vantage's iceoryx2 instance creates under /dev/shm and
-/// the iceoryx2 temp folder, so vantage never touches another application's state.
-const FILE_PREFIX: &[u8] = b"vantage_";
 /// Root of all service names: `vantage/<run>/<topic>`.
 pub const SERVICE_ROOT: &str = "vantage";
 
@@ -126,9 +123,14 @@ pub fn config() -> &'static Config {
         };
         set_log_level(level);
         let mut config = Config::default();
-        // The prefix is a short literal of valid file-name bytes.
-        if let Ok(prefix) = iceoryx2::prelude::FileName::new(FILE_PREFIX) {
+        // A per-user prefix and root (crate::private): no other user's
+        // vantage, nor any other iceoryx2 application, shares these files.
+        if let Ok(prefix) = FileName::new(crate::private::prefix().as_bytes()) {
             config.global.prefix = prefix;
+        }
+        let root = format!("{}/", crate::private::root().display());
+        if let Ok(root) = iceoryx2::prelude::Path::new(root.as_bytes()) {
+            config.global.set_root_path(&root);
         }
         config
     })
@@ -176,14 +178,29 @@ pub type IoxNode = Node<ipc::Service>;
 /// nodes attributable in logs. iceoryx2's own signal handling is off: the actor
 /// loop and the launcher install theirs.
 pub fn node(name: &str) -> Result<IoxNode, IoxError> {
+    crate::private::ensure()?;
     let node_name =
         NodeName::new(name).map_err(|e| IoxError::new(format!("node name `{name}`"), e))?;
-    NodeBuilder::new()
-        .name(&node_name)
-        .config(config())
-        .signal_handling_mode(SignalHandlingMode::Disabled)
-        .create::<ipc::Service>()
-        .map_err(|e| IoxError::new(format!("creating node `{name}`"), e))
+    let create = || {
+        NodeBuilder::new()
+            .name(&node_name)
+            .config(config())
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+    };
+    let node = match create() {
+        Err(iceoryx2::node::NodeCreationFailure::UnableToGenerateUniqueNodeId) => {
+            // Garbage in the management segment: remove it and try once more.
+            for path in crate::private::remove_management() {
+                eprintln!("{}: a damaged management segment; removed", path.display());
+            }
+            create()
+        }
+        other => other,
+    }
+    .map_err(|e| IoxError::new(format!("creating node `{name}`"), e))?;
+    crate::private::seal_management();
+    Ok(node)
 }
 
 /// The iceoryx2 service name for the full name `name` (see [`RunId::service`]).
@@ -255,7 +272,7 @@ pub fn remove_unfinished_storage() -> Vec<String> {
     };
     for entry in dir.flatten() {
         let name = entry.file_name().to_string_lossy().to_string();
-        if !name.as_bytes().starts_with(FILE_PREFIX) || !name.ends_with(".dynamic") {
+        if !name.starts_with(&crate::private::prefix()) || !name.ends_with(".dynamic") {
             continue;
         }
         let Ok(meta) = entry.metadata() else { continue };
@@ -269,6 +286,27 @@ pub fn remove_unfinished_storage() -> Vec<String> {
         }
     }
     removed
+}
+
+/// Whether a living process uses a service of `run` (the run is going on).
+pub fn run_is_live(run: &RunId) -> Result<bool, IoxError> {
+    let prefix = format!("{SERVICE_ROOT}/{run}/");
+    let mut live = false;
+    ipc::Service::list(config(), |details| {
+        let ours = details
+            .static_details
+            .name()
+            .to_string()
+            .starts_with(&prefix);
+        let used = details
+            .dynamic_details
+            .as_ref()
+            .is_some_and(|d| d.nodes.iter().any(|n| matches!(n, NodeState::Alive(_))));
+        live |= ours && used;
+        CallbackProgression::Continue
+    })
+    .map_err(|e| IoxError::new("listing services", e))?;
+    Ok(live)
 }
 
 /// Services of runs other than `keep` that no living node uses any more, and

@@ -170,6 +170,8 @@ pub enum LaunchError {
         /// How it ended.
         exit: ExitInfo,
     },
+    /// Another live dataflow already uses this run id.
+    RunInUse(String),
     /// Actors did not announce readiness within the descriptor's timeout.
     NotReady {
         /// Instance names of the actors not ready.
@@ -191,6 +193,10 @@ impl std::fmt::Display for LaunchError {
             LaunchError::EndedEarly { actor, exit } => write!(
                 f,
                 "actor `{actor}` ended before it was ready ({exit}); its messages are above"
+            ),
+            LaunchError::RunInUse(run) => write!(
+                f,
+                "run `{run}` is live (another launch uses it); choose another --run or stop that one"
             ),
             LaunchError::NotReady { actors, timeout_s } => {
                 let names: Vec<String> = actors.iter().map(|a| format!("`{a}`")).collect();
@@ -287,6 +293,7 @@ pub struct Leftovers {
 /// Removes what killed runs left behind: dead nodes' resources, then services
 /// of other runs that no living process uses. Returns what it removed.
 pub fn clean_leftovers(keep: Option<&RunId>) -> Result<Leftovers, LaunchError> {
+    crate::private::ensure().map_err(LaunchError::Cleanup)?;
     let report = iox::remove_dead_nodes().map_err(LaunchError::Cleanup)?;
     let node = iox::node("vantage-cleaner").map_err(LaunchError::Cleanup)?;
     let services = iox::remove_orphan_services(&node, keep).map_err(LaunchError::Cleanup)?;
@@ -301,6 +308,10 @@ impl Launcher {
     /// until all report ready (or the descriptor's ready timeout passes).
     pub fn start(desc: Descriptor, opts: LaunchOptions) -> Result<Self, LaunchError> {
         crate::signal::install_termination_handler();
+        // Joining a live run would mix two dataflows on one set of topics.
+        if iox::run_is_live(&opts.run).map_err(LaunchError::Cleanup)? {
+            return Err(LaunchError::RunInUse(opts.run.to_string()));
+        }
         clean_leftovers(Some(&opts.run))?;
         let (tx, rx) = crossbeam_channel::unbounded();
         let actors = desc

@@ -12,6 +12,7 @@ pub mod iox;
 pub mod latency;
 pub mod launcher;
 pub mod port;
+pub mod private;
 pub mod signal;
 
 pub use iox::{RunId, RunIdError};

@@ -1,0 +1,104 @@
+//! Shared memory private to its user: a per-user root folder (0700, refused
+//! when another user owns it or others may enter), no world-writable file,
+//! and a damaged management segment repaired instead of waited on. Each test
+//! uses its own root and file prefix, so it damages nothing of other tests.
+
+use crate::common;
+
+use std::os::unix::fs::{MetadataExt, PermissionsExt};
+use std::path::Path;
+use std::process::{Command, Output};
+use std::time::{Duration, Instant};
+
+fn launch(root: &Path, prefix: &str) -> Output {
+    Command::new(common::EXE)
+        .args(["launch", "--for", "0.5"])
+        .env("VANTAGE_IOX_ROOT", root)
+        .env("VANTAGE_IOX_PREFIX", prefix)
+        .output()
+        .unwrap()
+}
+
+fn segments(prefix: &str) -> Vec<std::path::PathBuf> {
+    std::fs::read_dir("/dev/shm")
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.file_name().unwrap().to_string_lossy().starts_with(prefix))
+        .collect()
+}
+
+#[test]
+fn the_root_is_private_and_no_file_is_open_to_other_users() {
+    let dir = common::temp_dir("priv");
+    let (root, prefix) = (dir.join("root"), format!("vt{}a_", std::process::id()));
+    let out = launch(&root, &prefix);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(std::fs::metadata(&root).unwrap().mode() & 0o777, 0o700);
+    let mgmt: Vec<_> = segments(&prefix);
+    assert!(
+        !mgmt.is_empty(),
+        "no management segment under the test's prefix"
+    );
+    for f in &mgmt {
+        let mode = std::fs::metadata(f).unwrap().mode();
+        assert_eq!(
+            mode & 0o077,
+            0,
+            "{} is open to others: {:o}",
+            f.display(),
+            mode & 0o777
+        );
+    }
+    // Another user's folder, or one others may enter, is refused by name.
+    std::fs::set_permissions(&root, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let open = launch(&root, &prefix);
+    let says = String::from_utf8_lossy(&open.stderr);
+    assert!(
+        !open.status.success() && says.contains("has mode 755, open to other users"),
+        "{says}"
+    );
+    std::fs::set_permissions(&root, std::fs::Permissions::from_mode(0o700)).unwrap();
+    std::os::unix::fs::chown(&root, Some(54321), None).unwrap();
+    let theirs = launch(&root, &prefix);
+    let says = String::from_utf8_lossy(&theirs.stderr);
+    assert!(
+        !theirs.status.success() && says.contains("belongs to uid 54321, not to you"),
+        "{says}"
+    );
+    for f in segments(&prefix) {
+        std::fs::remove_file(f).ok();
+    }
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn a_truncated_or_garbage_management_segment_is_repaired_not_waited_on() {
+    let dir = common::temp_dir("mgmt");
+    let (root, prefix) = (dir.join("root"), format!("vt{}b_", std::process::id()));
+    assert!(launch(&root, &prefix).status.success());
+    let mgmt = segments(&prefix)
+        .into_iter()
+        .find(|p| p.to_string_lossy().ends_with(".global_mgmt"))
+        .unwrap();
+    for damage in [&b"x"[..], &[0xa5u8; 16][..]] {
+        std::fs::write(&mgmt, damage).unwrap();
+        let started = Instant::now();
+        let out = launch(&root, &prefix);
+        let says = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{says}");
+        assert!(says.contains("damaged management segment"), "{says}");
+        assert!(
+            started.elapsed() < Duration::from_secs(20),
+            "start-up waited on the damage"
+        );
+    }
+    for f in segments(&prefix) {
+        std::fs::remove_file(f).ok();
+    }
+    std::fs::remove_dir_all(dir).ok();
+}
