@@ -102,3 +102,104 @@ fn a_truncated_or_garbage_management_segment_is_repaired_not_waited_on() {
     }
     std::fs::remove_dir_all(dir).ok();
 }
+
+#[test]
+fn a_second_user_gets_its_own_private_files_and_cannot_read_ours() {
+    const OTHER: u32 = 54321;
+    let dir = common::temp_dir("user");
+    // The other user needs a binary it may run: ours may sit in a private home.
+    let bin = dir.join("vantage");
+    std::fs::copy(common::EXE, &bin).unwrap();
+    std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o755)).unwrap();
+    std::fs::set_permissions(&bin, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let as_other = |args: &[&str]| {
+        Command::new("setpriv")
+            .args([
+                "--reuid",
+                &OTHER.to_string(),
+                "--regid",
+                &OTHER.to_string(),
+                "--clear-groups",
+            ])
+            .arg(&bin)
+            .args(args)
+            .env_remove("VANTAGE_IOX_ROOT")
+            .env_remove("VANTAGE_IOX_PREFIX")
+            .env_remove("XDG_RUNTIME_DIR")
+            .env("HOME", &dir)
+            .current_dir(&dir)
+            .output()
+            .unwrap()
+    };
+    // Ours first, so that our management segment exists.
+    let ours = Command::new(common::EXE)
+        .args(["launch", "--for", "0.3"])
+        .output()
+        .unwrap();
+    assert!(
+        ours.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ours.stderr)
+    );
+    let theirs = as_other(&["launch", "--for", "0.3"]);
+    assert!(
+        theirs.status.success(),
+        "{}",
+        String::from_utf8_lossy(&theirs.stderr)
+    );
+    let their_root = std::path::PathBuf::from(format!("/tmp/vantage-u{OTHER}"));
+    let meta = std::fs::metadata(&their_root).unwrap();
+    assert_eq!((meta.uid(), meta.mode() & 0o777), (OTHER, 0o700));
+    let shm: Vec<_> = std::fs::read_dir("/dev/shm")
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .collect();
+    let their_prefix = format!("vantage_u{OTHER}_");
+    for f in shm.iter().filter(|p| {
+        p.file_name()
+            .unwrap()
+            .to_string_lossy()
+            .starts_with(&their_prefix)
+    }) {
+        let m = std::fs::metadata(f).unwrap();
+        assert_eq!(m.uid(), OTHER, "{}", f.display());
+        assert_eq!(m.mode() & 0o077, 0, "{} is open to others", f.display());
+    }
+    // Our management segment is closed to them.
+    let our_prefix = format!("vantage_u{}_", unsafe { libc::geteuid() });
+    let mgmt = shm
+        .iter()
+        .find(|p| {
+            let n = p.file_name().unwrap().to_string_lossy().to_string();
+            n.starts_with(&our_prefix) && n.ends_with(".global_mgmt")
+        })
+        .expect("our management segment");
+    let read = Command::new("setpriv")
+        .args([
+            "--reuid",
+            &OTHER.to_string(),
+            "--regid",
+            &OTHER.to_string(),
+            "--clear-groups",
+            "cat",
+        ])
+        .arg(mgmt)
+        .output()
+        .unwrap();
+    assert!(
+        !read.status.success(),
+        "another user read {}",
+        mgmt.display()
+    );
+    std::fs::remove_dir_all(&their_root).ok();
+    for f in shm.iter().filter(|p| {
+        p.file_name()
+            .unwrap()
+            .to_string_lossy()
+            .starts_with(&their_prefix)
+    }) {
+        std::fs::remove_file(f).ok();
+    }
+    std::fs::remove_dir_all(dir).ok();
+}

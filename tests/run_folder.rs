@@ -88,6 +88,23 @@ fn a_reused_folder_continues_only_its_own_plan() {
     assert!(same.status.success(), "{}", stderr(&same));
     assert!(stderr(&same).contains("continuing the run planned there"));
     assert_eq!(indices(&dir), [0, 1]);
+    // eval's results never overwrite a run's journal.
+    let eval = vantage(&[
+        "eval",
+        "--trials",
+        "1",
+        "--objects",
+        "glass",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(!eval.status.success());
+    assert!(
+        stderr(&eval).contains("a `vantage run` folder"),
+        "{}",
+        stderr(&eval)
+    );
+    assert_eq!(indices(&dir), [0, 1]);
     // A descriptor file that changed under a run is refused on resume.
     let base = dir.parent().unwrap();
     let desc = base.join("d.toml");
@@ -184,6 +201,20 @@ fn flags_a_resume_would_ignore_and_numbers_that_panicked_are_refused_by_name() {
             "--for 1e300: use 0 to 10000000",
         ),
         (vec!["launch", "--for", "nan"], "use 0 to 10000000"),
+        (
+            vec![
+                "run",
+                "--episodes",
+                "4294967295",
+                "--out",
+                "/tmp/vantage-never-made",
+            ],
+            "plan: episodes = 4294967295: use 1 to 10000000",
+        ),
+        (
+            vec!["run", "--chaos", "corrupt=sensor"],
+            "chaos rate=(missing)",
+        ),
     ] {
         let out = vantage(&args);
         assert_eq!(

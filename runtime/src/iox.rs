@@ -363,8 +363,9 @@ mod tests {
     #[test]
     fn an_abandoned_empty_dynamic_config_is_removed_and_a_fresh_one_kept() {
         let pid = std::process::id();
-        let old = format!("vantage_test{pid}old.dynamic");
-        let fresh = format!("vantage_test{pid}fresh.dynamic");
+        let prefix = crate::private::prefix();
+        let old = format!("{prefix}test{pid}old.dynamic");
+        let fresh = format!("{prefix}test{pid}fresh.dynamic");
         let f = std::fs::File::create(format!("/dev/shm/{old}")).unwrap();
         f.set_modified(std::time::SystemTime::now() - std::time::Duration::from_secs(10))
             .unwrap();

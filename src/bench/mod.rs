@@ -31,9 +31,9 @@ pub enum Bench {
     Render {
         #[arg(long)]
         json: bool,
-        /// Views rendered per object.
-        #[arg(long, default_value_t = 60)]
-        views: usize,
+        /// Views rendered per object (the first 3 warm caches and are not timed).
+        #[arg(long, default_value_t = 60, value_parser = clap::value_parser!(u64).range(4..=100_000))]
+        views: u64,
     },
     /// Fusing one depth frame into an episode's cloud, on simulated episodes.
     Fusion {
@@ -54,7 +54,7 @@ pub enum Bench {
     Cycle {
         #[arg(long)]
         json: bool,
-        /// Episodes (two per test object by default).
+        /// Episodes (four per test object by default).
         #[arg(long, default_value_t = 20)]
         episodes: usize,
         /// Also kill each actor in turn this long after the last recovery (e.g. 2s) to time recovery.
@@ -116,7 +116,7 @@ pub fn run(what: Bench) -> anyhow::Result<()> {
             seconds,
             launch,
         } => idle::run(json, seconds, launch.as_deref()),
-        Bench::Render { json, views } => render::run(json, views),
+        Bench::Render { json, views } => render::run(json, views as usize),
         Bench::Fusion { json, episodes } => perception::fusion(json, episodes),
         Bench::Grasp { json, episodes } => perception::grasp(json, episodes),
         Bench::Cycle {

@@ -222,6 +222,13 @@ fn print_table(report: &EvalReport) {
 
 /// Creates the results folder and its episodes.jsonl, before any trial runs.
 fn open_episodes(dir: &Path) -> anyhow::Result<BufWriter<File>> {
+    if dir.join("run.json").exists() {
+        // Its episodes.jsonl is a run's journal: overwriting it loses the run.
+        anyhow::bail!(
+            "--out {}: a `vantage run` folder; choose another folder for eval's results",
+            dir.display()
+        );
+    }
     std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("--out {}: {e}", dir.display()))?;
     let path = dir.join("episodes.jsonl");
     let file = File::create(&path).map_err(|e| anyhow::anyhow!("--out {}: {e}", path.display()))?;

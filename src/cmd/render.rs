@@ -9,7 +9,8 @@ use vantage_scene::rng::Rng;
 /// The frame the points are written in.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Frame {
-    /// The camera frame, organised as the sensor sends it.
+    /// The camera frame: PCD keeps the organised image (NaN where a pixel
+    /// had no return); PLY holds the returns only.
     Camera,
     /// The world frame, returns only.
     World,

@@ -389,6 +389,24 @@ fn row_major(m: &DMatrix<f64>) -> Vec<f64> {
 mod tests {
     use super::*;
 
+    #[test]
+    fn a_non_finite_state_is_refused_by_its_sample_and_number() {
+        // 1e300 in a dataset's points becomes an infinite HAF number.
+        let mut states = vec![vec![0.5f32; 52]; 10];
+        states[7][3] = f32::INFINITY;
+        let labels: Vec<usize> = (0..10).map(|i| i % 2).collect();
+        let e = fit(
+            &states,
+            &labels,
+            HafConfig::default(),
+            &FitOptions::default(),
+            0,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("sample 7: state number 3 is not finite"), "{e}");
+    }
+
     /// Points along (1, 1)/sqrt 2 with a little noise across it.
     #[test]
     fn pca_finds_the_direction_of_largest_variance() {

@@ -11,10 +11,12 @@ pub mod fusion;
 pub mod grasp;
 mod hash;
 mod kdtree;
+mod settings;
 
 pub use encoder::{encode, HafConfig};
 pub use fusion::{Fusion, FusionConfig, FusionError, FusionOutput, Plane};
 pub use grasp::{synthesize, Grasp, GraspConfig, GraspError};
+pub use settings::SettingError;
 
 use nalgebra::Point3;
 

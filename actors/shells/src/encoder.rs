@@ -28,9 +28,11 @@ impl Actor for Encoder {
     }
 
     fn open(ports: &Ports<'_>, params: &Params) -> Result<(Self::Inbox, Self), ShellError> {
+        let config: HafConfig = config_params::config(params)?;
+        config.validate()?;
         let fused = ports.cloud_subscriber(topics::FUSED, topics::cloud_topic())?;
         let encoder = Encoder {
-            config: config_params::config(params)?,
+            config,
             states: ports.publisher(topics::STATE, topics::small_topic())?,
         };
         Ok((fused, encoder))

@@ -44,9 +44,9 @@ pub enum ShellError {
     /// A port failed.
     #[error(transparent)]
     Port(#[from] PortError),
-    /// The fusion settings are unusable.
+    /// A core's settings are unusable.
     #[error(transparent)]
-    Fusion(#[from] vantage_perception::FusionError),
+    Setting(#[from] vantage_perception::SettingError),
     /// The policy file could not be loaded.
     #[error(transparent)]
     Policy(#[from] PolicyError),
@@ -90,7 +90,7 @@ impl ShellError {
                 | ShellError::Iox(_)
                 | ShellError::Port(_)
                 | ShellError::Policy(_)
-                | ShellError::Fusion(_)
+                | ShellError::Setting(_)
         )
     }
 }

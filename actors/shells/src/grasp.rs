@@ -28,9 +28,11 @@ impl Actor for Grasp {
     }
 
     fn open(ports: &Ports<'_>, params: &Params) -> Result<(Self::Inbox, Self), ShellError> {
+        let config: GraspConfig = config_params::config(params)?;
+        config.validate()?;
         let fused = ports.cloud_subscriber(topics::FUSED, topics::cloud_topic())?;
         let grasp = Grasp {
-            config: config_params::config(params)?,
+            config,
             reports: ports.publisher(topics::GRASP, topics::small_topic())?,
         };
         Ok((fused, grasp))

@@ -148,6 +148,34 @@ impl ActorKind {
     }
 }
 
+impl ActorKind {
+    /// Checks parameters the way the actor will when it starts (its core's
+    /// settings, the policy's method and file), without starting it, so a
+    /// launcher can refuse a descriptor before any process is spawned.
+    pub fn check(self, params: &Params) -> Result<(), ShellError> {
+        match self {
+            ActorKind::Sensor => {
+                let camera: vantage_scene::camera::CameraConfig = config_params::config(params)?;
+                Ok(camera.validate()?)
+            }
+            ActorKind::Fusion => {
+                let c: vantage_perception::FusionConfig = config_params::config(params)?;
+                Ok(c.validate()?)
+            }
+            ActorKind::Grasp => {
+                let c: vantage_perception::GraspConfig = config_params::config(params)?;
+                Ok(c.validate()?)
+            }
+            ActorKind::Encoder => {
+                let c: vantage_perception::HafConfig = config_params::config(params)?;
+                Ok(c.validate()?)
+            }
+            ActorKind::Policy => policy::Policy::check(params),
+            ActorKind::Motion | ActorKind::CloudSource | ActorKind::CloudSink => Ok(()),
+        }
+    }
+}
+
 /// Runs actor `kind` as this process, its parameters given as JSON by the
 /// launcher and checked again against the kind's spec.
 pub fn run(kind: &str, run: &RunId, name: &str, params_json: &str) -> Result<(), ShellError> {

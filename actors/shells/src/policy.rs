@@ -56,6 +56,30 @@ pub struct Policy {
     directions: Publisher<DirectionReport>,
 }
 
+impl Policy {
+    /// The method and, for a learned policy, its model, from the parameters.
+    fn configured(params: &Params) -> Result<(Method, Option<Model>), ShellError> {
+        let method = Method::from_name(&params.string("method")?)?;
+        let model = match method {
+            Method::Policy => {
+                // An empty file name means the policy built into the binary.
+                let file = params.string("policy_file")?;
+                Some(match file.as_str() {
+                    "" => Model::shipped()?,
+                    path => Model::load(Path::new(path))?,
+                })
+            }
+            Method::Random | Method::Heuristic => None,
+        };
+        Ok((method, model))
+    }
+
+    /// Checks the parameters as [`Actor::open`] will.
+    pub fn check(params: &Params) -> Result<(), ShellError> {
+        Self::configured(params).map(|_| ())
+    }
+}
+
 impl Actor for Policy {
     const KIND: ActorKind = ActorKind::Policy;
     type Inbox = Subscriber<StateMsg>;
@@ -82,18 +106,7 @@ impl Actor for Policy {
     }
 
     fn open(ports: &Ports<'_>, params: &Params) -> Result<(Self::Inbox, Self), ShellError> {
-        let method = Method::from_name(&params.string("method")?)?;
-        let model = match method {
-            Method::Policy => {
-                // An empty file name means the policy built into the binary.
-                let file = params.string("policy_file")?;
-                Some(match file.as_str() {
-                    "" => Model::shipped()?,
-                    path => Model::load(Path::new(path))?,
-                })
-            }
-            Method::Random | Method::Heuristic => None,
-        };
+        let (method, model) = Self::configured(params)?;
         let states = ports.subscriber(topics::STATE, topics::small_topic())?;
         let policy = Policy {
             method,

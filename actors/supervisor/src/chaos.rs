@@ -164,6 +164,10 @@ impl ChaosSpec {
         if !kills && !corrupts {
             return Err(ChaosError::NothingToDo(clause.to_string()));
         }
+        if corrupts && self.corrupt_rate == 0.0 {
+            // Without a rate the clause would corrupt nothing.
+            return Err(ChaosError::Rate("(missing)".to_string()));
+        }
         Ok(())
     }
 }

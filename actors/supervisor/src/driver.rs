@@ -139,6 +139,7 @@ fn prepare(opts: &RunOptions, run: &RunId) -> Result<Prepared, SupervisorError> 
         Some(dir) => resumed_plan(dir)?,
         None => new_plan(opts, run)?,
     };
+    plan.check()?;
     let ids = object_ids(&plan)?;
     for kind in ActorKind::CLOSED_LOOP {
         let count = desc.actors.iter().filter(|a| a.kind == kind.name()).count();
@@ -182,9 +183,9 @@ fn resumed_plan(dir: &Path) -> Result<(Plan, Descriptor, PathBuf), SupervisorErr
     let mut plan = Plan::load(dir)?;
     let text = plan.launch.text()?;
     if !plan.descriptor_digest.is_empty() && digest(&text) != plan.descriptor_digest {
-        return Err(SupervisorError::PlanMismatch {
+        return Err(SupervisorError::DescriptorChanged {
             dir: dir.to_path_buf(),
-            fields: "descriptor (its file changed since the run began)".into(),
+            descriptor: plan.launch.shown(),
         });
     }
     let desc = plan.launch.load()?;
@@ -234,21 +235,30 @@ fn claim_folder(
 ) -> Result<(RunLock, journal::Recorded), SupervisorError> {
     std::fs::create_dir_all(out).map_err(SupervisorError::file(out))?;
     let lock = RunLock::take(out)?;
-    if !resuming {
-        if out.join("run.json").exists() {
-            let differ = Plan::load(out)?.differences(plan);
-            if !differ.is_empty() {
-                return Err(SupervisorError::PlanMismatch {
-                    dir: out.to_path_buf(),
-                    fields: differ.join(", "),
-                });
-            }
-            eprintln!("{}: continuing the run planned there", out.display());
-        } else {
-            plan.save(out)?;
-        }
+    if out.join("results.json").exists() && !out.join("run.json").exists() {
+        // An eval folder: its episodes.jsonl is not a run's journal.
+        return Err(SupervisorError::NotRunFolder {
+            dir: out.to_path_buf(),
+            source: std::io::Error::other("it holds `vantage eval` results"),
+        });
     }
+    let planned = out.join("run.json").exists();
+    if !resuming && planned {
+        let differ = Plan::load(out)?.differences(plan);
+        if !differ.is_empty() {
+            return Err(SupervisorError::PlanMismatch {
+                dir: out.to_path_buf(),
+                fields: differ.join(", "),
+            });
+        }
+        eprintln!("{}: continuing the run planned there", out.display());
+    }
+    // The journal is checked before run.json is written: a refused run
+    // leaves the folder as it found it.
     let recorded = journal::read(&Journal::path_in(out), plan)?;
+    if !resuming && !planned {
+        plan.save(out)?;
+    }
     Ok((lock, recorded))
 }
 

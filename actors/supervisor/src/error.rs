@@ -38,8 +38,26 @@ pub enum SupervisorError {
         /// The fields that differ, comma-separated.
         fields: String,
     },
+    /// The descriptor file of a run being resumed changed since it began.
+    #[error("--resume {}: the descriptor {} changed since the run began, so the rest of the run would not be the run it started as; restore the file, or start a new run with --out", dir.display(), descriptor.display())]
+    DescriptorChanged {
+        /// The run folder.
+        dir: PathBuf,
+        /// The descriptor.
+        descriptor: PathBuf,
+    },
+    /// A plan (from the command line or a run.json) that cannot be run.
+    #[error("plan: {field} = {value}: {allowed}")]
+    BadPlan {
+        /// The plan's field.
+        field: &'static str,
+        /// Its value.
+        value: String,
+        /// What it may be.
+        allowed: &'static str,
+    },
     /// Another run owns the folder.
-    #[error("{}: in use by another run (process {holder}); wait for it or choose another --out", dir.display())]
+    #[error("{}: in use by another run (process {}); wait for it or choose another --out", dir.display(), if holder.is_empty() { "starting" } else { holder.as_str() })]
     Locked {
         /// The run folder.
         dir: PathBuf,

@@ -37,11 +37,20 @@ impl PlanSource {
     /// Reads and checks the descriptor.
     pub fn load(&self) -> Result<Descriptor, SupervisorError> {
         let text = self.text()?;
-        Ok(descriptor::parse(
-            &self.shown(),
-            &text,
-            &vantage_shells::catalog(),
-        )?)
+        let desc = descriptor::parse(&self.shown(), &text, &vantage_shells::catalog())?;
+        // What each actor would refuse when it starts, refused before any starts.
+        for a in &desc.actors {
+            let Some(kind) = vantage_shells::ActorKind::from_name(&a.kind) else {
+                continue;
+            };
+            kind.check(&a.params)
+                .map_err(|e| descriptor::DescriptorError {
+                    file: self.shown(),
+                    line: 0,
+                    message: format!("[actors.{}.params]: {e}", a.name),
+                })?;
+        }
+        Ok(desc)
     }
 
     /// The descriptor's text.
@@ -179,6 +188,31 @@ impl Plan {
         let o = i % self.objects.len();
         let t = i / self.objects.len();
         (o, t, vantage_episode::trial_seed(self.seed, o, t))
+    }
+
+    /// The most episodes one run plans (their indices are held in memory).
+    pub const MAX_EPISODES: usize = 10_000_000;
+
+    /// Checks the plan's numbers, whether they came from the command line
+    /// or from a run.json.
+    pub fn check(&self) -> Result<(), SupervisorError> {
+        let bad = |field, value: String, allowed| {
+            Err(SupervisorError::BadPlan {
+                field,
+                value,
+                allowed,
+            })
+        };
+        if self.objects.is_empty() {
+            return bad("objects", "[]".into(), "name at least one object");
+        }
+        if !(1..=Self::MAX_EPISODES).contains(&self.episodes) {
+            return bad("episodes", self.episodes.to_string(), "use 1 to 10000000");
+        }
+        if !(1..=20).contains(&self.max_steps) {
+            return bad("max_steps", self.max_steps.to_string(), "use 1 to 20");
+        }
+        Ok(())
     }
 
     /// The fields in which `other` differs from this plan, by name.

@@ -53,16 +53,6 @@ pub enum FusionError {
     /// The first view shows nothing above the table.
     #[error("the first view shows no object above the table")]
     NoObject,
-    /// A setting is outside what fusion can work with.
-    #[error("fusion: {field} = {value}: {allowed}")]
-    Config {
-        /// The setting's name (a fusion actor parameter).
-        field: &'static str,
-        /// Its value.
-        value: f64,
-        /// What it may be.
-        allowed: String,
-    },
 }
 
 /// The memory the dense voxel grid may take: 256 MiB, about 13 million
@@ -127,11 +117,11 @@ impl Default for FusionConfig {
 }
 
 impl FusionConfig {
-    /// Checks every setting's range, and that the voxel grid and the
-    /// unexplored box fit [`GRID_BUDGET_BYTES`] and [`MAX_UNEXPLORED_POINTS`].
-    pub fn validate(&self) -> Result<(), FusionError> {
+    /// The checks behind [`FusionConfig::validate`].
+    pub(crate) fn validate_ranges(&self) -> Result<(), crate::settings::SettingError> {
         let bad = |field, value: f32, allowed: &str| {
-            Err(FusionError::Config {
+            Err(crate::settings::SettingError {
+                core: "fusion",
                 field,
                 value: value as f64,
                 allowed: allowed.to_string(),

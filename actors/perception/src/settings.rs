@@ -1,0 +1,146 @@
+//! Range checks of the cores' settings, done once when an actor or a tool
+//! is configured, so that a setting can never make a core allocate without
+//! bound, loop for ever or divide by zero.
+
+use crate::{FusionConfig, GraspConfig, HafConfig};
+
+/// A setting outside what its core can work with.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{core}: {field} = {value}: {allowed}")]
+pub struct SettingError {
+    /// The core (`fusion`, `grasp`, `encoder`).
+    pub core: &'static str,
+    /// The setting's name (the actor parameter's name).
+    pub field: &'static str,
+    /// Its value.
+    pub value: f64,
+    /// What it may be.
+    pub allowed: String,
+}
+
+/// Checks `(field, value, lo, hi)` rows of one core.
+pub(crate) fn within(
+    core: &'static str,
+    rows: &[(&'static str, f64, f64, f64)],
+) -> Result<(), SettingError> {
+    for &(field, value, lo, hi) in rows {
+        if !(value.is_finite() && value >= lo && value <= hi) {
+            return Err(SettingError {
+                core,
+                field,
+                value,
+                allowed: format!("use {lo} to {hi}"),
+            });
+        }
+    }
+    Ok(())
+}
+
+impl GraspConfig {
+    /// Checks every setting's range.
+    pub fn validate(&self) -> Result<(), SettingError> {
+        let g = &self.gripper;
+        within(
+            "grasp",
+            &[
+                ("voxel_size_m", self.voxel_size_m as f64, 0.0005, 0.1),
+                (
+                    "normal_neighbours",
+                    self.normal_neighbours as f64,
+                    3.0,
+                    200.0,
+                ),
+                ("min_width_m", self.min_width_m as f64, 0.0, 0.5),
+                (
+                    "max_gripper_width_m",
+                    self.max_gripper_width_m as f64,
+                    0.005,
+                    0.5,
+                ),
+                (
+                    "quality_threshold_deg",
+                    self.quality_threshold_deg as f64,
+                    0.0,
+                    180.0,
+                ),
+                (
+                    "patch_min_points",
+                    self.patch_min_points as f64,
+                    1.0,
+                    1000.0,
+                ),
+                ("patch_radius_m", self.patch_radius_m as f64, 0.0005, 0.1),
+                (
+                    "max_surface_variation",
+                    self.max_surface_variation as f64,
+                    0.0,
+                    1.0,
+                ),
+                ("approach_samples", self.approach_samples as f64, 1.0, 360.0),
+                ("min_points", self.min_points as f64, 1.0, 1e6),
+                ("max_pairs_checked", self.max_pairs_checked as f64, 1.0, 1e6),
+                (
+                    "gripper_finger_width_m",
+                    g.finger_width_m as f64,
+                    0.001,
+                    0.2,
+                ),
+                (
+                    "gripper_finger_depth_m",
+                    g.finger_depth_m as f64,
+                    0.001,
+                    0.3,
+                ),
+                (
+                    "gripper_finger_thickness_m",
+                    g.finger_thickness_m as f64,
+                    0.001,
+                    0.1,
+                ),
+                ("gripper_palm_m_0", g.palm_m[0] as f64, 0.001, 0.5),
+                ("gripper_palm_m_1", g.palm_m[1] as f64, 0.001, 0.5),
+                ("gripper_palm_m_2", g.palm_m[2] as f64, 0.001, 0.5),
+                (
+                    "gripper_pad_clearance_m",
+                    g.pad_clearance_m as f64,
+                    0.0,
+                    0.05,
+                ),
+            ],
+        )?;
+        if self.min_width_m >= self.max_gripper_width_m {
+            return Err(SettingError {
+                core: "grasp",
+                field: "min_width_m",
+                value: self.min_width_m as f64,
+                allowed: format!(
+                    "must be below max_gripper_width_m ({})",
+                    self.max_gripper_width_m
+                ),
+            });
+        }
+        Ok(())
+    }
+}
+
+impl HafConfig {
+    /// Checks every setting's range: the 52-number state needs 5 cells a side.
+    pub fn validate(&self) -> Result<(), SettingError> {
+        within(
+            "encoder",
+            &[
+                ("cells", self.cells as f64, 5.0, 5.0),
+                ("unexplored_scale", self.unexplored_scale as f64, 0.1, 10.0),
+            ],
+        )
+    }
+}
+
+impl FusionConfig {
+    /// Checks every setting's range, and that the voxel grid and the
+    /// unexplored box fit [`crate::fusion::GRID_BUDGET_BYTES`] and
+    /// [`crate::fusion::MAX_UNEXPLORED_POINTS`].
+    pub fn validate(&self) -> Result<(), SettingError> {
+        self.validate_ranges()
+    }
+}
