@@ -215,6 +215,23 @@ fn flags_a_resume_would_ignore_and_numbers_that_panicked_are_refused_by_name() {
             vec!["run", "--chaos", "corrupt=sensor"],
             "chaos rate=(missing)",
         ),
+        // Devices would be read for ever.
+        (vec!["run", "--launch", "/dev/zero"], "not a regular file"),
+        (
+            vec!["eval", "--objects", "/dev/zero@0.05"],
+            "not a regular file",
+        ),
+        (vec!["eval", "--policy", "/dev/zero"], "not a regular file"),
+        (
+            vec![
+                "train",
+                "--data",
+                "/dev/zero",
+                "--out",
+                "/tmp/vantage-x.json",
+            ],
+            "not a regular file",
+        ),
     ] {
         let out = vantage(&args);
         assert_eq!(

@@ -541,6 +541,14 @@ fn string<'a>(ctx: &Ctx, (k, v): Entry<'a>, field: &str) -> Result<&'a str, Desc
 
 /// Reads and validates a descriptor file against the actor kinds in `catalog`.
 pub fn load(path: &Path, catalog: &[ActorSpec]) -> Result<Descriptor, DescriptorError> {
+    // A device or a pipe (/dev/zero) would be read for ever.
+    if std::fs::metadata(path).is_ok_and(|m| !m.is_file()) {
+        return Err(DescriptorError {
+            file: path.to_path_buf(),
+            line: 0,
+            message: "cannot read the descriptor: not a regular file".into(),
+        });
+    }
     let text = std::fs::read_to_string(path).map_err(|e| DescriptorError {
         file: path.to_path_buf(),
         line: 0,

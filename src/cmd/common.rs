@@ -20,12 +20,10 @@ pub fn objects_or(list: Option<&[String]>, split: Split) -> anyhow::Result<Vec<O
     }
 }
 
+/// Worker threads: as asked (at least one), else one per core.
 pub fn threads(requested: Option<usize>) -> usize {
-    requested.unwrap_or_else(|| {
-        std::thread::available_parallelism()
-            .map(|n| n.get())
-            .unwrap_or(1)
-    })
+    let cores = || std::thread::available_parallelism().map(|n| n.get());
+    requested.unwrap_or_else(|| cores().unwrap_or(1)).max(1)
 }
 
 /// A progress bar on stderr with rate and time left (hidden when stderr is not a terminal).

@@ -248,6 +248,13 @@ impl Policy {
 
     /// Loads and checks a policy file.
     pub fn load(path: &Path) -> Result<Policy, PolicyError> {
+        // A device or a pipe (/dev/zero) would be read for ever.
+        if std::fs::metadata(path).is_ok_and(|m| !m.is_file()) {
+            return Err(PolicyError::Read {
+                path: path.to_path_buf(),
+                source: std::io::Error::other("not a regular file"),
+            });
+        }
         let text = std::fs::read_to_string(path).map_err(|source| PolicyError::Read {
             path: path.to_path_buf(),
             source,

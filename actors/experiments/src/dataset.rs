@@ -171,6 +171,11 @@ impl Writer {
 pub fn read(path: &Path) -> Result<(Header, Vec<Sample>), DatasetError> {
     let mut bytes = Vec::new();
     let name = path.display().to_string();
+    // A device or a pipe (/dev/zero) would be read for ever.
+    if std::fs::metadata(path).is_ok_and(|m| !m.is_file()) {
+        let source = std::io::Error::other("not a regular file");
+        return Err(DatasetError::Io { path: name, source });
+    }
     std::fs::File::open(path)
         .and_then(|mut f| f.read_to_end(&mut bytes))
         .map_err(|source| DatasetError::Io {

@@ -240,6 +240,10 @@ impl Mesh {
             .and_then(|e| e.to_str())
             .map(|e| e.to_ascii_lowercase())
             .unwrap_or_default();
+        // A device or a pipe (/dev/zero) would be read for ever.
+        if std::fs::metadata(path).is_ok_and(|m| !m.is_file()) {
+            return Err(err("not a regular file".into()));
+        }
         let data = std::fs::read(path).map_err(|e| err(format!("cannot read the mesh: {e}")))?;
         let mut mesh = match ext.as_str() {
             "obj" => load_obj(&data).map_err(err)?,

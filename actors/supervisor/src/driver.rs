@@ -191,6 +191,17 @@ fn resumed_plan(dir: &Path) -> Result<(Plan, Descriptor, PathBuf), SupervisorErr
     let desc = plan.launch.load()?;
     if plan.method.is_empty() {
         plan.method = policy_method(&desc);
+    } else if plan.method != policy_method(&desc) {
+        // A hand-edited run.json would label every record with a method
+        // the policy actor does not run.
+        return Err(SupervisorError::PlanMismatch {
+            dir: dir.to_path_buf(),
+            fields: format!(
+                "method (run.json says {}, the descriptor {})",
+                plan.method,
+                policy_method(&desc)
+            ),
+        });
     }
     Ok((plan, desc, dir.to_path_buf()))
 }

@@ -59,6 +59,13 @@ impl PlanSource {
             PlanSource::Builtin(name) => vantage_shells::builtin_descriptor(name)
                 .map(str::to_string)
                 .ok_or_else(|| SupervisorError::NoBuiltinDescriptor(name.to_string())),
+            PlanSource::File(path) if std::fs::metadata(path).is_ok_and(|m| !m.is_file()) => {
+                Err(SupervisorError::Descriptor(descriptor::DescriptorError {
+                    file: path.clone(),
+                    line: 0,
+                    message: "cannot read the descriptor: not a regular file".into(),
+                }))
+            }
             PlanSource::File(path) => std::fs::read_to_string(path).map_err(|e| {
                 SupervisorError::Descriptor(descriptor::DescriptorError {
                     file: path.clone(),
