@@ -103,6 +103,14 @@ fn a_truncated_or_garbage_management_segment_is_repaired_not_waited_on() {
     std::fs::remove_dir_all(dir).ok();
 }
 
+/// A command run as another user (uid and gid `uid`, no groups).
+fn as_uid(uid: u32) -> Command {
+    let id = uid.to_string();
+    let mut cmd = Command::new("setpriv");
+    cmd.args(["--reuid", &id, "--regid", &id, "--clear-groups"]);
+    cmd
+}
+
 #[test]
 fn a_second_user_gets_its_own_private_files_and_cannot_read_ours() {
     const OTHER: u32 = 54321;
@@ -113,14 +121,7 @@ fn a_second_user_gets_its_own_private_files_and_cannot_read_ours() {
     std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o755)).unwrap();
     std::fs::set_permissions(&bin, std::fs::Permissions::from_mode(0o755)).unwrap();
     let as_other = |args: &[&str]| {
-        Command::new("setpriv")
-            .args([
-                "--reuid",
-                &OTHER.to_string(),
-                "--regid",
-                &OTHER.to_string(),
-                "--clear-groups",
-            ])
+        as_uid(OTHER)
             .arg(&bin)
             .args(args)
             .env_remove("VANTAGE_IOX_ROOT")
@@ -175,18 +176,7 @@ fn a_second_user_gets_its_own_private_files_and_cannot_read_ours() {
             n.starts_with(&our_prefix) && n.ends_with(".global_mgmt")
         })
         .expect("our management segment");
-    let read = Command::new("setpriv")
-        .args([
-            "--reuid",
-            &OTHER.to_string(),
-            "--regid",
-            &OTHER.to_string(),
-            "--clear-groups",
-            "cat",
-        ])
-        .arg(mgmt)
-        .output()
-        .unwrap();
+    let read = as_uid(OTHER).arg("cat").arg(mgmt).output().unwrap();
     assert!(
         !read.status.success(),
         "another user read {}",

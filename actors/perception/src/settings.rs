@@ -2,6 +2,7 @@
 //! is configured, so that a setting can never make a core allocate without
 //! bound, loop for ever or divide by zero.
 
+use crate::fusion::{GRID_BUDGET_BYTES, MAX_UNEXPLORED_POINTS};
 use crate::{FusionConfig, GraspConfig, HafConfig};
 
 /// A setting outside what its core can work with.
@@ -138,9 +139,59 @@ impl HafConfig {
 
 impl FusionConfig {
     /// Checks every setting's range, and that the voxel grid and the
-    /// unexplored box fit [`crate::fusion::GRID_BUDGET_BYTES`] and
-    /// [`crate::fusion::MAX_UNEXPLORED_POINTS`].
+    /// unexplored box fit [`GRID_BUDGET_BYTES`] and [`MAX_UNEXPLORED_POINTS`].
     pub fn validate(&self) -> Result<(), SettingError> {
-        self.validate_ranges()
+        let (c, u) = (self.crop_centre_m, self.unexplored_box_m);
+        within(
+            "fusion",
+            &[
+                ("voxel_size_m", self.voxel_size_m as f64, 0.0005, 0.1),
+                ("plane_band_m", self.plane_band_m as f64, 0.0001, 0.1),
+                (
+                    "plane_iterations",
+                    self.plane_iterations as f64,
+                    0.0,
+                    100_000.0,
+                ),
+                (
+                    "plane_max_tilt_deg",
+                    self.plane_max_tilt_deg as f64,
+                    0.0,
+                    89.0,
+                ),
+                ("crop_half_m", self.crop_half_m as f64, 0.01, 2.0),
+                ("crop_height_m", self.crop_height_m as f64, 0.01, 2.0),
+                (
+                    "object_min_height_m",
+                    self.object_min_height_m as f64,
+                    0.0,
+                    0.1,
+                ),
+                ("crop_centre_m_0", c[0] as f64, -2.0, 2.0),
+                ("crop_centre_m_1", c[1] as f64, -2.0, 2.0),
+                ("unexplored_box_m_0", u[0] as f64, 0.01, 1.0),
+                ("unexplored_box_m_1", u[1] as f64, 0.01, 1.0),
+                ("unexplored_box_m_2", u[2] as f64, 0.01, 1.0),
+            ],
+        )?;
+        let too_fine = |allowed: String| SettingError {
+            core: "fusion",
+            field: "voxel_size_m",
+            value: self.voxel_size_m as f64,
+            allowed,
+        };
+        // The grid spans the crop and 0.1 m below and above it (see `Fusion::new`).
+        let v = self.voxel_size_m as f64;
+        let side = |extent: f32| (extent as f64 / v).ceil() + 1.0;
+        let cells = side(2.0 * self.crop_half_m).powi(2) * side(self.crop_height_m + 0.2);
+        if cells * 20.0 > GRID_BUDGET_BYTES {
+            let gib = cells * 20.0 / GRID_BUDGET_BYTES / 4.0;
+            return Err(too_fine(format!("the voxel grid would take {gib:.1} GiB of its 0.25 GiB budget: use a larger voxel or a smaller crop")));
+        }
+        let points: f64 = u.iter().map(|&e| side(e)).product();
+        if points > MAX_UNEXPLORED_POINTS {
+            return Err(too_fine(format!("the unexplored box would hold {points:.0} points, more than {MAX_UNEXPLORED_POINTS}: use a larger voxel or a smaller box")));
+        }
+        Ok(())
     }
 }

@@ -116,61 +116,6 @@ impl Default for FusionConfig {
     }
 }
 
-impl FusionConfig {
-    /// The checks behind [`FusionConfig::validate`].
-    pub(crate) fn validate_ranges(&self) -> Result<(), crate::settings::SettingError> {
-        let bad = |field, value: f32, allowed: &str| {
-            Err(crate::settings::SettingError {
-                core: "fusion",
-                field,
-                value: value as f64,
-                allowed: allowed.to_string(),
-            })
-        };
-        let within = |v: f32, lo: f32, hi: f32| v.is_finite() && v >= lo && v <= hi;
-        let lengths = [
-            ("voxel_size_m", self.voxel_size_m, 0.0005, 0.1),
-            ("plane_band_m", self.plane_band_m, 0.0001, 0.1),
-            ("crop_half_m", self.crop_half_m, 0.01, 2.0),
-            ("crop_height_m", self.crop_height_m, 0.01, 2.0),
-            ("object_min_height_m", self.object_min_height_m, 0.0, 0.1),
-            ("plane_max_tilt_deg", self.plane_max_tilt_deg, 0.0, 89.0),
-            ("crop_centre_m_0", self.crop_centre_m[0], -2.0, 2.0),
-            ("crop_centre_m_1", self.crop_centre_m[1], -2.0, 2.0),
-            ("unexplored_box_m_0", self.unexplored_box_m[0], 0.01, 1.0),
-            ("unexplored_box_m_1", self.unexplored_box_m[1], 0.01, 1.0),
-            ("unexplored_box_m_2", self.unexplored_box_m[2], 0.01, 1.0),
-        ];
-        for (field, v, lo, hi) in lengths {
-            if !within(v, lo, hi) {
-                return bad(field, v, &format!("use {lo} to {hi}"));
-            }
-        }
-        if self.plane_iterations > 100_000 {
-            return bad(
-                "plane_iterations",
-                self.plane_iterations as f32,
-                "use 0 to 100000",
-            );
-        }
-        // The grid spans the crop and 0.1 m below and above it (see `Fusion::new`).
-        let v = self.voxel_size_m as f64;
-        let side = |extent: f32| (extent as f64 / v).ceil() + 1.0;
-        let cells = side(2.0 * self.crop_half_m).powi(2) * side(self.crop_height_m + 0.2);
-        if cells * 20.0 > GRID_BUDGET_BYTES {
-            let gib = cells * 20.0 / GRID_BUDGET_BYTES / 4.0;
-            let allowed = format!("the voxel grid would take {gib:.1} GiB of its 0.25 GiB budget: use a larger voxel or a smaller crop");
-            return bad("voxel_size_m", self.voxel_size_m, &allowed);
-        }
-        let points: f64 = self.unexplored_box_m.iter().map(|&e| side(e)).product();
-        if points > MAX_UNEXPLORED_POINTS {
-            let allowed = format!("the unexplored box would hold {points:.0} points, more than {MAX_UNEXPLORED_POINTS}: use a larger voxel or a smaller box");
-            return bad("voxel_size_m", self.voxel_size_m, &allowed);
-        }
-        Ok(())
-    }
-}
-
 /// One depth frame as fusion reads it: an organised z-depth image (0 = no
 /// return), the pinhole intrinsics and the camera pose at capture.
 #[derive(Debug, Clone, Copy)]
