@@ -190,15 +190,7 @@ fn print_table(report: &EvalReport) {
         );
     }
     if setup.execute {
-        for m in &report.method_order {
-            let s = report.overall(m);
-            if let (Some(n), Some(r)) = (s.executed, s.held_rate) {
-                eprintln!(
-                    "executed in physics, {m}: {n} good grasps of hard trials, {:.1}% held",
-                    r * 100.0
-                );
-            }
-        }
+        print_execution(report);
     }
     for (o, r) in &report.hard_case_rate {
         eprintln!("hard-case rate {o}: {:.1}%", r * 100.0);
@@ -217,6 +209,37 @@ fn print_table(report: &EvalReport) {
     }
     for (o, t) in &report.given_up {
         eprintln!("{o} trial {t}: given up after {MAX_REDRAWS} redraws");
+    }
+}
+
+/// Executed grasps: held among executed, held within 1..=max moves, re-plans
+/// and what happened to the ones that did not hold.
+fn print_execution(report: &EvalReport) {
+    eprintln!(
+        "{:<18} {:<10} {:>5} {:>6}  held within 1..{} moves (cumulative)  re-planned  failed attempts",
+        "executed", "method", "grasps", "held", report.setup.max_steps
+    );
+    let row = |object: &str, method: &str, s: &vantage_experiments::Summary| {
+        let (Some(n), Some(rate), Some(at)) = (s.executed, s.held_rate, &s.held_at) else {
+            return;
+        };
+        let failures: Vec<String> = s.failures.iter().map(|(k, v)| format!("{k} {v}")).collect();
+        eprintln!(
+            "{object:<18} {method:<10} {n:>5} {:>5.1}%  {}  {:>4} ({} held)  {}",
+            rate * 100.0,
+            percentages(at),
+            s.replanned.unwrap_or(0),
+            s.held_after_replan.unwrap_or(0),
+            failures.join(", ")
+        );
+    };
+    for o in &report.object_order {
+        for m in &report.method_order {
+            row(o, m, &report.summary(m, o));
+        }
+    }
+    for m in &report.method_order {
+        row("overall", m, &report.overall(m));
     }
 }
 

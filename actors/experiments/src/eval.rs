@@ -2,9 +2,10 @@
 //! trials, in parallel over scoped threads, results independent of the
 //! thread count; optionally each good grasp executed in physics.
 
+use crate::execution::execute as execute_grasp;
 use crate::methods::MethodSet;
 use crate::ExperimentError;
-use crate::{run_episode, run_oracle, Episode, EpisodeConfig, Trial};
+use crate::{explore, search, Episode, EpisodeConfig, Trial};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -27,6 +28,21 @@ pub struct Summary {
     /// With grasp execution: the share of executed grasps that held, 0 to 1.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub held_rate: Option<f64>,
+    /// With grasp execution: cumulative share of hard trials with a held
+    /// grasp within k moves, k = 1..=max_steps.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub held_at: Option<Vec<f64>>,
+    /// With grasp execution: executed episodes whose first grasp failed and
+    /// that re-planned from the view.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub replanned: Option<usize>,
+    /// With grasp execution: of those, the ones a re-planned grasp held.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub held_after_replan: Option<usize>,
+    /// With grasp execution: every failed attempt by what happened
+    /// (unreachable, blocked, missed, slipped, dropped).
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub failures: BTreeMap<String, usize>,
 }
 
 /// Summarises episodes (only hard ones count, as in the paper).
@@ -46,7 +62,25 @@ pub fn summarize(episodes: &[&Episode], max_steps: usize) -> Summary {
         })
         .collect();
     let done: Vec<usize> = hard.iter().filter_map(|e| e.success_after).collect();
-    let executed: Vec<bool> = hard.iter().filter_map(|e| e.held).collect();
+    let executed: Vec<&&&Episode> = hard.iter().filter(|e| e.held.is_some()).collect();
+    let any = !executed.is_empty();
+    let held = |e: &&&Episode| e.held == Some(true);
+    let held_at = (1..=max_steps)
+        .map(|k| {
+            let within = hard
+                .iter()
+                .filter(|e| e.success_after.is_some_and(|s| s <= k));
+            within.filter(|e| e.held == Some(true)).count() as f64 / n.max(1) as f64
+        })
+        .collect();
+    let replanned: Vec<&&&&Episode> = executed.iter().filter(|e| e.attempts.len() > 1).collect();
+    let mut failures = BTreeMap::new();
+    for f in executed
+        .iter()
+        .flat_map(|e| e.attempts.iter().filter_map(|a| a.failure))
+    {
+        *failures.entry(f.name().to_string()).or_insert(0) += 1;
+    }
     Summary {
         hard_trials: n,
         success_at,
@@ -55,9 +89,13 @@ pub fn summarize(episodes: &[&Episode], max_steps: usize) -> Summary {
         } else {
             done.iter().sum::<usize>() as f64 / done.len() as f64
         },
-        executed: (!executed.is_empty()).then_some(executed.len()),
-        held_rate: (!executed.is_empty())
-            .then(|| executed.iter().filter(|&&h| h).count() as f64 / executed.len() as f64),
+        executed: any.then_some(executed.len()),
+        held_rate: any
+            .then(|| executed.iter().filter(|e| held(e)).count() as f64 / executed.len() as f64),
+        held_at: any.then_some(held_at),
+        replanned: any.then_some(replanned.len()),
+        held_after_replan: any.then(|| replanned.iter().filter(|e| held(e)).count()),
+        failures,
     }
 }
 
@@ -242,6 +280,9 @@ fn deliver(
     Ok(())
 }
 
+/// Grasps tried per episode when executing: the first and up to two re-plans.
+pub const MAX_ATTEMPTS: usize = 3;
+
 /// Every method on one trial.
 fn run_trial(
     object: &ObjectModel,
@@ -258,26 +299,27 @@ fn run_trial(
     };
     let mut out = Vec::new();
     for name in &methods.names {
-        let mut e = match methods.make(name) {
-            Some(mut m) => run_episode(&mut trial, m.as_mut(), config)?,
-            None => run_oracle(&mut trial, methods.oracle_depth, config)?,
+        let (mut e, ending) = match methods.make(name) {
+            Some(mut m) => explore(&mut trial, m.as_mut(), config)?,
+            None => search(&mut trial, methods.oracle_depth, config)?,
         };
         e.object = object.name.clone();
-        if let (Some(snapshot), Some(pose)) = (&settled, e.grasp_pose) {
-            // An arm that cannot carry the grasp out is an outcome, not an error.
-            match trial.world.execute_grasp(&pose.cast::<f64>()) {
-                Ok(outcome) => {
-                    e.held = Some(outcome.held);
-                    e.execution = Some(outcome.reason);
-                }
-                Err(reason) => {
-                    e.held = Some(false);
-                    e.execution = Some(reason.to_string());
-                }
-            }
-            // Back to the settled scene for the next method (the renderer's
-            // copy of the object never moved).
+        if let (Some(snapshot), Some(ending)) = (&settled, ending) {
+            let done = execute_grasp(&mut trial, ending, e.grasp.as_ref(), config, MAX_ATTEMPTS)?;
+            e.held = Some(done.held);
+            e.execution = Some(match (&done.stopped, done.attempts.last()) {
+                (Some(why), _) => why.clone(),
+                (None, Some(last)) => last.reason.clone(),
+                (None, None) => String::new(),
+            });
+            let moved = done.attempts.iter().any(|a| a.looked_again);
+            e.attempts = done.attempts;
+            // Back to the settled scene for the next method.
             trial.world.restore(snapshot)?;
+            if moved {
+                let pose = trial.world.object_pose();
+                trial.move_object(&pose.ok_or(vantage_physics::PhysicsError::NoObject)?)?;
+            }
         }
         out.push(e);
     }

@@ -13,6 +13,7 @@
 pub mod dataset;
 mod error;
 pub mod eval;
+pub mod execution;
 pub mod generate;
 pub mod labelling;
 pub mod learn;
@@ -93,6 +94,13 @@ impl Trial {
         Ok(Look { fused, grasp })
     }
 
+    /// Re-renders the scene with the object at `pose` (after a failed grasp
+    /// moved it): the renderer's copy follows the physics.
+    pub fn move_object(&mut self, pose: &nalgebra::Isometry3<f64>) -> Result<(), ExperimentError> {
+        self.scene = scene_at(&self.object, pose)?;
+        Ok(())
+    }
+
     /// Whether `view` is inside the workspace and the arm reaches it.
     pub fn valid(&self, ex: &Explorer, view: &View, config: &EpisodeConfig) -> bool {
         ex.sphere.in_workspace(view)
@@ -159,6 +167,12 @@ impl Explorer {
         }
     }
 
+    /// Forgets what was fused (the scene changed), keeping the view, the
+    /// sphere and the frame count (so noise streams stay distinct).
+    pub fn forget(&mut self, config: &EpisodeConfig) {
+        self.fusion = Fusion::new(config.fusion);
+    }
+
     /// The 52-number state of `fused` seen from the current view.
     pub fn state(&self, fused: &FusionOutput, config: &EpisodeConfig) -> Vec<f32> {
         encode(
@@ -223,10 +237,13 @@ pub struct Episode {
     /// With grasp execution on: what happened (lifted and held, slipped, unreachable, ...).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub execution: Option<String>,
-    /// The good grasp's gripper pose (x closing, z approach), world frame:
-    /// position (m) then quaternion (x, y, z, w).
+    /// With grasp execution on: every grasp tried, in order; after the first,
+    /// each is re-planned from the current view.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub attempts: Vec<execution::Attempt>,
+    /// The good grasp the episode ended with (pose, contacts, width).
     #[serde(skip)]
-    pub grasp_pose: Option<nalgebra::Isometry3<f32>>,
+    pub grasp: Option<Grasp>,
 }
 
 impl Episode {
@@ -244,9 +261,19 @@ impl Episode {
             initial_view: [start.theta_rad, start.phi_rad],
             held: None,
             execution: None,
-            grasp_pose: None,
+            attempts: Vec::new(),
+            grasp: None,
         }
     }
+}
+
+/// Where an episode that found a good grasp ended: the exploration and
+/// what it had fused, for executing the grasp.
+pub struct Ending {
+    /// The exploration at its last view.
+    pub explorer: Explorer,
+    /// The fused data after the last view.
+    pub fused: FusionOutput,
 }
 
 /// Runs one episode of `method` on `trial` (docs/method.md section 2).
@@ -255,6 +282,15 @@ pub fn run_episode(
     method: &mut dyn Method,
     config: &EpisodeConfig,
 ) -> Result<Episode, ExperimentError> {
+    Ok(explore(trial, method, config)?.0)
+}
+
+/// [`run_episode`], and where it ended when it found a good grasp.
+pub fn explore(
+    trial: &mut Trial,
+    method: &mut dyn Method,
+    config: &EpisodeConfig,
+) -> Result<(Episode, Option<Ending>), ExperimentError> {
     let mut ex = Explorer::new(&mut Stream::InitialView.rng(trial.seed), config);
     let mut episode = Episode::new(method.name(), trial, ex.start);
     for step in 0..=config.max_steps {
@@ -264,8 +300,12 @@ pub fn run_episode(
             // Good from the first view is an easy case, not counted in the protocol.
             episode.hard = end.hard();
             episode.success_after = end.success_after();
-            episode.grasp_pose = look.grasp.as_ref().ok().map(|g| g.pose);
-            return Ok(episode);
+            episode.grasp = look.grasp.as_ref().ok().cloned();
+            let ending = episode.grasp.is_some().then_some(Ending {
+                explorer: ex,
+                fused: look.fused,
+            });
+            return Ok((episode, ending));
         }
         let state = ex.state(&look.fused, config);
         let asked = method.choose(&Observation {
@@ -285,7 +325,7 @@ pub fn run_episode(
         episode.asked.push(asked.name().to_string());
         episode.made.push(outcome.direction().name().to_string());
     }
-    Ok(episode)
+    Ok((episode, None))
 }
 
 /// The oracle (docs/method.md section 9): breadth-first search over every
@@ -297,6 +337,15 @@ pub fn run_oracle(
     depth: usize,
     config: &EpisodeConfig,
 ) -> Result<Episode, ExperimentError> {
+    Ok(search(trial, depth, config)?.0)
+}
+
+/// [`run_oracle`], and where it ended when it found a good grasp.
+pub fn search(
+    trial: &mut Trial,
+    depth: usize,
+    config: &EpisodeConfig,
+) -> Result<(Episode, Option<Ending>), ExperimentError> {
     let mut ex = Explorer::new(&mut Stream::InitialView.rng(trial.seed), config);
     let mut episode = Episode::new("oracle", trial, ex.start);
     let look = trial.look(&mut ex, config)?;
@@ -304,8 +353,12 @@ pub fn run_oracle(
     if let Ok(g) = &look.grasp {
         episode.hard = false;
         episode.success_after = Some(0);
-        episode.grasp_pose = Some(g.pose);
-        return Ok(episode);
+        episode.grasp = Some(g.clone());
+        let ending = Ending {
+            explorer: ex,
+            fused: look.fused,
+        };
+        return Ok((episode, Some(ending)));
     }
     // Each frontier entry: the state after a sequence, and the sequence.
     let mut frontier: Vec<(Explorer, Vec<Direction>)> = vec![(ex, Vec::new())];
@@ -328,12 +381,16 @@ pub fn run_oracle(
                 path.push(d);
                 if let Ok(g) = &look.grasp {
                     episode.success_after = Some(level);
-                    episode.grasp_pose = Some(g.pose);
+                    episode.grasp = Some(g.clone());
                     episode.asked = path.iter().map(|d| d.name().to_string()).collect();
                     episode.made = episode.asked.clone();
                     best_per_level.push(look.quality());
                     episode.qualities.extend(best_per_level);
-                    return Ok(episode);
+                    let ending = Ending {
+                        explorer: child,
+                        fused: look.fused,
+                    };
+                    return Ok((episode, Some(ending)));
                 }
                 // The last level's states need not be kept.
                 if level < depth {
@@ -345,7 +402,7 @@ pub fn run_oracle(
         frontier = next;
     }
     episode.qualities.extend(best_per_level);
-    Ok(episode)
+    Ok((episode, None))
 }
 
 #[cfg(test)]

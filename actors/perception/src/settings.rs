@@ -40,7 +40,7 @@ pub(crate) fn within(
 impl GraspConfig {
     /// Checks every setting's range.
     pub fn validate(&self) -> Result<(), SettingError> {
-        let g = &self.gripper;
+        let (g, h) = (&self.gripper, &self.hold);
         within(
             "grasp",
             &[
@@ -106,6 +106,32 @@ impl GraspConfig {
                     g.pad_clearance_m as f64,
                     0.0,
                     0.05,
+                ),
+                ("hold_grip_force_n", h.grip_force_n as f64, 0.1, 1000.0),
+                ("hold_friction", h.friction as f64, 0.01, 3.0),
+                ("hold_density_kg_m3", h.density_kg_m3 as f64, 1.0, 20000.0),
+                ("hold_torsion_radius_m", h.torsion_radius_m as f64, 0.0, 0.1),
+                (
+                    "hold_approach_offset_m",
+                    h.approach_offset_m as f64,
+                    0.0,
+                    0.5,
+                ),
+                (
+                    "hold_preshape_margin_m",
+                    h.preshape_margin_m as f64,
+                    0.0,
+                    0.1,
+                ),
+                ("hold_finger_travel_m", h.finger_travel_m as f64, 0.001, 0.5),
+                ("hold_min_clearance_m", h.min_clearance_m as f64, 0.0, 0.05),
+                ("hold_palm_margin_m", h.palm_margin_m as f64, 0.0, 0.05),
+                ("hold_max_plans", h.max_plans as f64, 1.0, 1000.0),
+                (
+                    "hold_max_pairs_planned",
+                    h.max_pairs_planned as f64,
+                    1.0,
+                    1e6,
                 ),
             ],
         )?;

@@ -12,4 +12,4 @@ pub mod world;
 
 pub use arm::{ArmConfig, ArmDesign};
 pub use error::PhysicsError;
-pub use world::{Clock, GraspOutcome, MotionConfig, MoveError, MoveReport, World, HOME};
+pub use world::{Clock, Failure, GraspOutcome, MotionConfig, MoveError, MoveReport, World, HOME};

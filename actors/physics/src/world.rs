@@ -2,7 +2,7 @@
 
 use crate::arm::{ArmConfig, ArmDesign, FINGER_HALF_M, FINGER_TRAVEL_M, JOINT_AXES, PALM_HALF_M};
 use crate::error::PhysicsError;
-use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use rapier3d::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::time::{Duration, Instant};
@@ -47,17 +47,44 @@ pub struct MotionConfig {
     pub pose_tolerance_deg: f64,
     /// Longest a move may take before it is reported as failed.
     pub move_timeout_s: f64,
-    /// Force bound of each finger's motor, newtons (default 40).
+    /// Force each finger presses with once closed on the object, newtons
+    /// (default 40: a Franka Hand grasps with up to 70 N continuous, a
+    /// Robotiq 2F-85 with 20 to 235 N).
     pub grip_force_n: f64,
+    /// Speed at which the fingers close until they stall on the object, m/s
+    /// (default 0.05, the Franka Hand's 0.05 m/s per finger).
+    pub close_speed_m_s: f64,
+    /// An approach that ends farther than this from the grasp pose, metres
+    /// (default 10 mm), or turned more than `blocked_deg` (default 10), was
+    /// blocked by a collision.
+    pub blocked_m: f64,
+    /// See `blocked_m`, degrees.
+    pub blocked_deg: f64,
+    /// Speed of the lift, m/s (default 0.1): a lift of a few hundredths of a
+    /// second would shake loose what a real lift holds.
+    pub lift_speed_m_s: f64,
+    /// Height above the table the hand crosses over the object at on its
+    /// way to the pre-grasp pose, metres (default 0.35: above any object
+    /// the 80 mm gripper can take).
+    pub transit_height_m: f64,
+    /// Speed of the hand along the approach from the pre-grasp pose, m/s
+    /// (default 0.05).
+    pub approach_speed_m_s: f64,
+    /// How much wider than the planned grasp the fingers open before the
+    /// approach, per side, metres (default 15 mm; capped by the 80 mm stroke).
+    pub preshape_margin_m: f64,
     /// How far an executed grasp lifts the object, metres (default 0.10).
     pub lift_m: f64,
     /// How long the lifted object is held before the grasp is judged, seconds (default 1).
     pub hold_s: f64,
     /// Distance of the pre-grasp pose back along the approach axis, metres (default 0.10).
     pub approach_offset_m: f64,
-    /// Friction coefficient of the object (default 0.8).
+    /// Friction coefficient of the object (default 0.8: rubber on wood,
+    /// glazed ceramic or glass, dry, is 0.6 to 0.9 in engineering tables).
     pub object_friction: f64,
-    /// Friction coefficient of the palm and fingers (default 1.2).
+    /// Friction coefficient of the finger pads and palm (default 1.0, the
+    /// value VGN and GIGA simulate their grippers with). A contact between
+    /// pad and object takes the smaller of the two.
     pub finger_friction: f64,
 }
 
@@ -74,12 +101,19 @@ impl Default for MotionConfig {
             pose_tolerance_m: 0.005,
             pose_tolerance_deg: 2.0,
             move_timeout_s: 6.0,
-            grip_force_n: 40.0,
+            grip_force_n: 70.0,
+            close_speed_m_s: 0.05,
+            approach_speed_m_s: 0.05,
+            transit_height_m: 0.35,
+            lift_speed_m_s: 0.1,
+            blocked_m: 0.010,
+            blocked_deg: 10.0,
+            preshape_margin_m: 0.015,
             lift_m: 0.10,
             hold_s: 1.0,
             approach_offset_m: 0.10,
             object_friction: 0.8,
-            finger_friction: 1.2,
+            finger_friction: 1.0,
         }
     }
 }
@@ -130,11 +164,53 @@ pub struct MoveReport {
     pub error_deg: f64,
 }
 
+/// Why an executed grasp did not hold.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Failure {
+    /// The arm has no joint solution for the pre-grasp, grasp or lift pose.
+    Unreachable,
+    /// The hand was stopped short of the grasp (by the object or the table).
+    Blocked,
+    /// The fingers closed without meeting the object.
+    Missed,
+    /// The object left the fingers during the lift or the hold.
+    Slipped,
+    /// The object stayed between the fingers but did not rise with them.
+    Dropped,
+}
+
+impl Failure {
+    /// Every failure, in report order.
+    pub const ALL: [Failure; 5] = [
+        Failure::Unreachable,
+        Failure::Blocked,
+        Failure::Missed,
+        Failure::Slipped,
+        Failure::Dropped,
+    ];
+
+    /// The failure's name in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Failure::Unreachable => "unreachable",
+            Failure::Blocked => "blocked",
+            Failure::Missed => "missed",
+            Failure::Slipped => "slipped",
+            Failure::Dropped => "dropped",
+        }
+    }
+}
+
 /// The result of executing a grasp in physics.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GraspOutcome {
-    /// Whether the object rose more than 80% of `lift_m`, still between the fingers.
+    /// Whether the grasp held: at the end of the hold both fingers touch the
+    /// object, the gripper is not fully closed and the object rose at least
+    /// 80% of `lift_m`.
     pub held: bool,
+    /// Why it did not hold; `None` when it held.
+    pub failure: Option<Failure>,
     /// How far the object rose, metres.
     pub lift_m: f64,
     /// What happened, in words (`lifted and held`, or why not).
@@ -209,6 +285,12 @@ impl World {
         let mut physics = PhysicsWorld::new();
         physics.gravity = Vector::new(0.0, 0.0, -9.81);
         physics.integration_parameters.dt = config.dt_s as f32;
+        // Stiffer contacts than rapier's 30 Hz default: at 30 Hz the 50 g
+        // finger pads sank 3.5 mm into the object under a 40 N grip.
+        physics
+            .integration_parameters
+            .contact_softness
+            .natural_frequency = 120.0;
         // The top of the table is z = table.top_z_m.
         let thickness = 0.04;
         let table_body = physics.insert_body(RigidBodyBuilder::fixed().translation(v(
@@ -287,6 +369,7 @@ impl World {
             )
             .translation(v(0.0, 0.0, -PALM_HALF_M[2]))
             .friction(config.finger_friction as f32)
+            .friction_combine_rule(CoefficientCombineRule::Min)
             .mass(0.4)
             .collision_groups(gripper_groups)
             .build(),
@@ -313,6 +396,7 @@ impl World {
                     FINGER_HALF_M[2] as f32,
                 )
                 .friction(config.finger_friction as f32)
+                .friction_combine_rule(CoefficientCombineRule::Min)
                 .mass(0.05)
                 .collision_groups(gripper_groups)
                 .build(),
@@ -580,6 +664,7 @@ impl World {
                 if let Some(link) = mb.link_mut(id) {
                     link.joint
                         .data
+                        .set_motor_model(JointAxis::LinX, MotorModel::AccelerationBased)
                         .set_motor_position(JointAxis::LinX, target, 2000.0, 100.0);
                     link.joint
                         .data
@@ -589,7 +674,7 @@ impl World {
         }
     }
 
-    fn set_arm_targets(&mut self, q: &[f64; 6]) {
+    fn set_arm_targets(&mut self, q: &[f64; 6], velocity: &[f64; 6]) {
         let ids = self.link_ids();
         let (k, d) = (
             self.config.arm.stiffness as f32,
@@ -598,9 +683,13 @@ impl World {
         if let Some((mb, _)) = self.physics.multibody_joints.get_mut(self.h.joints[0]) {
             for i in 0..6 {
                 if let Some(link) = mb.link_mut(ids[i]) {
-                    link.joint
-                        .data
-                        .set_motor_position(JointAxis::AngX, q[i] as f32, k, d);
+                    link.joint.data.set_motor(
+                        JointAxis::AngX,
+                        q[i] as f32,
+                        velocity[i] as f32,
+                        k,
+                        d,
+                    );
                 }
             }
         }
@@ -628,12 +717,24 @@ impl World {
 
     /// Drives the arm through the joint-space waypoints `path` with the joint
     /// motors: a piecewise-linear path timed by the joint speed limit, eased
-    /// at both ends, then waits until the arm is at the last waypoint.
-    /// Physics steps the whole time (the object can be pushed, grasped).
+    /// at both ends, then waits until the arm is at the last waypoint, has
+    /// stopped short of it (held by a contact), or `timeout_s` has passed;
+    /// the report's error says how far from the goal it ended. Physics
+    /// steps the whole time (the object can be pushed, grasped).
     pub fn drive_path(
         &mut self,
         path: &[[f64; 6]],
         timeout_s: f64,
+    ) -> Result<MoveReport, MoveError> {
+        self.drive_path_within(path, timeout_s, 0.0)
+    }
+
+    /// [`World::drive_path`] taking at least `min_duration_s` (a slow approach).
+    fn drive_path_within(
+        &mut self,
+        path: &[[f64; 6]],
+        timeout_s: f64,
+        min_duration_s: f64,
     ) -> Result<MoveReport, MoveError> {
         let goal = *path.last().ok_or(MoveError::Unreachable {
             reason: "empty path".into(),
@@ -652,13 +753,18 @@ impl World {
             cumulative.push(last + span(&w[0], &w[1]));
         }
         let total = *cumulative.last().unwrap_or(&0.0);
-        let duration = (total / self.config.arm.max_joint_speed_rad_s).max(0.1);
+        let duration = (total / self.config.arm.max_joint_speed_rad_s)
+            .max(0.1)
+            .max(min_duration_s);
         let mut pace = Pacer::new();
         let t0 = self.time_s;
         let mut steps = 0u64;
-        loop {
-            let t = ((self.time_s - t0) / duration).min(1.0);
-            // Eased arc length: the motors never see a jump in the target.
+        let mut previous = points[0];
+        let mut still = 0;
+        // The target at path time `s` (seconds from the start), on the eased
+        // arc length: the motors never see a jump in the target.
+        let target_at = |s: f64| {
+            let t = (s / duration).clamp(0.0, 1.0);
             let along = total * t * t * (3.0 - 2.0 * t);
             let k = cumulative
                 .partition_point(|&c| c < along)
@@ -669,20 +775,40 @@ impl World {
             for i in 0..6 {
                 target[i] = points[k - 1][i] + (points[k][i] - points[k - 1][i]) * f;
             }
-            self.set_arm_targets(&target);
+            target
+        };
+        let dt = self.config.dt_s;
+        loop {
+            // Aim at where the path is at the end of this step, with the
+            // path's speed as the motors' velocity target: without that
+            // feed-forward the damping makes the hand lag centimetres behind.
+            let s = self.time_s - t0 + dt;
+            let t = (s / duration).min(1.0);
+            let (ahead, behind) = (target_at(s + dt / 2.0), target_at(s - dt / 2.0));
+            let velocity: [f64; 6] = std::array::from_fn(|i| (ahead[i] - behind[i]) / dt);
+            let target = target_at(s);
+            self.set_arm_targets(&target, &velocity);
             self.step(&mut pace);
             steps += 1;
             let now = self.joints();
             if t >= 1.0 && span(&now, &goal) < 1e-3 {
                 break;
             }
+            // Held off the goal by a contact (a finger on the object, the
+            // object pushed against the table): once the arm has stopped,
+            // waiting longer changes nothing; the caller judges the error.
+            still = if span(&now, &previous) < 1e-4 {
+                still + 1
+            } else {
+                0
+            };
+            previous = now;
+            if t >= 1.0 && still >= 20 {
+                break;
+            }
+            // Out of time: the report's error says how far off it stayed.
             if self.time_s - t0 > duration + timeout_s {
-                let reached = self.flange_fk(&now);
-                let want = self.flange_fk(&goal);
-                return Err(MoveError::NotReached {
-                    error_m: (reached.translation.vector - want.translation.vector).norm(),
-                    error_deg: angle_deg(&reached.rotation, &want.rotation),
-                });
+                break;
             }
         }
         let reached = self.flange_pose();
@@ -887,16 +1013,80 @@ impl World {
     }
 
     /// Executes a grasp: `gripper` is the gripper frame (x closing axis, z
-    /// approach, origin between the pads) in the world. Opens, approaches
-    /// from `approach_offset_m` back, closes with the bounded grip force,
-    /// lifts by `lift_m`, holds for `hold_s`; the grasp held if the object
-    /// rose with the gripper and stayed between the fingers.
+    /// approach, origin between the pads) in the world and `width_m` the
+    /// planned distance between the contacts. Opens to the width plus
+    /// `preshape_margin_m` a side, moves to the pre-grasp pose
+    /// `approach_offset_m` back along the approach, approaches, closes at
+    /// `close_speed_m_s` until the fingers stall and then presses with
+    /// `grip_force_n`, lifts by `lift_m` and holds for `hold_s`. See
+    /// [`GraspOutcome`] for when the grasp held.
     pub fn execute_grasp(
         &mut self,
         gripper: &Isometry3<f64>,
+        width_m: f64,
     ) -> Result<GraspOutcome, PhysicsError> {
         let body = self.h.object.ok_or(PhysicsError::NoObject)?;
-        let start_z = self.physics.bodies[body].translation().z as f64;
+        // The rise is the centre of mass's: an object that swings about the
+        // grasp as it is lifted has not risen with the gripper.
+        let start_z = self.physics.bodies[body].center_of_mass().z as f64;
+        let outcome = |failure: Option<Failure>, lift_m: f64, reason: String| GraspOutcome {
+            held: failure.is_none(),
+            failure,
+            lift_m,
+            reason,
+        };
+        if let Err((failure, reason)) = self.reach_grasp(gripper, width_m) {
+            return Ok(outcome(Some(failure), 0.0, reason));
+        }
+        let closed = self.close_fingers();
+        if closed < 0.002 {
+            let reason = "the fingers closed on nothing".to_string();
+            return Ok(outcome(Some(Failure::Missed), 0.0, reason));
+        }
+        // Lift straight up in the world; under load the lift may end short
+        // of its target, and the judgement below says so.
+        let to_flange = self.design.gripper_in_flange().inverse();
+        let lifted = Isometry3::from_parts(
+            Translation3::from(gripper.translation.vector + Vector3::z() * self.config.lift_m),
+            gripper.rotation,
+        );
+        match self.cartesian_path(&(lifted * to_flange)) {
+            Ok(path) => {
+                let min_s = self.config.lift_m / self.config.lift_speed_m_s;
+                let _ = self.drive_path_within(&path, self.config.move_timeout_s, min_s);
+            }
+            Err(e) => {
+                return Ok(outcome(
+                    Some(Failure::Unreachable),
+                    0.0,
+                    format!("lift pose {e}"),
+                ))
+            }
+        }
+        let mut pace = Pacer::new();
+        for _ in 0..(self.config.hold_s / self.config.dt_s).round() as u64 {
+            self.step(&mut pace);
+        }
+        let rise = self.physics.bodies[body].center_of_mass().z as f64 - start_z;
+        let (failure, reason) = self.judge_hold(rise);
+        Ok(outcome(failure, rise, reason))
+    }
+
+    /// Lets go after a grasp: the fingers open fully and the world steps for
+    /// half a second, so what they held falls back to the table.
+    pub fn release(&mut self) {
+        self.set_finger_opening(FINGER_TRAVEL_M);
+        self.run((0.5 / self.config.dt_s).round() as u64);
+    }
+
+    /// Opens the fingers to the pre-shape, then moves to the pre-grasp pose
+    /// and along the approach to the grasp; an approach the arm cannot make,
+    /// or one that something stops short, is the grasp's failure.
+    fn reach_grasp(
+        &mut self,
+        gripper: &Isometry3<f64>,
+        width_m: f64,
+    ) -> Result<(), (Failure, String)> {
         let to_flange = self.design.gripper_in_flange().inverse();
         let approach_dir = gripper.rotation * Vector3::z();
         let pre = Isometry3::from_parts(
@@ -905,29 +1095,104 @@ impl World {
             ),
             gripper.rotation,
         );
-        let fail = |reason: String| {
-            Ok(GraspOutcome {
-                held: false,
-                lift_m: 0.0,
-                reason,
-            })
+        self.set_finger_opening(width_m / 2.0 + self.config.preshape_margin_m);
+        // Let the fingers reach the pre-shape before the arm moves.
+        self.run((0.3 / self.config.dt_s).round() as u64);
+        // Over the top: up to the transit height, across, down to the
+        // pre-grasp pose; a straight line from the camera's view can pass
+        // through the object.
+        let transit = self.table.top_z_m as f64 + self.config.transit_height_m;
+        let now = self.flange_pose();
+        let pre_flange = pre * to_flange;
+        let high = |p: &Isometry3<f64>| {
+            let mut p = *p;
+            p.translation.z = p.translation.z.max(transit);
+            p
         };
-        self.set_finger_opening(FINGER_TRAVEL_M);
-        for (what, pose) in [("pre-grasp", pre), ("approach", *gripper)] {
-            let path = match self.cartesian_path(&(pose * to_flange)) {
-                Ok(p) => p,
-                Err(e) => return fail(format!("{what} pose {e}")),
+        let legs = [
+            ("pre-grasp", high(&now)),
+            ("pre-grasp", high(&pre_flange)),
+            ("pre-grasp", pre_flange),
+            ("approach", *gripper * to_flange),
+        ];
+        for (what, flange) in legs {
+            let path = self
+                .cartesian_path(&flange)
+                .map_err(|e| (Failure::Unreachable, format!("{what} pose {e}")))?;
+            // The approach is slow, as a real grasp's last centimetres are:
+            // at speed the joints lag and the pads swing into the object.
+            let min_s = if what == "approach" {
+                self.config.approach_offset_m / self.config.approach_speed_m_s
+            } else {
+                0.0
             };
-            if let Err(e) = self.drive_path(&path, self.config.move_timeout_s) {
-                return fail(format!("{what} move {e}"));
+            let before = self.object_pose();
+            // A hand held off its path by a contact has stopped within a second.
+            let report = self
+                .drive_path_within(&path, 1.0, min_s)
+                .map_err(|e| (Failure::Blocked, format!("{what} move {e}")))?;
+            // On the way to the pre-grasp pose nothing may touch the object.
+            if what == "pre-grasp" {
+                if let (Some(a), Some(b)) = (before, self.object_pose()) {
+                    let shift = (a.translation.vector - b.translation.vector).norm();
+                    if shift > 0.01 || a.rotation.angle_to(&b.rotation).to_degrees() > 5.0 {
+                        return Err((
+                            Failure::Blocked,
+                            format!("the hand pushed the object {:.0} mm on its way to the pre-grasp pose", shift * 1e3),
+                        ));
+                    }
+                }
+            }
+            // A hand brushed a few millimetres off its path still closes
+            // where it is, as a compliant arm does; one stopped short is blocked.
+            if report.error_m > self.config.blocked_m || report.error_deg > self.config.blocked_deg
+            {
+                let [palm, a, b] = self.hand_contacts();
+                let hit = match (palm, a || b) {
+                    (true, true) => "the palm and a finger hit the object",
+                    (true, false) => "the palm hit the object",
+                    (false, true) => "a finger hit the object",
+                    (false, false) => "the hand hit the table or the object moved away",
+                };
+                return Err((
+                    Failure::Blocked,
+                    format!(
+                        "{what} stopped {:.1} mm and {:.1} degrees short: {hit}",
+                        report.error_m * 1e3,
+                        report.error_deg
+                    ),
+                ));
             }
         }
-        // Close with the bounded force until the fingers stop.
-        self.set_finger_opening(0.0);
+        Ok(())
+    }
+
+    /// Closes the fingers at `close_speed_m_s` with at most `grip_force_n`
+    /// each: a velocity motor that stalls on the object then presses with
+    /// its force bound, as a force-controlled gripper does. Returns the
+    /// opening between the pads once they stop, metres.
+    fn close_fingers(&mut self) -> f64 {
+        let (speed, force) = (
+            self.config.close_speed_m_s as f32,
+            self.config.grip_force_n as f32,
+        );
+        for j in self.h.finger_joints {
+            if let Some((mb, id)) = self.physics.multibody_joints.get_mut(j) {
+                if let Some(link) = mb.link_mut(id) {
+                    // A stiff velocity loop: the force bound, not the gain, sets the grip.
+                    link.joint
+                        .data
+                        .set_motor_model(JointAxis::LinX, MotorModel::ForceBased)
+                        .set_motor_velocity(JointAxis::LinX, -speed, 1.0e4)
+                        .set_motor_max_force(JointAxis::LinX, force);
+                }
+            }
+        }
         let mut pace = Pacer::new();
         let mut still = 0;
         let mut last = self.fingers();
-        for _ in 0..(1.5 / self.config.dt_s) as u64 {
+        let longest = FINGER_TRAVEL_M / self.config.close_speed_m_s + 0.5;
+        for _ in 0..(longest / self.config.dt_s) as u64 {
             self.step(&mut pace);
             let now = self.fingers();
             let moved = (now[0] - last[0]).abs() + (now[1] - last[1]).abs();
@@ -937,49 +1202,93 @@ impl World {
                 break;
             }
         }
-        if last[0] + last[1] < 0.002 {
-            return fail("the fingers closed on nothing".to_string());
-        }
-        // Lift straight up in the world.
-        let lifted = Isometry3::from_parts(
-            Translation3::from(gripper.translation.vector + Vector3::z() * self.config.lift_m),
-            gripper.rotation,
-        );
-        let path = match self.cartesian_path(&(lifted * to_flange)) {
-            Ok(p) => p,
-            Err(e) => return fail(format!("lift pose {e}")),
+        last[0] + last[1]
+    }
+
+    /// The normal force each finger presses on the object with in the last step, newtons.
+    pub fn finger_forces(&self) -> [f64; 2] {
+        let Some(object) = self.h.object else {
+            return [0.0; 2];
         };
-        // The lift may end short of its target under load; the outcome says.
-        let _ = self.drive_path(&path, self.config.move_timeout_s);
-        let hold_steps = (self.config.hold_s / self.config.dt_s) as u64;
-        for _ in 0..hold_steps {
-            self.step(&mut pace);
-        }
-        let rb = &self.physics.bodies[body];
-        let rise = rb.translation().z as f64 - start_z;
-        let centre = pose_from_glam(rb.position()) * Point3::from(Vector3::zeros());
-        // The object is held if it rose with the gripper and a part of it is
-        // between the pads (its distance from the pad line within the fingers' reach).
-        let g_now = self.flange_pose() * self.design.gripper_in_flange();
-        let local = g_now.inverse() * centre;
-        let fingers = self.fingers();
-        let between = fingers[0] + fingers[1] > 0.002;
-        let held = rise > 0.8 * self.config.lift_m && between && local.coords.norm() < 0.25;
-        Ok(GraspOutcome {
-            held,
-            lift_m: rise,
-            reason: if held {
-                "lifted and held".to_string()
-            } else if !between {
-                "the fingers closed: the object slipped out".to_string()
-            } else {
-                format!(
-                    "the object rose {:.0} mm of {:.0}",
-                    rise * 1e3,
-                    self.config.lift_m * 1e3
-                )
-            },
+        let collider = |b: RigidBodyHandle| self.physics.bodies[b].colliders().first().copied();
+        let Some(oc) = collider(object) else {
+            return [0.0; 2];
+        };
+        let dt = self.config.dt_s;
+        self.h.fingers.map(|f| {
+            collider(f)
+                .and_then(|fc| self.physics.contact_pair(fc, oc))
+                .map_or(0.0, |pair| pair.total_impulse_magnitude() as f64 / dt)
         })
+    }
+
+    /// What of the hand touches the object now: the palm, the first finger, the second.
+    pub fn hand_contacts(&self) -> [bool; 3] {
+        let [a, b] = self.finger_contacts();
+        let palm = self.h.object.is_some_and(|o| {
+            let first = |h: RigidBodyHandle| self.physics.bodies[h].colliders().first().copied();
+            // The flange carries its link's capsule (touching nothing) and the palm.
+            let palm = self.physics.bodies[self.h.links[5]]
+                .colliders()
+                .iter()
+                .copied()
+                .find(|c| {
+                    self.physics.colliders[*c].collision_groups().memberships == Group::GROUP_2
+                });
+            match (palm, first(o)) {
+                (Some(p), Some(oc)) => self
+                    .physics
+                    .contact_pair(p, oc)
+                    .is_some_and(|pair| pair.has_any_active_contact()),
+                _ => false,
+            }
+        });
+        [palm, a, b]
+    }
+
+    /// Whether the fingers touch the object's collider now.
+    fn finger_contacts(&self) -> [bool; 2] {
+        let Some(object) = self.h.object else {
+            return [false; 2];
+        };
+        let collider = |b: RigidBodyHandle| self.physics.bodies[b].colliders().first().copied();
+        let Some(oc) = collider(object) else {
+            return [false; 2];
+        };
+        self.h.fingers.map(|f| {
+            collider(f)
+                .and_then(|fc| self.physics.contact_pair(fc, oc))
+                .is_some_and(|pair| pair.has_any_active_contact())
+        })
+    }
+
+    /// The judgement at the end of the hold (the VGN / active_grasp protocol,
+    /// made stricter): both fingers touch the object, the gripper is not
+    /// fully closed, and the object rose at least 80% of the lift.
+    fn judge_hold(&self, rise: f64) -> (Option<Failure>, String) {
+        let touching = self.finger_contacts();
+        let fingers = self.fingers();
+        let opening = fingers[0] + fingers[1];
+        let want = self.config.lift_m * 1e3;
+        if opening < 0.002 {
+            (
+                Some(Failure::Slipped),
+                "the fingers closed: the object slipped out".to_string(),
+            )
+        } else if !(touching[0] && touching[1]) {
+            let n = touching.iter().filter(|&&t| t).count();
+            (
+                Some(Failure::Slipped),
+                format!("{n} of 2 fingers touch the object at the end of the hold"),
+            )
+        } else if rise < 0.8 * self.config.lift_m {
+            (
+                Some(Failure::Dropped),
+                format!("the object rose {:.0} mm of {want:.0}", rise * 1e3),
+            )
+        } else {
+            (None, "lifted and held".to_string())
+        }
     }
 }
 

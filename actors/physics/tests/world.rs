@@ -161,20 +161,24 @@ fn a_box_grasped_across_opposite_faces_is_lifted_and_held() {
     w.spawn_object(&object, &Isometry3::translation(0.0, 0.0, 0.002))
         .unwrap();
     // 60 x 60 x 120 mm: pads on the x faces, 17 mm below the top (the palm clears it).
-    let out = w.execute_grasp(&top_down(0.0, 0.0, 0.103, 0.0)).unwrap();
+    let out = w
+        .execute_grasp(&top_down(0.0, 0.0, 0.103, 0.0), 0.06)
+        .unwrap();
     assert!(out.held, "{out:?}");
     assert!(out.lift_m > 0.09, "{out:?}");
 }
 
 #[test]
-fn a_pinch_with_contact_normals_outside_the_friction_cone_drops_the_object() {
-    // A 40 mm rod lying on the table, pinched from above. With the gripper
-    // centre 3 mm above the rod's axis, the flat 40 mm pads reach past its
-    // equator and touch it there, normals along the closing axis: held. With
-    // the centre 36 mm above the axis, only the pads' lower edges reach the
-    // rod, 16 mm above its axis, where its normals are 53 degrees off the
-    // closing axis (antipodal quality 74, far below 150) and outside the
-    // 45-degree friction cone of pad on rod: an edge pair with poor normals.
+fn a_rod_pinched_at_its_equator_or_above_it_is_held() {
+    // A 40 mm rod lying on the table, pinched from above with 40 N a finger.
+    // With the gripper centre 3 mm above the rod's axis the flat 40 mm pads
+    // reach past its equator: held. With the centre 36 mm above the axis
+    // only the pads' lower edges reach the rod, 16 mm above its axis, where
+    // its normals are 53 degrees off the closing axis (antipodal quality 74,
+    // far below 150). A position-controlled grip used to let it squeeze out;
+    // a force-controlled one keeps the pads 24 mm apart at their edges, so
+    // the 40 mm rod hangs caged under them and is held too: the quality
+    // threshold is stricter than the physics here.
     let rod = ObjectModel {
         name: "rod".into(),
         split: Split::Test,
@@ -192,12 +196,19 @@ fn a_pinch_with_contact_normals_outside_the_friction_cone_drops_the_object() {
         Translation3::new(0.0f32, 0.075, 0.0205),
         UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f32::consts::FRAC_PI_2),
     );
-    for (height, should_hold) in [(0.003, true), (0.036, false)] {
-        let mut w = world();
+    for (height, should_hold) in [(0.003, true), (0.036, true)] {
+        let mut w = World::new(
+            MotionConfig {
+                grip_force_n: 40.0,
+                ..Default::default()
+            },
+            Table::default(),
+        )
+        .unwrap();
         w.spawn_object(&rod, &lying).unwrap();
         let axis_z = w.object_pose().unwrap().translation.z;
         let out = w
-            .execute_grasp(&top_down(0.0, 0.0, axis_z + height, 0.0))
+            .execute_grasp(&top_down(0.0, 0.0, axis_z + height, 0.0), 0.04)
             .unwrap();
         eprintln!("gripper centre {height} m above the axis: {out:?}");
         assert_eq!(
@@ -229,4 +240,55 @@ fn realtime_paces_steps_to_the_wall_clock_and_lockstep_does_not() {
     // Lockstep runs the same simulated quarter second far faster than that.
     assert!(t.elapsed().as_secs_f64() < wall);
     assert!((w.time_s() - 0.25).abs() < 1e-9);
+}
+
+fn block(name: &str, half: [f32; 3], mass_kg: f32) -> ObjectModel {
+    let half = Vector3::from(half);
+    let pose = Isometry3::translation(0.0, 0.0, half.z);
+    ObjectModel {
+        name: name.into(),
+        split: Split::Test,
+        description: name.into(),
+        mesh: vantage_scene::mesh::Mesh::cuboid(half).transformed(&pose),
+        parts: vec![Part::Cuboid { half, pose }],
+        rests: vec![],
+        mass_kg,
+    }
+}
+
+#[test]
+fn a_heavy_block_slips_from_a_weak_grip_and_a_firm_grip_holds_it() {
+    // A 30 x 60 x 100 mm block of 2 kg, pinched across its 30 mm: the pads
+    // carry its 19.6 N by friction (pad on object 0.8), so the grip can
+    // hold from 2 x 0.8 x F = 19.6 N, F = 12.3 N a finger. rapier's soft
+    // friction creeps under a load near its limit (measured: 13 N slips,
+    // 20 N creeps 22 mm over the 1 s lift and 1 s hold), so the firm grip
+    // here has a margin of 2.4.
+    let heavy = block("heavy", [0.015, 0.03, 0.05], 2.0);
+    for (force, should_hold) in [(5.0, false), (10.0, false), (30.0, true), (70.0, true)] {
+        let mut w = World::new(
+            MotionConfig {
+                grip_force_n: force,
+                ..Default::default()
+            },
+            Table::default(),
+        )
+        .unwrap();
+        w.spawn_object(&heavy, &Isometry3::translation(0.0, 0.0, 0.002))
+            .unwrap();
+        let out = w
+            .execute_grasp(&top_down(0.0, 0.0, 0.08, 0.0), 0.03)
+            .unwrap();
+        let pressed = w.finger_forces();
+        eprintln!("{force} N: {out:?}, pads pressing {pressed:?} N");
+        assert_eq!(out.held, should_hold, "{force} N a finger: {out:?}");
+        if should_hold {
+            // The grip is force-controlled: the pads press with the set force
+            // (within a fifth, as rapier's solver resolves it in one step).
+            assert!(
+                pressed.iter().all(|f| (f - force).abs() < 0.2 * force),
+                "{pressed:?}"
+            );
+        }
+    }
 }

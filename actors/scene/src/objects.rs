@@ -210,7 +210,9 @@ fn bowl(name: &str, split: Split, diameter: f32, height: f32) -> ObjectModel {
             height * 1e3,
             wall * 1e3
         ),
-        mass_kg: 2400.0 * mesh.volume() as f32,
+        // A stoneware bowl of this size weighs about 0.4 kg; the exaggerated
+        // 15 mm wall at stoneware's 2400 kg/m^3 would make it 1.5 to 2 kg.
+        mass_kg: 0.40 * (diameter / 0.16).powi(2),
         mesh,
         parts,
         rests: vec![standing()],
@@ -298,7 +300,8 @@ fn drill() -> ObjectModel {
         mesh,
         parts,
         rests: vec![standing(), lying("lying", Vector3::x())],
-        mass_kg: 1.2,
+        // The YCB power drill (Calli et al. 2015): 895 g.
+        mass_kg: 0.895,
     }
 }
 

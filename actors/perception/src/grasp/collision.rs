@@ -143,6 +143,93 @@ impl GripperModel {
         }
     }
 
+    /// The volumes the open hand sweeps on its way in: the fingers opened to
+    /// `open_half` from the centre line and the palm, from `offset` back
+    /// along the approach to the grasp pose, in the gripper frame.
+    fn swept_boxes(&self, open_half: f32, offset: f32, palm_margin: f32) -> [GBox; 3] {
+        let t = self.finger_thickness_m;
+        let depth = self.finger_depth_m;
+        let palm_h = Vector3::from(self.palm_m) / 2.0;
+        let finger = |side: f32| GBox {
+            c: Vector3::new(side * (open_half + t / 2.0), 0.0, -offset / 2.0),
+            h: Vector3::new(
+                t / 2.0,
+                self.finger_width_m / 2.0,
+                depth / 2.0 + offset / 2.0,
+            ),
+        };
+        [
+            finger(1.0),
+            finger(-1.0),
+            GBox {
+                c: Vector3::new(0.0, 0.0, -(depth / 2.0 + palm_h.z) - offset / 2.0),
+                h: Vector3::new(palm_h.x, palm_h.y, palm_h.z + offset / 2.0)
+                    .add_scalar(palm_margin),
+            },
+        ]
+    }
+
+    /// Checks the approach to `pose`: the hand, fingers opened to
+    /// `open_half` from the centre line, swept from `offset` back along the
+    /// approach axis to the grasp, must meet no object, table or unexplored
+    /// point and stay above the table; and the fingers' closing from
+    /// `open_half` to the contacts `width` apart must meet no other object
+    /// point first. The palm is grown by `palm_margin` on every side: the
+    /// cloud's voxel centroids lie up to half a voxel inside a surface, and
+    /// an edge (a rim) under the palm is where that error stops the hand.
+    pub fn check_sweep(
+        &self,
+        pose: &Isometry3<f32>,
+        width: f32,
+        open_half: f32,
+        offset: f32,
+        palm_margin: f32,
+        obstacles: &Obstacles,
+    ) -> Result<(), Collision> {
+        let boxes = self.swept_boxes(open_half, offset, palm_margin);
+        for b in &boxes {
+            if b.corners()
+                .any(|c| obstacles.plane.height(&(pose * c)) < self.table_margin_m)
+            {
+                return Err(Collision::Plane);
+            }
+        }
+        let centre = pose * Point3::new(0.0, 0.0, -offset / 2.0);
+        let reach = boxes
+            .iter()
+            .map(|b| (b.c - Vector3::new(0.0, 0.0, -offset / 2.0)).abs() + b.h)
+            .map(|v| v.norm())
+            .fold(0.0, f32::max);
+        let inv = pose.inverse();
+        let depth_h = self.finger_depth_m / 2.0;
+        // Surface points within half a voxel (4 mm) beyond the contacts are the
+        // contact patch seen through noise, not something met first.
+        let inner = width / 2.0 + 0.004;
+        // Where the pads travel as they close, outside the planned contacts.
+        let closing_path = |p: &Point3<f32>| {
+            p.x.abs() > inner
+                && p.x.abs() <= open_half
+                && p.y.abs() <= self.finger_width_m / 2.0
+                && p.z.abs() <= depth_h
+        };
+        let hit = |cloud: &[P3], index: &Index, closing_too: bool| {
+            index.within(&centre, reach).into_iter().any(|i| {
+                let p = inv * cloud[i];
+                boxes.iter().any(|b| b.contains(&p)) || (closing_too && closing_path(&p))
+            })
+        };
+        if hit(obstacles.object, obstacles.object_index, true) {
+            return Err(Collision::Object);
+        }
+        if hit(obstacles.unexplored, obstacles.unexplored_index, false) {
+            return Err(Collision::Unexplored);
+        }
+        if hit(obstacles.table, obstacles.table_index, false) {
+            return Err(Collision::Table);
+        }
+        Ok(())
+    }
+
     /// Checks the gripper at `pose` (gripper frame into world; x closing,
     /// z approach, origin between the contacts) opened to `width`.
     pub fn check(
@@ -292,6 +379,66 @@ mod tests {
             check(&pose, 0.04, &[in_finger], &[]),
             Err(Collision::Object)
         );
+    }
+
+    #[test]
+    fn an_approach_that_crosses_the_object_is_rejected_though_the_grasp_pose_is_free() {
+        // A 40 mm block pinched from above, and a shelf of the object 60 mm
+        // over the grasp: at the grasp the hand touches neither, but on its
+        // way down from 100 mm back the palm passes through the shelf.
+        let pose = top_down(0.08);
+        let contacts = [Point3::new(-0.02, 0.0, 0.08), Point3::new(0.02, 0.0, 0.08)];
+        let shelf: Vec<P3> = (-4..=4)
+            .map(|k| Point3::new(k as f32 * 0.01, 0.0, 0.14))
+            .collect();
+        let object: Vec<P3> = contacts.iter().chain(&shelf).copied().collect();
+        let (oi, ti, ui) = (Index::new(&object), Index::new(&[]), Index::new(&[]));
+        let p = plane();
+        let obstacles = Obstacles {
+            object: &object,
+            object_index: &oi,
+            table: &[],
+            table_index: &ti,
+            unexplored: &[],
+            unexplored_index: &ui,
+            plane: &p,
+        };
+        let g = GripperModel::default();
+        assert_eq!(g.check(&pose, 0.04, &obstacles), Ok(()));
+        assert_eq!(
+            g.check_sweep(&pose, 0.04, 0.035, 0.10, 0.0, &obstacles),
+            Err(Collision::Object)
+        );
+        // Without the shelf the same approach is clear; so is a shorter
+        // approach that starts below the shelf.
+        let (ci, p2) = (Index::new(&contacts), plane());
+        let bare = Obstacles {
+            object: &contacts,
+            object_index: &ci,
+            plane: &p2,
+            ..obstacles
+        };
+        assert_eq!(g.check_sweep(&pose, 0.04, 0.035, 0.10, 0.0, &bare), Ok(()));
+        assert_eq!(
+            g.check_sweep(&pose, 0.04, 0.035, 0.01, 0.0, &obstacles),
+            Ok(())
+        );
+        // A point where the open finger passes on its way down, or where a
+        // pad travels as it closes, blocks too.
+        for extra in [Point3::new(0.04, 0.0, 0.12), Point3::new(0.03, 0.0, 0.08)] {
+            let cloud: Vec<P3> = contacts.iter().copied().chain([extra]).collect();
+            let xi = Index::new(&cloud);
+            let with = Obstacles {
+                object: &cloud,
+                object_index: &xi,
+                ..bare
+            };
+            assert_eq!(
+                g.check_sweep(&pose, 0.04, 0.035, 0.10, 0.0, &with),
+                Err(Collision::Object),
+                "{extra:?}"
+            );
+        }
     }
 
     #[test]

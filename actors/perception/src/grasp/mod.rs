@@ -5,9 +5,11 @@
 
 pub mod collision;
 pub mod normals;
+pub mod plan;
 pub mod quality;
 
 pub use collision::{Collision, GripperModel, Obstacles};
+pub use plan::{estimate_mass, plan, HoldModel, MassEstimate, PlannedGrasp};
 
 use crate::fusion::FusionOutput;
 use crate::kdtree::Index;
@@ -46,6 +48,8 @@ pub struct GraspConfig {
     pub max_pairs_checked: usize,
     /// The gripper's geometry, for the collision check.
     pub gripper: GripperModel,
+    /// What planning a grasp for execution assumes (grip, friction, density).
+    pub hold: HoldModel,
 }
 
 impl Default for GraspConfig {
@@ -63,6 +67,7 @@ impl Default for GraspConfig {
             min_points: 20,
             max_pairs_checked: 400,
             gripper: GripperModel::default(),
+            hold: HoldModel::default(),
         }
     }
 }
@@ -149,7 +154,7 @@ impl fmt::Display for GraspError {
 impl std::error::Error for GraspError {}
 
 /// The object's major axis: the principal direction of its points.
-fn major_axis(points: &[P3]) -> Vector3<f32> {
+pub(crate) fn major_axis(points: &[P3]) -> Vector3<f32> {
     let c = points.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / points.len().max(1) as f32;
     let mut cov = Matrix3::zeros();
     for p in points {
@@ -160,8 +165,24 @@ fn major_axis(points: &[P3]) -> Vector3<f32> {
     eig.eigenvectors.column(eig.eigenvalues.imax()).into_owned()
 }
 
-/// Synthesises the best collision-free antipodal grasp on a fused cloud.
-pub fn synthesize(fused: &FusionOutput, config: &GraspConfig) -> Result<Grasp, GraspError> {
+/// The pairs of a cloud that reach the quality threshold, best first, with
+/// what the collision checks need.
+pub(crate) struct Pairs<'a> {
+    /// The fused cloud.
+    pub fused: &'a FusionOutput,
+    /// kd-tree over the object points.
+    pub index: Index,
+    /// Pairs at or above the threshold as (quality, i, j), best first.
+    pub good: Vec<(f32, usize, usize)>,
+}
+
+/// Normals, contact checks and the antipodal pair search (docs/method.md
+/// section 6): every pair within the gripper's width whose quality reaches
+/// the threshold.
+pub(crate) fn good_pairs<'a>(
+    fused: &'a FusionOutput,
+    config: &GraspConfig,
+) -> Result<Pairs<'a>, GraspError> {
     let pts = &fused.object;
     if pts.len() < config.min_points {
         return Err(GraspError::TooFewPoints {
@@ -216,75 +237,108 @@ pub fn synthesize(fused: &FusionOutput, config: &GraspConfig) -> Result<Grasp, G
         });
     }
     good.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
-    let table_index = Index::new(&fused.table);
-    let unexplored_index = Index::new(&fused.unexplored);
-    let obstacles = Obstacles {
-        object: pts,
-        object_index: &index,
-        table: &fused.table,
-        table_index: &table_index,
-        unexplored: &fused.unexplored,
-        unexplored_index: &unexplored_index,
-        plane: &fused.plane,
+    Ok(Pairs { fused, index, good })
+}
+
+/// The gripper pose of approach sample `k` of `approach_samples` around the
+/// closing axis from `a` to `b`, or `None` for one from under the table.
+pub(crate) fn approach_pose(
+    a: &P3,
+    b: &P3,
+    k: usize,
+    config: &GraspConfig,
+    up: &Vector3<f32>,
+) -> Option<Isometry3<f32>> {
+    let x = (b - a).normalize();
+    let mid = nalgebra::center(a, b);
+    // Two unit vectors perpendicular to the closing axis.
+    let helper = if x.z.abs() < 0.9 {
+        Vector3::z()
+    } else {
+        Vector3::x()
     };
+    let e1 = x.cross(&helper).normalize();
+    let e2 = x.cross(&e1);
+    let t = k as f32 / config.approach_samples as f32 * std::f32::consts::TAU;
+    let z = e1 * t.cos() + e2 * t.sin();
+    if z.dot(up) > 1e-3 {
+        return None; // from under the table
+    }
+    let y = z.cross(&x);
+    let rot = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(
+        Matrix3::from_columns(&[x, y, z]),
+    ));
+    Some(Isometry3::from_parts(Translation3::from(mid.coords), rot))
+}
+
+impl Pairs<'_> {
+    /// The clouds the gripper is checked against.
+    pub(crate) fn with_obstacles<T>(&self, f: impl FnOnce(&Obstacles) -> T) -> T {
+        let fused = self.fused;
+        let table_index = Index::new(&fused.table);
+        let unexplored_index = Index::new(&fused.unexplored);
+        f(&Obstacles {
+            object: &fused.object,
+            object_index: &self.index,
+            table: &fused.table,
+            table_index: &table_index,
+            unexplored: &fused.unexplored,
+            unexplored_index: &unexplored_index,
+            plane: &fused.plane,
+        })
+    }
+}
+
+/// Synthesises the best collision-free antipodal grasp on a fused cloud.
+pub fn synthesize(fused: &FusionOutput, config: &GraspConfig) -> Result<Grasp, GraspError> {
+    let pairs = good_pairs(fused, config)?;
+    let pts = &fused.object;
     let up = fused.plane.n();
     let major = major_axis(pts);
-    let mut checked = 0;
-    for &(q, i, j) in good.iter().take(config.max_pairs_checked) {
-        checked += 1;
-        let (a, b) = (pts[i], pts[j]);
-        let width = (b - a).norm();
-        let x = (b - a) / width;
-        let mid = nalgebra::center(&a, &b);
-        // Two unit vectors perpendicular to the closing axis.
-        let helper = if x.z.abs() < 0.9 {
-            Vector3::z()
-        } else {
-            Vector3::x()
-        };
-        let e1 = x.cross(&helper).normalize();
-        let e2 = x.cross(&e1);
-        let nearby = config.gripper.nearby(&mid, width, &obstacles);
-        let mut choice: Option<(f32, f32, Isometry3<f32>)> = None;
-        for k in 0..config.approach_samples {
-            let t = k as f32 / config.approach_samples as f32 * std::f32::consts::TAU;
-            let z = e1 * t.cos() + e2 * t.sin();
-            if z.dot(&up) > 1e-3 {
-                continue; // from under the table
-            }
-            let y = z.cross(&x);
-            let rot = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(
-                Matrix3::from_columns(&[x, y, z]),
-            ));
-            let pose = Isometry3::from_parts(Translation3::from(mid.coords), rot);
-            if config
-                .gripper
-                .check_nearby(&pose, width, &fused.plane, &nearby)
-                .is_ok()
-            {
-                // Most perpendicular to the major axis; then the most from above.
-                let key = (z.dot(&major).abs(), z.dot(&up));
-                if choice.is_none_or(|(m, u, _)| {
-                    key.0 < m - 1e-4 || ((key.0 - m).abs() <= 1e-4 && key.1 < u)
-                }) {
-                    choice = Some((key.0, key.1, pose));
+    let good = &pairs.good;
+    pairs.with_obstacles(|obstacles| {
+        let mut checked = 0;
+        for &(q, i, j) in good.iter().take(config.max_pairs_checked) {
+            checked += 1;
+            let (a, b) = (pts[i], pts[j]);
+            let width = (b - a).norm();
+            let mid = nalgebra::center(&a, &b);
+            let nearby = config.gripper.nearby(&mid, width, obstacles);
+            let mut choice: Option<(f32, f32, Isometry3<f32>)> = None;
+            for k in 0..config.approach_samples {
+                let Some(pose) = approach_pose(&a, &b, k, config, &up) else {
+                    continue;
+                };
+                if config
+                    .gripper
+                    .check_nearby(&pose, width, &fused.plane, &nearby)
+                    .is_ok()
+                {
+                    let z = pose.rotation * Vector3::z();
+                    // Most perpendicular to the major axis; then the most from above.
+                    let key = (z.dot(&major).abs(), z.dot(&up));
+                    if choice.is_none_or(|(m, u, _)| {
+                        key.0 < m - 1e-4 || ((key.0 - m).abs() <= 1e-4 && key.1 < u)
+                    }) {
+                        choice = Some((key.0, key.1, pose));
+                    }
                 }
             }
+            if let Some((_, _, pose)) = choice {
+                return Ok(Grasp {
+                    quality_deg: q,
+                    contacts: [a, b],
+                    pose,
+                    width_m: width,
+                    candidates: good.len(),
+                    checked,
+                });
+            }
         }
-        if let Some((_, _, pose)) = choice {
-            return Ok(Grasp {
-                quality_deg: q,
-                contacts: [a, b],
-                pose,
-                width_m: width,
-                candidates: good.len(),
-                checked,
-            });
-        }
-    }
-    Err(GraspError::AllCollided {
-        candidates: good.len(),
-        checked,
-        best_quality_deg: good[0].0,
+        Err(GraspError::AllCollided {
+            candidates: good.len(),
+            checked,
+            best_quality_deg: good[0].0,
+        })
     })
 }

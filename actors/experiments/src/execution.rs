@@ -1,0 +1,155 @@
+//! Executing an episode's grasp in physics: plan the grasp most likely to
+//! hold from the last view's fused cloud, execute it with the arm, and when
+//! it fails re-plan from the current view, looking again when the failed
+//! attempt moved the object.
+
+use crate::{Ending, EpisodeConfig, ExperimentError, Trial};
+use serde::Serialize;
+use vantage_perception::grasp::{plan, HoldModel, PlannedGrasp};
+use vantage_perception::Grasp;
+use vantage_perception::P3;
+use vantage_physics::Failure;
+
+/// One executed grasp.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Attempt {
+    /// Why it did not hold; absent when it held.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub failure: Option<Failure>,
+    /// What happened, in words.
+    pub reason: String,
+    /// The planner's margin for it (1 or more: it expected a hold; 0: the
+    /// found grasp, executed although no grasp had a clear approach).
+    pub margin: f32,
+    /// Whether the view was looked at again before planning it (the object had moved).
+    pub looked_again: bool,
+}
+
+/// What executing an episode's grasp gave.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Execution {
+    /// Whether a grasp held.
+    pub held: bool,
+    /// Every grasp executed, in order.
+    pub attempts: Vec<Attempt>,
+    /// Why execution stopped without a hold, when no attempt was left to make.
+    pub stopped: Option<String>,
+}
+
+/// How far the object may move in a failed attempt before the cloud is
+/// stale: 5 mm or 3 degrees.
+fn moved(before: &nalgebra::Isometry3<f64>, after: &nalgebra::Isometry3<f64>) -> bool {
+    (before.translation.vector - after.translation.vector).norm() > 0.005
+        || before.rotation.angle_to(&after.rotation).to_degrees() > 3.0
+}
+
+fn near_failed(p: &PlannedGrasp, failed: &[[P3; 2]]) -> bool {
+    let [a, b] = p.grasp.contacts;
+    failed.iter().any(|[c, d]| {
+        ((a - c).norm() < 0.01 && (b - d).norm() < 0.01)
+            || ((a - d).norm() < 0.01 && (b - c).norm() < 0.01)
+    })
+}
+
+/// The found grasp as a plan the approach check did not pass (margin 0).
+fn unchecked(g: &Grasp, model: &HoldModel) -> PlannedGrasp {
+    PlannedGrasp {
+        grasp: g.clone(),
+        open_half_m: (g.width_m / 2.0 + model.preshape_margin_m).min(model.finger_travel_m),
+        lift_margin: 0.0,
+        torque_margin: 0.0,
+    }
+}
+
+/// Executes the grasp an episode ended with: at most `max_attempts` grasps,
+/// each planned from the current view.
+pub fn execute(
+    trial: &mut Trial,
+    ending: Ending,
+    found: Option<&Grasp>,
+    config: &EpisodeConfig,
+    max_attempts: usize,
+) -> Result<Execution, ExperimentError> {
+    let Ending {
+        explorer: mut ex,
+        mut fused,
+    } = ending;
+    let mut attempts = Vec::new();
+    let mut failed: Vec<[P3; 2]> = Vec::new();
+    let mut looked_again = false;
+    let stop = |attempts, why: String| Execution {
+        held: false,
+        attempts,
+        stopped: Some(why),
+    };
+    for _ in 0..max_attempts.max(1) {
+        let planned = plan(&fused, &config.grasp, &config.grasp.hold);
+        let chosen = match planned {
+            Ok(plans) => plans.into_iter().find(|p| !near_failed(p, &failed)),
+            Err(_) => None,
+        };
+        // With no grasp whose approach is clear, the first attempt executes
+        // the grasp the episode found, as the paper's protocol would.
+        let chosen = match (chosen, attempts.is_empty(), &found) {
+            (Some(c), _, _) => c,
+            (None, true, Some(g)) => unchecked(g, &config.grasp.hold),
+            (None, _, _) => {
+                return Ok(stop(
+                    attempts,
+                    "no untried grasp with a clear approach".into(),
+                ))
+            }
+        };
+        let before = trial
+            .world
+            .object_pose()
+            .ok_or(vantage_physics::PhysicsError::NoObject)?;
+        let pose = chosen.grasp.pose.cast::<f64>();
+        let outcome = trial
+            .world
+            .execute_grasp(&pose, chosen.grasp.width_m as f64)?;
+        attempts.push(Attempt {
+            failure: outcome.failure,
+            reason: outcome.reason,
+            margin: chosen.margin(),
+            looked_again,
+        });
+        if outcome.held {
+            return Ok(Execution {
+                held: true,
+                attempts,
+                stopped: None,
+            });
+        }
+        failed.push(chosen.grasp.contacts);
+        // Let go, back to the view (kinematically, as every move of the
+        // in-process loop), and wait for the object to come to rest.
+        trial.world.release();
+        let camera = ex.sphere.camera_pose(&ex.view);
+        if let Err(e) = trial.world.move_camera(&camera, true) {
+            return Ok(stop(
+                attempts,
+                format!("the view cannot be reached again: {e}"),
+            ));
+        }
+        let after = match trial.world.settle() {
+            Ok(p) => p,
+            Err(e) => {
+                return Ok(stop(
+                    attempts,
+                    format!("the object did not come to rest: {e}"),
+                ))
+            }
+        };
+        looked_again = moved(&before, &after);
+        if looked_again {
+            trial.move_object(&after)?;
+            ex.forget(config);
+            fused = trial.look(&mut ex, config)?.fused;
+        }
+    }
+    Ok(stop(
+        attempts,
+        format!("{} attempts failed", max_attempts.max(1)),
+    ))
+}
