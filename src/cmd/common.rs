@@ -43,7 +43,7 @@ pub struct Setup {
     pub object: ObjectModel,
     pub sphere: Viewsphere,
     pub scene: Scene,
-    pub rest: &'static str,
+    pub rest: String,
 }
 
 pub fn setup(object: &str, seed: u64) -> anyhow::Result<Setup> {

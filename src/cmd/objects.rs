@@ -27,7 +27,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     "extents_mm": [e.x * 1e3, e.y * 1e3, e.z * 1e3],
                     "triangles": o.mesh.triangles.len(),
                     "mass_kg": o.mass_kg,
-                    "rests": o.rests.iter().map(|r| r.name).collect::<Vec<_>>(),
+                    "rests": o.rests.iter().map(|r| r.name.clone()).collect::<Vec<_>>(),
                 })
             })
             .collect();
@@ -52,7 +52,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             o.mass_kg,
             o.rests
                 .iter()
-                .map(|r| r.name)
+                .map(|r| r.name.clone())
                 .collect::<Vec<_>>()
                 .join(", ")
         );

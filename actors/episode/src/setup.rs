@@ -16,7 +16,7 @@ pub struct SettledTrial {
     /// The settled pose, object into world.
     pub pose: Isometry3<f64>,
     /// The name of the rest the pose was drawn from.
-    pub rest: &'static str,
+    pub rest: String,
 }
 
 /// The seed of trial `t` of object `o` in a run seeded `seed`: the same for

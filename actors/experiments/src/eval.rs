@@ -312,14 +312,12 @@ fn run_trial(
                 (None, Some(last)) => last.reason.clone(),
                 (None, None) => String::new(),
             });
-            let moved = done.attempts.iter().any(|a| a.looked_again);
             e.attempts = done.attempts;
-            // Back to the settled scene for the next method.
+            // Back to the settled scene for the next method: physics, and
+            // the renderer's copy, which a re-planning look may have moved.
             trial.world.restore(snapshot)?;
-            if moved {
-                let pose = trial.world.object_pose();
-                trial.move_object(&pose.ok_or(vantage_physics::PhysicsError::NoObject)?)?;
-            }
+            let pose = trial.world.object_pose();
+            trial.move_object(&pose.ok_or(vantage_physics::PhysicsError::NoObject)?)?;
         }
         out.push(e);
     }

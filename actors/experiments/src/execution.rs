@@ -62,7 +62,8 @@ fn unchecked(g: &Grasp, model: &HoldModel) -> PlannedGrasp {
 }
 
 /// Executes the grasp an episode ended with: at most `max_attempts` grasps,
-/// each planned from the current view.
+/// each planned from the current view. The world and the renderer's scene
+/// are left as the attempts left them: the caller restores both.
 pub fn execute(
     trial: &mut Trial,
     ending: Ending,
@@ -145,7 +146,16 @@ pub fn execute(
         if looked_again {
             trial.move_object(&after)?;
             ex.forget(config);
-            fused = trial.look(&mut ex, config)?.fused;
+            fused = match trial.look(&mut ex, config) {
+                Ok(look) => look.fused,
+                // Knocked out of the view (or off the table): nothing to plan on.
+                Err(e) => {
+                    return Ok(stop(
+                        attempts,
+                        format!("looking again after a failed grasp: {e}"),
+                    ))
+                }
+            };
         }
     }
     Ok(stop(

@@ -46,7 +46,7 @@ pub struct Trial {
     /// The trial's seed: the object's pose, the initial view and every other draw derive from it.
     pub seed: u64,
     /// Name of the rest the object settled in (`standing`, `lying`, ...).
-    pub rest: &'static str,
+    pub rest: String,
     scene: Scene,
     /// The physics world with the object settled, for reach checks and grasp execution.
     pub world: World,

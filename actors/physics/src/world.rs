@@ -239,6 +239,9 @@ struct Snapshot {
 /// down, well clear of the table and the object.
 pub const HOME: [f64; 6] = [0.0, 1.2, -2.4, 0.0, 1.2, 0.0];
 
+/// The object's (linear, angular) damping: air and rolling resistance.
+const OBJECT_DAMPING: (f32, f32) = (0.05, 0.3);
+
 /// The simulated world.
 pub struct World {
     /// The rapier world: bodies, colliders, joints.
@@ -912,8 +915,8 @@ impl World {
         let body = self.physics.insert_body(
             RigidBodyBuilder::dynamic()
                 .pose(pose_to_glam(&pose.cast::<f64>()))
-                .angular_damping(0.3)
-                .linear_damping(0.05)
+                .angular_damping(OBJECT_DAMPING.1)
+                .linear_damping(OBJECT_DAMPING.0)
                 .ccd_enabled(true),
         );
         self.physics.insert_collider(
@@ -935,6 +938,10 @@ impl World {
     /// Steps until the object's speeds stay below the settle thresholds.
     pub fn settle(&mut self) -> Result<Isometry3<f64>, PhysicsError> {
         let body = self.h.object.ok_or(PhysicsError::NoObject)?;
+        self.settle_body(body)
+    }
+
+    fn settle_body(&mut self, body: RigidBodyHandle) -> Result<Isometry3<f64>, PhysicsError> {
         let max_steps = (self.config.settle_max_s / self.config.dt_s).ceil() as u64;
         let mut calm = 0;
         let mut pace = Pacer::new();

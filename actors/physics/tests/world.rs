@@ -292,3 +292,126 @@ fn a_heavy_block_slips_from_a_weak_grip_and_a_firm_grip_holds_it() {
         }
     }
 }
+
+/// Writes `mesh` as an OBJ file and loads it as a user's mesh would be.
+fn as_user_mesh(name: &str, mesh: &vantage_scene::mesh::Mesh) -> ObjectModel {
+    use std::fmt::Write;
+    let mut text = String::new();
+    for v in &mesh.vertices {
+        let _ = writeln!(text, "v {} {} {}", v.x, v.y, v.z);
+    }
+    for t in &mesh.triangles {
+        let _ = writeln!(text, "f {} {} {}", t[0] + 1, t[1] + 1, t[2] + 1);
+    }
+    let dir = std::env::temp_dir().join(format!("vantage-rests-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(format!("{name}.obj"));
+    std::fs::write(&path, text).unwrap();
+    vantage_scene::objects::from_mesh(&path, 1.0).unwrap()
+}
+
+/// A mug: a 3 mm walled cup 80 mm across and 90 mm tall, and a handle of
+/// three 10 mm bars on its side (overlapping the wall: not watertight).
+fn mug() -> vantage_scene::mesh::Mesh {
+    use vantage_scene::mesh::Mesh;
+    let (r, h, wall, base) = (0.04f32, 0.09f32, 0.004f32, 0.008f32);
+    let mut m = Mesh::revolve(
+        &[
+            (0.0, 0.0),
+            (r, 0.0),
+            (r, h),
+            (r - wall, h),
+            (r - wall, base),
+            (0.0, base),
+        ],
+        32,
+    );
+    for (half, c) in [
+        ([0.015, 0.006, 0.006], [r + 0.012, 0.0, 0.075]),
+        ([0.015, 0.006, 0.006], [r + 0.012, 0.0, 0.025]),
+        ([0.006, 0.006, 0.031], [r + 0.024, 0.0, 0.05]),
+    ] {
+        let bar = Mesh::cuboid(Vector3::from(half));
+        m.append(&bar.transformed(&Isometry3::translation(c[0], c[1], c[2])));
+    }
+    m
+}
+
+#[test]
+fn meshes_get_their_hulls_stable_rests_and_the_flat_sided_ones_settle_in_them() {
+    use vantage_scene::mesh::Mesh;
+    // A torus: a 12 mm tube on a 30 mm circle, revolved from a closed loop.
+    let tube: Vec<(f32, f32)> = (0..=16)
+        .map(|k| {
+            let a = k as f32 / 16.0 * std::f32::consts::TAU;
+            (0.03 + 0.012 * a.cos(), 0.012 + 0.012 * a.sin())
+        })
+        .collect();
+    let cone = Mesh::revolve(&[(0.0, 0.0), (0.035, 0.0), (0.0, 0.08)], 32);
+    let shapes = [
+        ("cube", Mesh::cuboid(Vector3::new(0.025, 0.025, 0.025))),
+        ("cylinder", Mesh::cylinder(0.025, 0.10, 32)),
+        ("cone", cone),
+        ("torus", Mesh::revolve(&tube, 32)),
+        ("mug", mug()),
+    ];
+    let config = MotionConfig::default();
+    for (name, mesh) in shapes {
+        let object = as_user_mesh(name, &mesh);
+        let total: f32 = object.rests.iter().map(|r| r.weight).sum();
+        assert!((total - 1.0).abs() < 1e-3, "{name}: weights sum to {total}");
+        let standing = |r: &vantage_scene::objects::Rest| {
+            (r.rotation.inverse() * -Vector3::z()).z.abs() > 0.99
+        };
+        let share = |f: &dyn Fn(&vantage_scene::objects::Rest) -> bool| -> f32 {
+            object.rests.iter().filter(|r| f(r)).map(|r| r.weight).sum()
+        };
+        eprintln!(
+            "{name}: {} convex parts, {} rests, {:.0}% on an end",
+            object.parts.len(),
+            object.rests.len(),
+            share(&standing) * 100.0
+        );
+        match name {
+            "cube" => assert_eq!(object.rests.len(), 6),
+            // Each cap subtends 2 pi (1 - 50 / sqrt(50^2 + 25^2)) sr of the
+            // sphere from the centre: 5.3% of drops.
+            "cylinder" => assert!((share(&standing) - 0.106).abs() < 0.01),
+            // Concave: the mug keeps its hollow as separate wall parts, the
+            // torus its hole.
+            "mug" | "torus" => assert!(object.parts.len() > 3, "{name}"),
+            _ => {}
+        }
+        // Flat-faced rests settle within the settle time and stay put. On
+        // rapier's box table, hull rests on a round many-sided face (a
+        // standing cylinder, cone or mug) keep sliding: not checked here,
+        // listed as open in docs/results.md.
+        if !matches!(name, "cube" | "torus") {
+            continue;
+        }
+        for rest in &object.rests {
+            let mut w = world();
+            let placed = object.mesh.transformed(&Isometry3::from_parts(
+                Translation3::identity(),
+                rest.rotation,
+            ));
+            let lift = 0.002 - placed.aabb().unwrap().0.z;
+            let pose = Isometry3::from_parts(Translation3::new(0.0, 0.0, lift), rest.rotation);
+            let t0 = w.time_s();
+            let settled = w
+                .spawn_object(&object, &pose)
+                .unwrap_or_else(|e| panic!("{name} {}: {e}", rest.name));
+            assert!(w.time_s() - t0 <= config.settle_max_s);
+            let turned = settled
+                .rotation
+                .cast::<f32>()
+                .angle_to(&rest.rotation)
+                .to_degrees();
+            assert!(
+                turned < 10.0,
+                "{name} {}: turned {turned} degrees",
+                rest.name
+            );
+        }
+    }
+}

@@ -9,6 +9,7 @@ mod error;
 pub mod export;
 pub mod mesh;
 pub mod objects;
+pub mod rests;
 pub mod rng;
 pub mod viewsphere;
 

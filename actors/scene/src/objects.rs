@@ -77,9 +77,12 @@ impl Part {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Rest {
     /// Name of the rest (`standing`, `lying`, `lying-narrow`, `lying-y`).
-    pub name: &'static str,
+    pub name: String,
     /// Rotation of the object frame into the resting orientation, before the sampled yaw.
     pub rotation: UnitQuaternion<f32>,
+    /// How often a drop ends in it, relative to the other rests (built-in
+    /// objects: 1 each, drawn uniformly; meshes: the stable facet's share).
+    pub weight: f32,
 }
 
 /// An object: the mesh the camera sees, the parts physics uses, how it rests.
@@ -106,15 +109,17 @@ pub const MAX_GRIPPER_WIDTH_M: f32 = 0.08;
 
 fn standing() -> Rest {
     Rest {
-        name: "standing",
+        name: "standing".into(),
         rotation: UnitQuaternion::identity(),
+        weight: 1.0,
     }
 }
 
-fn lying(name: &'static str, axis: Vector3<f32>) -> Rest {
+fn lying(name: &str, axis: Vector3<f32>) -> Rest {
     Rest {
-        name,
+        name: name.into(),
         rotation: UnitQuaternion::from_scaled_axis(axis * FRAC_PI_2),
+        weight: 1.0,
     }
 }
 
@@ -394,17 +399,54 @@ pub fn resolve_all(specs: &[String]) -> Result<Vec<ObjectModel>, SceneError> {
     Ok(out)
 }
 
-/// An object from a mesh file: its convex hull for physics, solid for grasping.
+/// Density assumed for a loaded mesh, kg/m^3 (plastic, wood: 500 to 1200;
+/// the lower end, since a mesh's convex parts over-fill its hollows).
+const MESH_DENSITY_KG_M3: f32 = 500.0;
+
+/// An object from a mesh file. Physics and the reach check use a compound of
+/// convex parts from parry's approximate convex decomposition (V-HACD), so
+/// a mug keeps its hollow, wall and handle; the rests are the stable facets
+/// of its convex hull with their probabilities ([`crate::rests`]); the
+/// camera sees the mesh itself, watertight or not.
 pub fn from_mesh(path: &Path, scale: f32) -> Result<ObjectModel, MeshError> {
     let mut mesh = Mesh::load(path, scale)?;
-    // Put the origin at the centre of the base, like the built-ins.
-    let (lo, hi) = mesh.aabb().ok_or_else(|| MeshError {
+    let err = |message: String| MeshError {
         source: path.display().to_string(),
-        message: "the mesh is empty".into(),
-    })?;
+        message,
+    };
+    // Put the origin at the centre of the base, like the built-ins.
+    let (lo, hi) = mesh.aabb().ok_or_else(|| err("the mesh is empty".into()))?;
     let shift = Vector3::new(-(lo.x + hi.x) / 2.0, -(lo.y + hi.y) / 2.0, -lo.z);
     for p in &mut mesh.vertices {
         p.coords += shift;
+    }
+    let parts = if is_convex(&mesh) {
+        vec![Part::Hull {
+            points: mesh.vertices.clone(),
+        }]
+    } else {
+        convex_parts(&mesh)
+    };
+    let (volume, centre) = parts_volume(&parts);
+    if volume.is_nan() || volume <= 0.0 {
+        return Err(err(
+            "its convex parts enclose no volume (a flat or empty mesh)".into(),
+        ));
+    }
+    let (hull_v, hull_t) = crate::rests::hull(&mesh.vertices)
+        .ok_or_else(|| err("the mesh has no convex hull (it is flat)".into()))?;
+    // Rests a drop ends in less than one time in a hundred are not drawn.
+    let rests: Vec<Rest> = crate::rests::stable_rests(&hull_v, &hull_t, &centre, 0.01)
+        .into_iter()
+        .enumerate()
+        .map(|(k, r)| Rest {
+            name: format!("rest-{} ({:.0}%)", k + 1, r.probability * 100.0),
+            rotation: r.rotation,
+            weight: r.probability,
+        })
+        .collect();
+    if rests.is_empty() {
+        return Err(err("no facet of its hull is a stable rest".into()));
     }
     let e = mesh.extents();
     Ok(ObjectModel {
@@ -415,23 +457,101 @@ pub fn from_mesh(path: &Path, scale: f32) -> Result<ObjectModel, MeshError> {
             .to_string(),
         split: Split::Test,
         description: format!(
-            "mesh {} at scale {scale}, {:.0} x {:.0} x {:.0} mm",
+            "mesh {} at scale {scale}, {:.0} x {:.0} x {:.0} mm, {} convex parts, {} stable rests",
             path.display(),
             e.x * 1e3,
             e.y * 1e3,
-            e.z * 1e3
+            e.z * 1e3,
+            parts.len(),
+            rests.len()
         ),
-        parts: vec![Part::Hull {
-            points: mesh.vertices.clone(),
-        }],
-        rests: vec![
-            standing(),
-            lying("lying", Vector3::x()),
-            lying("lying-y", Vector3::y()),
-        ],
-        mass_kg: (500.0 * mesh.volume().abs() as f32).max(0.05),
+        mass_kg: (MESH_DENSITY_KG_M3 * volume).clamp(0.02, 2.0),
+        parts,
+        rests,
         mesh,
     })
+}
+
+/// Whether a closed mesh encloses its hull's volume (within 2%): then it
+/// is its own convex part and decomposition would only split it.
+fn is_convex(mesh: &Mesh) -> bool {
+    let Some((v, t)) = crate::rests::hull(&mesh.vertices) else {
+        return false;
+    };
+    let hull = Mesh {
+        vertices: v,
+        triangles: t.into_iter().map(|t| t.map(|i| i as u32)).collect(),
+    };
+    let (closed, whole) = (mesh.volume(), hull.volume().abs());
+    mesh.validate("").is_ok() && whole > 0.0 && (closed - whole).abs() < 0.02 * whole
+}
+
+/// The mesh as convex parts: V-HACD at parry's defaults (64 voxels across),
+/// its exact hulls; a mesh it cannot split stays one hull.
+fn convex_parts(mesh: &Mesh) -> Vec<Part> {
+    let points: Vec<parry3d::math::Vector> = mesh
+        .vertices
+        .iter()
+        .map(crate::convert::point_to_glam)
+        .collect();
+    let indices: Vec<[u32; 3]> = mesh.triangles.clone();
+    let params = parry3d::transformation::vhacd::VHACDParameters::default();
+    let decomposition =
+        parry3d::transformation::vhacd::VHACD::decompose(&params, &points, &indices, true);
+    let parts: Vec<Part> = decomposition
+        .compute_exact_convex_hulls(&points, &indices)
+        .into_iter()
+        .filter(|(_, t)| t.len() >= 4)
+        .map(|(v, _)| Part::Hull {
+            points: v.into_iter().map(crate::convert::point_from_glam).collect(),
+        })
+        .collect();
+    if parts.is_empty() {
+        vec![Part::Hull {
+            points: mesh.vertices.clone(),
+        }]
+    } else {
+        parts
+    }
+}
+
+/// Total volume and centre of mass of convex parts (solid, uniform density).
+fn parts_volume(parts: &[Part]) -> (f32, Point3<f32>) {
+    let (mut volume, mut moment) = (0.0f64, Vector3::<f64>::zeros());
+    for part in parts {
+        let Some((v, t)) = crate::rests::hull(&part.outline()) else {
+            continue;
+        };
+        let origin = v[0].coords.cast::<f64>();
+        for tri in t {
+            let [a, b, c] = tri.map(|i| v[i].coords.cast::<f64>() - origin);
+            let vol = a.dot(&b.cross(&c)) / 6.0;
+            volume += vol;
+            moment += (a + b + c) / 4.0 * vol + origin * vol;
+        }
+    }
+    if volume.abs() < 1e-15 {
+        return (0.0, Point3::origin());
+    }
+    (volume as f32, Point3::from((moment / volume).cast::<f32>()))
+}
+
+/// One of `allowed` rests by weight; uniform (one draw below the count, as
+/// it always was for the built-in objects) when the weights are equal.
+fn draw_weighted(allowed: &[usize], object: &ObjectModel, rng: &mut Rng) -> usize {
+    let w: Vec<f32> = allowed.iter().map(|&r| object.rests[r].weight).collect();
+    if w.iter().all(|x| (x - w[0]).abs() < 1e-9) {
+        return allowed[rng.below(allowed.len())];
+    }
+    let total: f32 = w.iter().sum();
+    let mut u = rng.range(0.0, total as f64) as f32;
+    for (k, x) in w.iter().enumerate() {
+        if u < *x {
+            return allowed[k];
+        }
+        u -= x;
+    }
+    allowed[allowed.len() - 1]
 }
 
 /// A sampled pose on the table.
@@ -440,7 +560,7 @@ pub struct ObjectPose {
     /// Index of the rest in `ObjectModel::rests`.
     pub rest: usize,
     /// The rest's name.
-    pub rest_name: &'static str,
+    pub rest_name: String,
     /// Rotation about world z applied after the rest, radians in [0, 2 pi).
     pub yaw_rad: f32,
     /// Object frame into world frame, the lowest point on z = `drop_height_m`.
@@ -514,7 +634,7 @@ impl PoseSampler {
                 depth_mm: b as f64 * 1e3,
             });
         }
-        let rest = allowed[rng.below(allowed.len())];
+        let rest = draw_weighted(&allowed, object, rng);
         let yaw = rng.range(0.0, std::f64::consts::TAU) as f32;
         let r = rng.range(0.0, 1.0).sqrt() as f32 * self.max_offset_m;
         let a = rng.range(0.0, std::f64::consts::TAU) as f32;
@@ -535,7 +655,7 @@ impl PoseSampler {
         );
         Ok(ObjectPose {
             rest,
-            rest_name: object.rests[rest].name,
+            rest_name: object.rests[rest].name.clone(),
             yaw_rad: yaw,
             iso: Isometry3::from_parts(Translation3::from(t), rotation),
         })
