@@ -216,7 +216,7 @@ fn bowl(name: &str, split: Split, diameter: f32, height: f32) -> ObjectModel {
             wall * 1e3
         ),
         // A stoneware bowl of this size weighs about 0.4 kg; the exaggerated
-        // 15 mm wall at stoneware's 2400 kg/m^3 would make it 1.5 to 2 kg.
+        // 15 mm wall at stoneware's 2400 kg/m^3 made it 1.08 kg (0.79 kg the training bowl).
         mass_kg: 0.40 * (diameter / 0.16).powi(2),
         mesh,
         parts,
