@@ -193,7 +193,10 @@ fn print_table(report: &EvalReport) {
         print_execution(report);
     }
     for (o, r) in &report.hard_case_rate {
-        eprintln!("hard-case rate {o}: {:.1}%", r * 100.0);
+        match r {
+            Some(r) => eprintln!("hard-case rate {o}: {:.1}%", r * 100.0),
+            None => eprintln!("hard-case rate {o}: none of its trials ran"),
+        }
     }
     if !report.replaced.is_empty() {
         eprintln!(
@@ -216,13 +219,14 @@ fn print_table(report: &EvalReport) {
 /// and what happened to the ones that did not hold.
 fn print_execution(report: &EvalReport) {
     eprintln!(
-        "{:<18} {:<10} {:>5} {:>6}  held within 1..{} moves (cumulative)  re-planned  failed attempts",
+        "{:<18} {:<10} {:>5} {:>6}  hard trials held within 1..{} moves  re-planned  failed attempts",
         "executed", "method", "grasps", "held", report.setup.max_steps
     );
     let row = |object: &str, method: &str, s: &vantage_experiments::Summary| {
-        let (Some(n), Some(rate), Some(at)) = (s.executed, s.held_rate, &s.held_at) else {
+        let (Some(n), Some(at)) = (s.executed, &s.held_at) else {
             return;
         };
+        let rate = s.held_rate.flatten().unwrap_or(0.0);
         let failures: Vec<String> = s.failures.iter().map(|(k, v)| format!("{k} {v}")).collect();
         eprintln!(
             "{object:<18} {method:<10} {n:>5} {:>5.1}%  {}  {:>4} ({} held)  {}",

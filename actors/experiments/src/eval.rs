@@ -25,9 +25,10 @@ pub struct Summary {
     /// With grasp execution: the good grasps of hard trials that were executed.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub executed: Option<usize>,
-    /// With grasp execution: the share of executed grasps that held, 0 to 1.
+    /// With grasp execution: the share of executed grasps that held, 0 to 1
+    /// (null when none was executed).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub held_rate: Option<f64>,
+    pub held_rate: Option<Option<f64>>,
     /// With grasp execution: cumulative share of hard trials with a held
     /// grasp within k moves, k = 1..=max_steps.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -46,7 +47,7 @@ pub struct Summary {
 }
 
 /// Summarises episodes (only hard ones count, as in the paper).
-pub fn summarize(episodes: &[&Episode], max_steps: usize) -> Summary {
+pub fn summarize(episodes: &[&Episode], max_steps: usize, executing: bool) -> Summary {
     let hard: Vec<&&Episode> = episodes.iter().filter(|e| e.hard).collect();
     let n = hard.len();
     let success_at = (1..=max_steps)
@@ -63,7 +64,9 @@ pub fn summarize(episodes: &[&Episode], max_steps: usize) -> Summary {
         .collect();
     let done: Vec<usize> = hard.iter().filter_map(|e| e.success_after).collect();
     let executed: Vec<&&&Episode> = hard.iter().filter(|e| e.held.is_some()).collect();
-    let any = !executed.is_empty();
+    // With execution on, every execution key is there, zero or null when
+    // nothing was executed (a reader need not test for missing keys).
+    let any = executing;
     let held = |e: &&&Episode| e.held == Some(true);
     let held_at = (1..=max_steps)
         .map(|k| {
@@ -90,8 +93,10 @@ pub fn summarize(episodes: &[&Episode], max_steps: usize) -> Summary {
             done.iter().sum::<usize>() as f64 / done.len() as f64
         },
         executed: any.then_some(executed.len()),
-        held_rate: any
-            .then(|| executed.iter().filter(|e| held(e)).count() as f64 / executed.len() as f64),
+        held_rate: any.then(|| {
+            (!executed.is_empty())
+                .then(|| executed.iter().filter(|e| held(e)).count() as f64 / executed.len() as f64)
+        }),
         held_at: any.then_some(held_at),
         replanned: any.then_some(replanned.len()),
         held_after_replan: any.then(|| replanned.iter().filter(|e| held(e)).count()),
@@ -304,7 +309,8 @@ fn run_trial(
             None => search(&mut trial, methods.oracle_depth, config)?,
         };
         e.object = object.name.clone();
-        if let (Some(snapshot), Some(ending)) = (&settled, ending) {
+        // Easy trials do not count in the protocol: their grasps are not executed.
+        if let (Some(snapshot), Some(ending), true) = (&settled, ending, e.hard) {
             let done = execute_grasp(&mut trial, ending, e.grasp.as_ref(), config, MAX_ATTEMPTS)?;
             e.held = Some(done.held);
             e.execution = Some(match (&done.stopped, done.attempts.last()) {
@@ -358,7 +364,7 @@ mod tests {
             assert_eq!(pair[0].hard, pair[1].hard);
         }
         let hard: Vec<&Episode> = a.iter().filter(|e| e.method == "random").collect();
-        let s = summarize(&hard, config.max_steps);
+        let s = summarize(&hard, config.max_steps, false);
         assert_eq!(s.success_at.len(), 5);
         assert!(
             s.success_at.windows(2).all(|w| w[0] <= w[1]),

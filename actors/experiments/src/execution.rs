@@ -3,7 +3,7 @@
 //! it fails re-plan from the current view, looking again when the failed
 //! attempt moved the object.
 
-use crate::{Ending, EpisodeConfig, ExperimentError, Trial};
+use crate::{Ending, EpisodeConfig, ExperimentError, Explorer, Trial};
 use serde::Serialize;
 use vantage_perception::grasp::{plan, HoldModel, PlannedGrasp};
 use vantage_perception::Grasp;
@@ -61,6 +61,57 @@ fn unchecked(g: &Grasp, model: &HoldModel) -> PlannedGrasp {
     }
 }
 
+/// The next grasp to try: the best plan not near a failed one; with no plan
+/// at all, the first attempt executes the grasp the episode found, as the
+/// paper's protocol would.
+fn choose(
+    fused: &vantage_perception::FusionOutput,
+    found: Option<&Grasp>,
+    failed: &[[P3; 2]],
+    config: &EpisodeConfig,
+) -> Option<PlannedGrasp> {
+    let planned = plan(fused, &config.grasp, &config.grasp.hold).ok();
+    let best = planned.and_then(|plans| plans.into_iter().find(|p| !near_failed(p, failed)));
+    match (best, failed.is_empty(), found) {
+        (Some(c), _, _) => Some(c),
+        (None, true, Some(g)) => Some(unchecked(g, &config.grasp.hold)),
+        _ => None,
+    }
+}
+
+/// After a failed attempt: let go, back to the view (kinematically, as every
+/// move of the in-process loop), wait for the object to rest, and when it
+/// moved, look again from the view with fusion started afresh. Returns
+/// whether it looked again, or why the next attempt cannot be made.
+fn recover(
+    trial: &mut Trial,
+    ex: &mut Explorer,
+    fused: &mut vantage_perception::FusionOutput,
+    before: &nalgebra::Isometry3<f64>,
+    config: &EpisodeConfig,
+) -> Result<Result<bool, String>, ExperimentError> {
+    trial.world.release();
+    let camera = ex.sphere.camera_pose(&ex.view);
+    if let Err(e) = trial.world.move_camera(&camera, true) {
+        return Ok(Err(format!("the view cannot be reached again: {e}")));
+    }
+    let after = match trial.world.settle() {
+        Ok(p) => p,
+        Err(e) => return Ok(Err(format!("after the failed grasp, {e}"))),
+    };
+    if !moved(before, &after) {
+        return Ok(Ok(false));
+    }
+    trial.move_object(&after)?;
+    ex.forget(config);
+    match trial.look(ex, config) {
+        Ok(look) => *fused = look.fused,
+        // Knocked out of the view (or off the table): nothing to plan on.
+        Err(e) => return Ok(Err(format!("looking again after a failed grasp: {e}"))),
+    }
+    Ok(Ok(true))
+}
+
 /// Executes the grasp an episode ended with: at most `max_attempts` grasps,
 /// each planned from the current view. The world and the renderer's scene
 /// are left as the attempts left them: the caller restores both.
@@ -84,22 +135,11 @@ pub fn execute(
         stopped: Some(why),
     };
     for _ in 0..max_attempts.max(1) {
-        let planned = plan(&fused, &config.grasp, &config.grasp.hold);
-        let chosen = match planned {
-            Ok(plans) => plans.into_iter().find(|p| !near_failed(p, &failed)),
-            Err(_) => None,
-        };
-        // With no grasp whose approach is clear, the first attempt executes
-        // the grasp the episode found, as the paper's protocol would.
-        let chosen = match (chosen, attempts.is_empty(), &found) {
-            (Some(c), _, _) => c,
-            (None, true, Some(g)) => unchecked(g, &config.grasp.hold),
-            (None, _, _) => {
-                return Ok(stop(
-                    attempts,
-                    "no untried grasp with a clear approach".into(),
-                ))
-            }
+        let Some(chosen) = choose(&fused, found, &failed, config) else {
+            return Ok(stop(
+                attempts,
+                "no untried grasp with a clear approach".into(),
+            ));
         };
         let before = trial
             .world
@@ -123,39 +163,9 @@ pub fn execute(
             });
         }
         failed.push(chosen.grasp.contacts);
-        // Let go, back to the view (kinematically, as every move of the
-        // in-process loop), and wait for the object to come to rest.
-        trial.world.release();
-        let camera = ex.sphere.camera_pose(&ex.view);
-        if let Err(e) = trial.world.move_camera(&camera, true) {
-            return Ok(stop(
-                attempts,
-                format!("the view cannot be reached again: {e}"),
-            ));
-        }
-        let after = match trial.world.settle() {
-            Ok(p) => p,
-            Err(e) => {
-                return Ok(stop(
-                    attempts,
-                    format!("the object did not come to rest: {e}"),
-                ))
-            }
-        };
-        looked_again = moved(&before, &after);
-        if looked_again {
-            trial.move_object(&after)?;
-            ex.forget(config);
-            fused = match trial.look(&mut ex, config) {
-                Ok(look) => look.fused,
-                // Knocked out of the view (or off the table): nothing to plan on.
-                Err(e) => {
-                    return Ok(stop(
-                        attempts,
-                        format!("looking again after a failed grasp: {e}"),
-                    ))
-                }
-            };
+        match recover(trial, &mut ex, &mut fused, &before, config)? {
+            Ok(again) => looked_again = again,
+            Err(why) => return Ok(stop(attempts, why)),
         }
     }
     Ok(stop(

@@ -41,8 +41,9 @@ pub struct EvalSetup {
 pub struct EvalReport {
     /// Per method, by name.
     pub methods: BTreeMap<String, MethodReport>,
-    /// Per object, the share of trials whose first view had no good grasp.
-    pub hard_case_rate: BTreeMap<String, f64>,
+    /// Per object, the share of trials whose first view had no good grasp
+    /// (null for an object none of whose trials ran).
+    pub hard_case_rate: BTreeMap<String, Option<f64>>,
     /// Wall-clock seconds the evaluation took.
     pub elapsed_s: f64,
     /// Draws that could not be run and were drawn again, with the reason.
@@ -83,9 +84,9 @@ impl EvalReport {
             .map(|m| {
                 let objects = objects
                     .iter()
-                    .map(|o| (o.clone(), summarize(&of(m, Some(o)), max)))
+                    .map(|o| (o.clone(), summarize(&of(m, Some(o)), max, setup.execute)))
                     .collect();
-                let overall = summarize(&of(m, None), max);
+                let overall = summarize(&of(m, None), max, setup.execute);
                 (m.clone(), MethodReport { objects, overall })
             })
             .collect();
@@ -96,7 +97,8 @@ impl EvalReport {
             .map(|o| {
                 let eps = of(first, Some(o));
                 let hard = eps.iter().filter(|e| e.hard).count();
-                (o.clone(), hard as f64 / eps.len().max(1) as f64)
+                let rate = (!eps.is_empty()).then(|| hard as f64 / eps.len() as f64);
+                (o.clone(), rate)
             })
             .collect();
         EvalReport {
@@ -117,7 +119,7 @@ impl EvalReport {
             .get(method)
             .and_then(|m| m.objects.get(object))
             .cloned()
-            .unwrap_or_else(|| summarize(&[], self.setup.max_steps))
+            .unwrap_or_else(|| summarize(&[], self.setup.max_steps, self.setup.execute))
     }
 
     /// The figures of `method` over every object.
@@ -125,7 +127,7 @@ impl EvalReport {
         self.methods
             .get(method)
             .map(|m| m.overall.clone())
-            .unwrap_or_else(|| summarize(&[], self.setup.max_steps))
+            .unwrap_or_else(|| summarize(&[], self.setup.max_steps, self.setup.execute))
     }
 
     /// The report as JSON with every object's keys in alphabetical order,

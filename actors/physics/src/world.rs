@@ -1370,6 +1370,17 @@ fn object_shape(object: &ObjectModel) -> Result<SharedShape, PhysicsError> {
                     object: object.name.clone(),
                     reason: "its mesh has no convex hull",
                 })?;
+                // parry can merge a dense round hull (a 100k-triangle sphere)
+                // down to no faces at all, which panics in the first step.
+                if hull
+                    .as_convex_polyhedron()
+                    .is_some_and(|c| c.faces().len() < 4)
+                {
+                    return Err(PhysicsError::Shape {
+                        object: object.name.clone(),
+                        reason: "parry could not build its convex hull (too dense and round: simplify the mesh)",
+                    });
+                }
                 shapes.push((Pose::IDENTITY, hull));
             }
         }

@@ -399,6 +399,10 @@ pub fn resolve_all(specs: &[String]) -> Result<Vec<ObjectModel>, SceneError> {
     Ok(out)
 }
 
+/// The thinnest mesh physics can take, metres: a 2 mm needle tunnelled
+/// through the table at 40 m/s.
+const MIN_THICKNESS_M: f32 = 0.004;
+
 /// Density assumed for a loaded mesh, kg/m^3 (plastic, wood: 500 to 1200;
 /// the lower end, since a mesh's convex parts over-fill its hollows).
 const MESH_DENSITY_KG_M3: f32 = 500.0;
@@ -449,6 +453,14 @@ pub fn from_mesh(path: &Path, scale: f32) -> Result<ObjectModel, MeshError> {
         return Err(err("no facet of its hull is a stable rest".into()));
     }
     let e = mesh.extents();
+    let thinnest = e.x.min(e.y).min(e.z);
+    if thinnest < MIN_THICKNESS_M {
+        return Err(err(format!(
+            "it is {:.1} mm thin; thinner than {:.0} mm is beyond the simulation's contacts (check the scale)",
+            thinnest * 1e3,
+            MIN_THICKNESS_M * 1e3
+        )));
+    }
     Ok(ObjectModel {
         name: path
             .file_stem()
@@ -505,6 +517,9 @@ fn convex_parts(mesh: &Mesh) -> Vec<Part> {
         .map(|(v, _)| Part::Hull {
             points: v.into_iter().map(crate::convert::point_from_glam).collect(),
         })
+        // A sliver part (nearly flat) gives parry a polyhedron without
+        // faces, which panicked in the first physics step.
+        .filter(|part| parts_volume(std::slice::from_ref(part)).0 > 1e-9)
         .collect();
     if parts.is_empty() {
         vec![Part::Hull {

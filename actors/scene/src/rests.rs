@@ -214,10 +214,18 @@ pub fn stable_rests(
             *total.entry(at).or_insert(0.0) += p;
         }
     }
-    let kept: Vec<(usize, f32)> = total
-        .into_iter()
+    let mut all: Vec<(usize, f32)> = total.into_iter().collect();
+    all.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+    let mut kept: Vec<(usize, f32)> = all
+        .iter()
+        .copied()
         .filter(|&(_, p)| p >= min_probability)
         .collect();
+    // A round body (a sphere's hundreds of facets) has no rest above the
+    // cut: keep its most probable ones instead of none.
+    if kept.is_empty() {
+        kept = all.into_iter().take(8).collect();
+    }
     let sum: f32 = kept.iter().map(|(_, p)| p).sum();
     let mut rests: Vec<StableRest> = kept
         .into_iter()
