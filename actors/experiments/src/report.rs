@@ -141,11 +141,21 @@ impl EvalReport {
     /// One row per object and method: hard trials, success within 1..=max
     /// moves, mean moves.
     pub fn csv(&self) -> String {
+        let max = self.setup.max_steps;
         let mut csv = String::from("object,method,hard_trials");
-        for k in 1..=self.setup.max_steps {
+        for k in 1..=max {
             let _ = write!(csv, ",success_at_{k}");
         }
-        csv.push_str(",mean_steps\n");
+        csv.push_str(",mean_steps");
+        if self.setup.execute {
+            // Executed grasps, the share held among them, and the share of
+            // hard trials with a held grasp within k moves.
+            csv.push_str(",executed,held_rate");
+            for k in 1..=max {
+                let _ = write!(csv, ",held_at_{k}");
+            }
+        }
+        csv.push('\n');
         for o in &self.object_order {
             for m in &self.method_order {
                 let s = self.summary(m, o);
@@ -153,7 +163,20 @@ impl EvalReport {
                 for v in &s.success_at {
                     let _ = write!(csv, ",{v:.4}");
                 }
-                let _ = writeln!(csv, ",{:.3}", s.mean_steps);
+                let _ = write!(csv, ",{:.3}", s.mean_steps);
+                if self.setup.execute {
+                    let rate = s.held_rate.flatten().map(|r| format!("{r:.4}"));
+                    let _ = write!(
+                        csv,
+                        ",{},{}",
+                        s.executed.unwrap_or(0),
+                        rate.unwrap_or_default()
+                    );
+                    for v in s.held_at.iter().flatten() {
+                        let _ = write!(csv, ",{v:.4}");
+                    }
+                }
+                csv.push('\n');
             }
         }
         csv

@@ -104,9 +104,15 @@ impl Mesh {
             .iter()
             .position(|p| !(p.x.is_finite() && p.y.is_finite() && p.z.is_finite()))
         {
+            // Counted from 1 in the loaded mesh, which need not be the
+            // file's order (the OBJ loader merges and reorders vertices).
+            let p = self.vertices[i];
             return Err(err(format!(
-                "vertex {i} has a coordinate that is not finite: {:?}",
-                self.vertices[i]
+                "a vertex has a coordinate that is not finite: ({}, {}, {}), vertex {} as loaded",
+                p.x,
+                p.y,
+                p.z,
+                i + 1
             )));
         }
         let n = self.vertices.len() as u32;
