@@ -55,7 +55,7 @@ fn near_failed(p: &PlannedGrasp, failed: &[[P3; 2]]) -> bool {
 fn unchecked(g: &Grasp, model: &HoldModel) -> PlannedGrasp {
     PlannedGrasp {
         grasp: g.clone(),
-        open_half_m: (g.width_m / 2.0 + model.preshape_margin_m).min(model.finger_travel_m),
+        open_half_m: model.open_half(g.width_m),
         lift_margin: 0.0,
         torque_margin: 0.0,
     }

@@ -181,15 +181,6 @@ pub enum Failure {
 }
 
 impl Failure {
-    /// Every failure, in report order.
-    pub const ALL: [Failure; 5] = [
-        Failure::Unreachable,
-        Failure::Blocked,
-        Failure::Missed,
-        Failure::Slipped,
-        Failure::Dropped,
-    ];
-
     /// The failure's name in reports.
     pub fn name(self) -> &'static str {
         match self {
@@ -1212,59 +1203,43 @@ impl World {
         last[0] + last[1]
     }
 
+    /// The contact pair of the object with `collider`, if they are near.
+    fn with_object(&self, collider: Option<ColliderHandle>) -> Option<&ContactPair> {
+        let object = self.physics.bodies[self.h.object?].colliders().first()?;
+        self.physics.contact_pair(collider?, *object)
+    }
+
+    /// The colliders of the palm and the two fingers.
+    fn hand_colliders(&self) -> [Option<ColliderHandle>; 3] {
+        // The flange carries its link's capsule (touching nothing) and the palm.
+        let palm = self.physics.bodies[self.h.links[5]]
+            .colliders()
+            .iter()
+            .copied()
+            .find(|c| self.physics.colliders[*c].collision_groups().memberships == Group::GROUP_2);
+        let finger = |k: usize| {
+            self.physics.bodies[self.h.fingers[k]]
+                .colliders()
+                .first()
+                .copied()
+        };
+        [palm, finger(0), finger(1)]
+    }
+
     /// The normal force each finger presses on the object with in the last step, newtons.
     pub fn finger_forces(&self) -> [f64; 2] {
-        let Some(object) = self.h.object else {
-            return [0.0; 2];
-        };
-        let collider = |b: RigidBodyHandle| self.physics.bodies[b].colliders().first().copied();
-        let Some(oc) = collider(object) else {
-            return [0.0; 2];
-        };
+        let [_, a, b] = self.hand_colliders();
         let dt = self.config.dt_s;
-        self.h.fingers.map(|f| {
-            collider(f)
-                .and_then(|fc| self.physics.contact_pair(fc, oc))
+        [a, b].map(|f| {
+            self.with_object(f)
                 .map_or(0.0, |pair| pair.total_impulse_magnitude() as f64 / dt)
         })
     }
 
     /// What of the hand touches the object now: the palm, the first finger, the second.
     pub fn hand_contacts(&self) -> [bool; 3] {
-        let [a, b] = self.finger_contacts();
-        let palm = self.h.object.is_some_and(|o| {
-            let first = |h: RigidBodyHandle| self.physics.bodies[h].colliders().first().copied();
-            // The flange carries its link's capsule (touching nothing) and the palm.
-            let palm = self.physics.bodies[self.h.links[5]]
-                .colliders()
-                .iter()
-                .copied()
-                .find(|c| {
-                    self.physics.colliders[*c].collision_groups().memberships == Group::GROUP_2
-                });
-            match (palm, first(o)) {
-                (Some(p), Some(oc)) => self
-                    .physics
-                    .contact_pair(p, oc)
-                    .is_some_and(|pair| pair.has_any_active_contact()),
-                _ => false,
-            }
-        });
-        [palm, a, b]
-    }
-
-    /// Whether the fingers touch the object's collider now.
-    fn finger_contacts(&self) -> [bool; 2] {
-        let Some(object) = self.h.object else {
-            return [false; 2];
-        };
-        let collider = |b: RigidBodyHandle| self.physics.bodies[b].colliders().first().copied();
-        let Some(oc) = collider(object) else {
-            return [false; 2];
-        };
-        self.h.fingers.map(|f| {
-            collider(f)
-                .and_then(|fc| self.physics.contact_pair(fc, oc))
+        self.hand_colliders().map(|c| {
+            self.with_object(c)
                 .is_some_and(|pair| pair.has_any_active_contact())
         })
     }
@@ -1273,7 +1248,8 @@ impl World {
     /// made stricter): both fingers touch the object, the gripper is not
     /// fully closed, and the object rose at least 80% of the lift.
     fn judge_hold(&self, rise: f64) -> (Option<Failure>, String) {
-        let touching = self.finger_contacts();
+        let [_, a, b] = self.hand_contacts();
+        let touching = [a, b];
         let fingers = self.fingers();
         let opening = fingers[0] + fingers[1];
         let want = self.config.lift_m * 1e3;

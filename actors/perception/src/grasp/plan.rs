@@ -73,6 +73,14 @@ impl Default for HoldModel {
     }
 }
 
+impl HoldModel {
+    /// How far each finger opens from the centre line before the approach
+    /// to contacts `width` apart: the pre-shape, within the stroke.
+    pub fn open_half(&self, width: f32) -> f32 {
+        (width / 2.0 + self.preshape_margin_m).min(self.finger_travel_m)
+    }
+}
+
 /// The planner's estimate of the object, from the fused cloud.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MassEstimate {
@@ -164,7 +172,7 @@ fn centre_on_extent(
         }
     }
     let extent = hi - lo;
-    let open_half = (extent / 2.0 + model.preshape_margin_m).min(model.finger_travel_m);
+    let open_half = model.open_half(extent);
     if open_half - extent / 2.0 < model.min_clearance_m {
         return None;
     }
@@ -211,7 +219,7 @@ pub fn plan(
             checked += 1;
             let (a, b) = (pts[i], pts[j]);
             let width = (b - a).norm();
-            let open_half = (width / 2.0 + model.preshape_margin_m).min(model.finger_travel_m);
+            let open_half = model.open_half(width);
             if open_half < width / 2.0 + config.gripper.pad_clearance_m {
                 continue; // the stroke is too short to open around it
             }
