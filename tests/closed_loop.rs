@@ -30,12 +30,29 @@ fn journal(dir: &Path) -> Vec<Value> {
         .collect()
 }
 
-const OUTCOME: [&str; 5] = ["success_after", "qualities", "made", "asked", "hard"];
+/// What must not change between runs of the same trials (execution is the
+/// grasp's record: held, and each attempt's failure, reason and margin).
+const OUTCOME: [&str; 6] = [
+    "success_after",
+    "qualities",
+    "made",
+    "asked",
+    "hard",
+    "execution",
+];
 
 fn same_outcomes(a: &[Value], b: &[Value]) {
+    compare(a, b, &OUTCOME);
+}
+
+fn same_outcomes_but_execution(a: &[Value], b: &[Value]) {
+    compare(a, b, &OUTCOME[..5]);
+}
+
+fn compare(a: &[Value], b: &[Value], fields: &[&str]) {
     assert_eq!(a.len(), b.len());
     for (x, y) in a.iter().zip(b) {
-        for k in OUTCOME {
+        for k in fields {
             assert_eq!(x[k], y[k], "episode {} field {k}", x["index"]);
         }
     }
@@ -71,6 +88,7 @@ fn lockstep_equals_eval_and_survives_kills_and_corruption() {
         "policy",
         "--seed",
         "3",
+        "--execute",
         "--json",
         "--out",
         eval.to_str().unwrap(),
@@ -108,7 +126,9 @@ fn lockstep_equals_eval_and_survives_kills_and_corruption() {
     assert_eq!(doc["episodes"], 20);
     assert_eq!(doc["lost"], 0);
     assert!(doc["cycle_ms"]["p99"].as_f64().unwrap() > 0.0);
-    for stage in ["motion", "render", "fusion", "grasp", "encoder", "policy"] {
+    for stage in [
+        "motion", "render", "fusion", "grasp", "encoder", "policy", "execute",
+    ] {
         assert!(
             doc["latency_ms"][stage]["p50"].as_f64().is_some(),
             "{stage} missing: {doc}"
@@ -122,7 +142,36 @@ fn lockstep_equals_eval_and_survives_kills_and_corruption() {
         assert_eq!(r["seed"], e["seed"]);
         assert_eq!(r["object"], e["object"]);
     }
-    same_outcomes(&plain, &by_eval);
+    same_outcomes_but_execution(&plain, &by_eval);
+    // eval executes hard trials only (the protocol counts no others); the
+    // run executes every grasp found. Where both executed, the same grasps
+    // were tried with the same results.
+    let mut compared = 0;
+    for (r, e) in plain.iter().zip(&by_eval) {
+        let found = r["success_after"].is_number();
+        assert_eq!(r["execution"].is_object(), found, "{r}");
+        if e["hard"] == true && found {
+            assert_eq!(r["execution"]["held"], e["held"], "{r}\n{e}");
+            let failures = |v: &Value| -> Vec<Value> {
+                let list = v.as_array().cloned().unwrap_or_default();
+                list.iter().map(|a| a["failure"].clone()).collect()
+            };
+            assert_eq!(
+                failures(&r["execution"]["attempts"]),
+                failures(&e["attempts"]),
+                "{r}\n{e}"
+            );
+            compared += 1;
+        }
+    }
+    assert!(compared >= 10, "only {compared} executions compared");
+    let executed = plain.iter().filter(|r| r["execution"].is_object()).count();
+    assert_eq!(doc["executed"], executed);
+    let held = plain
+        .iter()
+        .filter(|r| r["execution"]["held"] == true)
+        .count();
+    assert_eq!(doc["held"], held);
     for f in [
         "run.json",
         "summary.json",

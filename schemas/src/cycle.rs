@@ -5,6 +5,7 @@
 //! stamps of the stages it has passed, so the supervisor can time each stage
 //! and the whole cycle, and can drop answers to superseded attempts.
 
+use crate::execution::{GraspPlan, MAX_PLANS};
 use crate::geometry::{Pose, STATE_LEN};
 use crate::trace::{Stage, MAX_STAGES};
 use crate::validate::{finite, in_range, Validate, ValidationError};
@@ -52,11 +53,19 @@ pub enum RequestKind {
     Start = 1,
     /// Move one viewsphere step in `direction` around `centre_m`.
     Step = 2,
+    /// Execute the grasp `gripper_pose`, `width_m` with the arm (attempt
+    /// `execution`); when it fails, let go, go back to the view and let the
+    /// object settle. Answered with an `ExecutionReport`.
+    Execute = 3,
+    /// Look again from the current view with fusion started afresh (a
+    /// failed grasp moved the object): answered like a step, with
+    /// `CameraState::fresh` set.
+    Look = 4,
 }
 
 /// Supervisor to motion: one cycle's request.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("vantage.CycleRequest.v1")]
+#[type_name("vantage.CycleRequest.v2")]
 #[repr(C)]
 pub struct CycleRequest {
     /// The cycle asked for: run, episode, cycle (0 for Start), attempt and trial seed.
@@ -76,6 +85,16 @@ pub struct CycleRequest {
     pub driven: u32,
     /// The viewsphere's centre (Step): the first view's object centroid, m.
     pub centre_m: [f64; 3],
+    /// The grasp execution this request belongs to, 1 for the first grasp
+    /// tried (Execute, Look); 0 while exploring.
+    pub execution: u32,
+    /// Explicit padding before the 8-byte pose; senders write 0.
+    pub _pad: u32,
+    /// The grasp to execute (Execute): gripper frame into world, x the
+    /// closing axis, z the approach; the identity otherwise.
+    pub gripper_pose: Pose,
+    /// Distance between the grasp's contacts, metres (Execute); 0 otherwise.
+    pub width_m: f64,
 }
 
 impl CycleRequest {
@@ -84,11 +103,13 @@ impl CycleRequest {
         match self.kind {
             1 => Ok(RequestKind::Start),
             2 => Ok(RequestKind::Step),
+            3 => Ok(RequestKind::Execute),
+            4 => Ok(RequestKind::Look),
             other => Err(ValidationError::OutOfRange {
                 field: "kind",
                 value: other as f64,
                 min: 1.0,
-                max: 2.0,
+                max: 4.0,
             }),
         }
     }
@@ -96,9 +117,19 @@ impl CycleRequest {
 
 impl Validate for CycleRequest {
     fn validate(&self) -> Result<(), ValidationError> {
-        if self.kind()? == RequestKind::Step {
-            // A step moves from the view of the cycle before it.
+        let kind = self.kind()?;
+        if matches!(kind, RequestKind::Step | RequestKind::Look) {
+            // A step moves from the view of the cycle before it; a look
+            // follows a cycle too.
             in_range("tag.cycle", self.tag.cycle as f64, 1.0, u32::MAX as f64)?;
+        }
+        if matches!(kind, RequestKind::Execute | RequestKind::Look) {
+            in_range("execution", self.execution as f64, 1.0, u32::MAX as f64)?;
+        }
+        if kind == RequestKind::Execute {
+            self.gripper_pose.validate()?;
+            // The widest grasp an 80 mm gripper can close on.
+            in_range("width_m", self.width_m, 0.0, 0.2)?;
         }
         in_range("driven", self.driven as f64, 0.0, 1.0)?;
         finite(
@@ -112,7 +143,7 @@ impl Validate for CycleRequest {
 
 /// Motion to sensor: where the camera and the object are for this cycle.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("vantage.CameraState.v1")]
+#[type_name("vantage.CameraState.v2")]
 #[repr(C)]
 pub struct CameraState {
     /// The request's tag, with the Motion stamp added.
@@ -135,6 +166,12 @@ pub struct CameraState {
     pub made: u32,
     /// Seconds the move took (simulated time when driven, 0 when placed).
     pub move_s: f64,
+    /// 1 for a look after a failed grasp: fusion starts afresh from this
+    /// frame and the grasp actor plans on it whether or not it finds a good
+    /// grasp; else 0.
+    pub fresh: u32,
+    /// Explicit padding to a multiple of 8 bytes; senders write 0.
+    pub _pad: u32,
 }
 
 impl Validate for CameraState {
@@ -143,7 +180,8 @@ impl Validate for CameraState {
         self.camera_pose.validate()?;
         finite("view_rad", &self.view_rad)?;
         finite("start_rad", &self.start_rad)?;
-        in_range("made", self.made as f64, 0.0, 7.0)
+        in_range("made", self.made as f64, 0.0, 7.0)?;
+        in_range("fresh", self.fresh as f64, 0.0, 1.0)
     }
 }
 
@@ -151,7 +189,7 @@ impl Validate for CameraState {
 /// a pixel without a return holds (0, 0, 0)). The points follow as the
 /// sample's slice payload, written in place.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("vantage.FrameHeader.v1")]
+#[type_name("vantage.FrameHeader.v2")]
 #[repr(C)]
 pub struct FrameHeader {
     /// The cycle's tag, with the Capture and SensorSend stamps added.
@@ -185,7 +223,7 @@ pub struct FrameHeader {
 /// that last saw each object point), then `table` table points, then
 /// `unexplored` unexplored points, all world frame.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("vantage.FusedHeader.v1")]
+#[type_name("vantage.FusedHeader.v2")]
 #[repr(C)]
 pub struct FusedHeader {
     /// The frame's tag, with the Fusion stamp added.
@@ -210,7 +248,7 @@ pub struct FusedHeader {
 
 /// Grasp to supervisor: the planner's answer for one fused cloud.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("vantage.GraspReport.v1")]
+#[type_name("vantage.GraspReport.v2")]
 #[repr(C)]
 pub struct GraspReport {
     /// The fused cloud's tag, with the Grasp stamp added.
@@ -234,6 +272,20 @@ pub struct GraspReport {
     pub first_centroid: [f64; 3],
     /// Viewsphere position (theta, phi) of this view, radians.
     pub view_rad: [f64; 2],
+    /// Grasps planned for execution in `plans`, best first (0 to `MAX_PLANS`).
+    /// Planned when a good grasp was found or the view is a fresh look.
+    pub plan_count: u32,
+    /// Explicit padding before the plans; senders write 0.
+    pub _pad: u32,
+    /// The first `plan_count` are the planned grasps.
+    pub plans: [GraspPlan; MAX_PLANS],
+}
+
+impl GraspReport {
+    /// The planned grasps, best first.
+    pub fn plans(&self) -> &[GraspPlan] {
+        &self.plans[..(self.plan_count as usize).min(MAX_PLANS)]
+    }
 }
 
 impl Validate for GraspReport {
@@ -244,7 +296,9 @@ impl Validate for GraspReport {
         crate::GraspFailure::from_code(self.failure)?;
         self.gripper_pose.validate()?;
         finite("first_centroid", &self.first_centroid)?;
-        finite("view_rad", &self.view_rad)
+        finite("view_rad", &self.view_rad)?;
+        in_range("plan_count", self.plan_count as f64, 0.0, MAX_PLANS as f64)?;
+        self.plans().iter().try_for_each(GraspPlan::validate)
     }
 }
 

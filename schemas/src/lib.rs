@@ -16,6 +16,7 @@
 mod cloud;
 mod command;
 mod cycle;
+mod execution;
 mod geometry;
 mod trace;
 mod validate;
@@ -26,6 +27,7 @@ pub use cycle::{
     CameraState, CycleRequest, DirectionReport, FrameHeader, FusedHeader, GraspReport, Notice,
     NoticeReason, RequestKind, StateMsg, Tag,
 };
+pub use execution::{ExecutionFailure, ExecutionReport, GraspPlan, Text, MAX_PLANS, TEXT_BYTES};
 pub use geometry::{CloudHeader, Point, Pose, STATE_LEN};
 pub use trace::{CloudReceipt, Stage, MAX_STAGES};
 pub use validate::{Validate, ValidationError};

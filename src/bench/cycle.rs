@@ -25,6 +25,8 @@ pub fn run(
         out: Some(out.clone()),
         resume: None,
         cycle_timeout: Duration::from_secs(20),
+        // As `vantage run` does: the grasp found is executed.
+        execute: true,
     };
     let report = vantage_supervisor::run(&opts);
     std::fs::remove_dir_all(&out).ok();

@@ -57,6 +57,9 @@ pub struct Args {
     /// Seconds without an answer before a cycle is re-issued (a driven move can take several).
     #[arg(long, default_value_t = 20.0)]
     cycle_timeout: f64,
+    /// Do not execute the grasp an episode finds (by default the arm executes it: found and held are recorded apart).
+    #[arg(long, conflicts_with = "resume")]
+    no_execute: bool,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -80,6 +83,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         out: args.out,
         resume: args.resume,
         cycle_timeout: Duration::from_secs_f64(args.cycle_timeout),
+        execute: !args.no_execute,
     };
     let report = vantage_supervisor::run(&opts)?;
     print_report(&report);
@@ -106,6 +110,16 @@ fn print_report(report: &RunReport) {
         "{} episodes, {} with a good grasp ({} of {} hard ones), {} failed; {} cycle overruns of the 33 ms frame; restarts {:?}; {:.1} s",
         s.episodes, s.succeeded, s.hard_succeeded, s.hard, s.failed, s.overruns, s.restarts, s.elapsed_s
     );
+    if let Some(rate) = s.held_rate {
+        eprintln!(
+            "executed {} grasps: {} held ({:.1}%); of the hard episodes' {}, {} held",
+            s.executed,
+            s.held,
+            100.0 * rate,
+            s.hard_executed,
+            s.hard_held
+        );
+    }
 }
 
 fn write_report(report: &RunReport) -> anyhow::Result<()> {

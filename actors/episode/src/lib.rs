@@ -13,6 +13,7 @@ pub mod baselines;
 mod config;
 mod end_rule;
 mod error;
+pub mod execution;
 pub mod policy;
 mod setup;
 mod streams;

@@ -10,6 +10,7 @@ use serde::Serialize;
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
+use vantage_episode::execution::GRASP_ATTEMPTS;
 use vantage_episode::Stream;
 use vantage_scene::objects::ObjectModel;
 
@@ -285,9 +286,6 @@ fn deliver(
     Ok(())
 }
 
-/// Grasps tried per episode when executing: the first and up to two re-plans.
-pub const MAX_ATTEMPTS: usize = 3;
-
 /// Every method on one trial.
 fn run_trial(
     object: &ObjectModel,
@@ -311,7 +309,7 @@ fn run_trial(
         e.object = object.name.clone();
         // Easy trials do not count in the protocol: their grasps are not executed.
         if let (Some(snapshot), Some(ending), true) = (&settled, ending, e.hard) {
-            let done = execute_grasp(&mut trial, ending, e.grasp.as_ref(), config, MAX_ATTEMPTS)?;
+            let done = execute_grasp(&mut trial, ending, e.grasp.as_ref(), config, GRASP_ATTEMPTS)?;
             e.held = Some(done.held);
             e.execution = Some(match (&done.stopped, done.attempts.last()) {
                 (Some(why), _) => why.clone(),

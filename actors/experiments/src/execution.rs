@@ -5,7 +5,8 @@
 
 use crate::{Ending, EpisodeConfig, ExperimentError, Explorer, Trial};
 use serde::Serialize;
-use vantage_perception::grasp::{plan, HoldModel, PlannedGrasp};
+use vantage_episode::execution::object_moved;
+use vantage_perception::grasp::{plan, same_contacts, HoldModel, PlannedGrasp};
 use vantage_perception::Grasp;
 use vantage_perception::P3;
 use vantage_physics::Failure;
@@ -36,19 +37,8 @@ pub struct Execution {
     pub stopped: Option<String>,
 }
 
-/// How far the object may move in a failed attempt before the cloud is
-/// stale: 5 mm or 3 degrees.
-fn moved(before: &nalgebra::Isometry3<f64>, after: &nalgebra::Isometry3<f64>) -> bool {
-    (before.translation.vector - after.translation.vector).norm() > 0.005
-        || before.rotation.angle_to(&after.rotation).to_degrees() > 3.0
-}
-
 fn near_failed(p: &PlannedGrasp, failed: &[[P3; 2]]) -> bool {
-    let [a, b] = p.grasp.contacts;
-    failed.iter().any(|[c, d]| {
-        ((a - c).norm() < 0.01 && (b - d).norm() < 0.01)
-            || ((a - d).norm() < 0.01 && (b - c).norm() < 0.01)
-    })
+    failed.iter().any(|f| same_contacts(&p.grasp.contacts, f))
 }
 
 /// The found grasp as a plan the approach check did not pass (margin 0).
@@ -99,7 +89,7 @@ fn recover(
         Ok(p) => p,
         Err(e) => return Ok(Err(format!("after the failed grasp, {e}"))),
     };
-    if !moved(before, &after) {
+    if !object_moved(before, &after) {
         return Ok(Ok(false));
     }
     trial.move_object(&after)?;
@@ -163,6 +153,9 @@ pub fn execute(
             });
         }
         failed.push(chosen.grasp.contacts);
+        if attempts.len() >= max_attempts.max(1) {
+            break; // nothing to recover for
+        }
         match recover(trial, &mut ex, &mut fused, &before, config)? {
             Ok(again) => looked_again = again,
             Err(why) => return Ok(stop(attempts, why)),

@@ -100,7 +100,8 @@ impl Fusion {
     ) -> Result<Result<FusionOutput, FusionError>, ShellError> {
         let h = frame.header();
         let key = (h.tag.run, h.tag.episode, h.tag.attempt);
-        if h.tag.cycle == 0 {
+        // A fresh look (the object moved in a failed grasp) starts afresh too.
+        if h.tag.cycle == 0 || h.camera.fresh == 1 {
             self.core = Some((key, Core::new(self.config)));
         }
         let core = match self.core.as_mut() {

@@ -3,19 +3,24 @@
 
 use crate::config_params::param;
 use crate::shell::{Actor, Ports};
-use crate::wire::{object_by_id, to_pose};
+use crate::wire::{from_pose, object_by_id, to_pose};
 use crate::{topics, ActorKind, ShellError};
 use nalgebra::{Isometry3, Point3};
+use vantage_episode::execution::{object_moved, GRASP_ATTEMPTS};
 use vantage_episode::{initial_sphere, settle_trial, EpisodeConfig, Stream};
-use vantage_physics::World;
+use vantage_physics::{Failure, PhysicsError, World};
 use vantage_runtime::descriptor::{ParamKind, ParamSpec, ParamValue, Params};
 use vantage_runtime::port::{Publisher, Subscriber};
 use vantage_scene::viewsphere::{View, Viewsphere};
-use vantage_schemas::{CameraState, CycleRequest, Direction, RequestKind, Stage};
+use vantage_schemas::{
+    CameraState, CycleRequest, Direction, ExecutionFailure, ExecutionReport, RequestKind, Stage,
+    Text,
+};
 
 /// The motion actor.
 pub struct Motion {
     camera: Publisher<CameraState>,
+    executed: Publisher<ExecutionReport>,
     config: EpisodeConfig,
     check_reach: bool,
     episode: Option<Episode>,
@@ -31,6 +36,8 @@ struct Episode {
     view: View,
     /// The last cycle served, and what was sent for it (a repeat is answered again).
     served: Option<(u32, CameraState)>,
+    /// The last grasp executed (cycle, execution) and its report, likewise.
+    executed: Option<((u32, u32), ExecutionReport)>,
 }
 
 /// What one request did to the view.
@@ -63,6 +70,7 @@ impl Actor for Motion {
         let requests = ports.subscriber(topics::REQUEST, topics::small_topic())?;
         let motion = Motion {
             camera: ports.publisher(topics::CAMERA, topics::small_topic())?,
+            executed: ports.publisher(topics::EXECUTED, topics::small_topic())?,
             config: EpisodeConfig::new(),
             check_reach: params.boolean("check_reach")?,
             episode: None,
@@ -71,6 +79,10 @@ impl Actor for Motion {
     }
 
     fn handle(&mut self, req: CycleRequest) -> Result<(), ShellError> {
+        if req.kind()? == RequestKind::Execute {
+            let report = self.execute(&req)?;
+            return Ok(self.executed.send(report)?);
+        }
         let state = self.serve(&req)?;
         Ok(self.camera.send(state)?)
     }
@@ -91,11 +103,21 @@ impl Motion {
             again.tag.stamp(Stage::Motion);
             return Ok(again);
         }
-        let moved = match req.kind()? {
+        let kind = req.kind()?;
+        let moved = match kind {
             RequestKind::Start => self.start(req, key)?,
             RequestKind::Step => self.step(req, key)?,
+            // A look after a failed grasp: the same view, the object where
+            // the grasp left it.
+            _ => Moved {
+                asked: 0,
+                made: 0,
+                replaced: 0,
+                move_s: 0.0,
+            },
         };
-        let ep = self.episode.as_mut().ok_or(ShellError::NotStarted)?;
+        let ep = self.episode.as_mut().filter(|e| e.key == key);
+        let ep = ep.ok_or(ShellError::NotStarted)?;
         let camera_pose = if req.driven == 1 {
             ep.world.camera_pose()
         } else {
@@ -114,6 +136,8 @@ impl Motion {
             asked: moved.asked,
             made: moved.made,
             move_s: moved.move_s,
+            fresh: (kind == RequestKind::Look) as u32,
+            _pad: 0,
         };
         ep.served = Some((t.cycle, state));
         Ok(state)
@@ -139,6 +163,7 @@ impl Motion {
             start,
             view: start,
             served: None,
+            executed: None,
         };
         if req.driven == 1 {
             // Settled as fast as the machine steps (as in lockstep, so the
@@ -196,6 +221,56 @@ impl Motion {
             move_s,
         })
     }
+
+    /// Executes the request's grasp; when it fails, lets go, goes back to
+    /// the view and lets the object settle, and says whether it moved.
+    fn execute(&mut self, req: &CycleRequest) -> Result<ExecutionReport, ShellError> {
+        let t = req.tag;
+        let key = (t.run, t.episode, t.attempt, t.seed);
+        let ep = self.episode.as_mut().filter(|e| e.key == key);
+        let ep = ep.ok_or(ShellError::NotStarted)?;
+        let id = (t.cycle, req.execution);
+        if let Some((_, sent)) = ep.executed.filter(|(done, _)| *done == id) {
+            // A re-issued request: the grasp was executed, answer again.
+            let mut again = sent;
+            again.tag.stamps_ns = t.stamps_ns;
+            again.tag.stamp(Stage::Motion);
+            return Ok(again);
+        }
+        let before = ep.world.object_pose().ok_or(PhysicsError::NoObject)?;
+        let outcome = ep
+            .world
+            .execute_grasp(&from_pose(&req.gripper_pose), req.width_m)?;
+        let mut tag = t;
+        tag.stamp(Stage::Motion);
+        let mut report = ExecutionReport {
+            tag,
+            execution: req.execution,
+            held: outcome.held as u32,
+            failure: outcome.failure.map_or(0, failure_code),
+            lift_m: outcome.lift_m,
+            reason: Text::new(&outcome.reason),
+            ..Default::default()
+        };
+        // After the last grasp allowed there is nothing to recover for.
+        if !outcome.held && (req.execution as usize) < GRASP_ATTEMPTS {
+            let sphere = sphere_of(req, &self.config);
+            let camera = sphere.camera_pose(&ep.view);
+            match recover(&mut ep.world, &camera, req.driven == 1, &before) {
+                Ok(Some(after)) => {
+                    report.moved = 1;
+                    ep.object_pose = after;
+                }
+                Ok(None) => {}
+                Err(why) => {
+                    report.stopped = 1;
+                    report.stopped_why = Text::new(&why);
+                }
+            }
+        }
+        ep.executed = Some((id, report));
+        Ok(report)
+    }
 }
 
 /// The sphere a request's camera moves on: the initial one for the first
@@ -206,4 +281,34 @@ fn sphere_of(req: &CycleRequest, config: &EpisodeConfig) -> Viewsphere {
     } else {
         Viewsphere::new(Point3::from(req.centre_m), config.viewsphere)
     }
+}
+
+/// After a failed grasp: open, back to the view, wait for the object to
+/// rest. Returns where it rests when it moved, or why no further attempt
+/// can be made.
+fn recover(
+    world: &mut World,
+    camera: &Isometry3<f64>,
+    driven: bool,
+    before: &Isometry3<f64>,
+) -> Result<Option<Isometry3<f64>>, String> {
+    world.release();
+    if let Err(e) = world.move_camera(camera, !driven) {
+        return Err(format!("the view cannot be reached again: {e}"));
+    }
+    let after = world
+        .settle()
+        .map_err(|e| format!("after the failed grasp, {e}"))?;
+    Ok(object_moved(before, &after).then_some(after))
+}
+
+fn failure_code(f: Failure) -> u32 {
+    let f = match f {
+        Failure::Unreachable => ExecutionFailure::Unreachable,
+        Failure::Blocked => ExecutionFailure::Blocked,
+        Failure::Missed => ExecutionFailure::Missed,
+        Failure::Slipped => ExecutionFailure::Slipped,
+        Failure::Dropped => ExecutionFailure::Dropped,
+    };
+    f as u32
 }

@@ -5,7 +5,8 @@
 //! width x height points, written in place into a loaned sample) -> fusion,
 //! which reads the points where they lie -> `fused` -> grasp (-> `grasp`,
 //! to the supervisor) and encoder (-> `state`) -> policy (-> `direction`, to
-//! the supervisor). Fusion also sends `notice`s.
+//! the supervisor). Fusion also sends `notice`s; motion answers a request to
+//! execute a grasp on `executed`.
 
 use vantage_runtime::port::TopicOptions;
 
@@ -25,6 +26,8 @@ pub const STATE: &str = "state";
 pub const DIRECTION: &str = "direction";
 /// Fusion to supervisor: a cloud it could not fuse, and why.
 pub const NOTICE: &str = "notice";
+/// Motion to supervisor: what an executed grasp did.
+pub const EXECUTED: &str = "executed";
 
 /// Largest fused payload: object points and their viewpoints, table, unexplored.
 pub const FUSED_CAPACITY: usize = 400_000;

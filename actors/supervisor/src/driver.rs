@@ -23,12 +23,20 @@ use vantage_runtime::launcher::{LaunchOptions, Launcher, LauncherEvent};
 use vantage_runtime::port::{Publisher, Subscriber, Wakeable};
 use vantage_runtime::{iox, RunId};
 use vantage_scene::objects::{self, Split};
-use vantage_schemas::{CycleRequest, DirectionReport, GraspReport, Notice, Stage, Tag, Validate};
+use vantage_schemas::{
+    CycleRequest, DirectionReport, ExecutionReport, GraspReport, Notice, RequestKind, Stage, Tag,
+    Validate,
+};
 use vantage_shells::topics::{self, small_topic};
 use vantage_shells::ActorKind;
 
 /// Attempts at one episode before the run gives up on it.
 pub const MAX_ATTEMPTS: u32 = 50;
+
+/// The least time an executed grasp gets before it is taken for lost:
+/// driven in real time, pre-grasp, approach, close, lift and hold take
+/// about 10 s.
+const EXECUTE_TIMEOUT: Duration = Duration::from_secs(60);
 
 /// How often the driver looks at the launcher, the kill schedule and the
 /// cycle timeout while it sleeps on the ports.
@@ -55,6 +63,8 @@ pub struct RunOptions {
     pub resume: Option<PathBuf>,
     /// A cycle without an answer for this long is replayed.
     pub cycle_timeout: Duration,
+    /// Execute each episode's found grasp with the arm.
+    pub execute: bool,
 }
 
 /// A finished run: its summary and the latencies behind it.
@@ -229,6 +239,7 @@ fn new_plan(
         max_steps: EpisodeConfig::new().max_steps,
         method: policy_method(&desc),
         descriptor_digest: digest(&opts.launch.text()?),
+        execute: opts.execute,
     };
     let out = match &opts.out {
         Some(d) => d.clone(),
@@ -322,6 +333,7 @@ fn object_ids(plan: &Plan) -> Result<Vec<u32>, SupervisorError> {
 /// Indices of the supervisor's inputs in its event loop.
 const GRASPS: usize = 0;
 const DIRECTIONS: usize = 1;
+const EXECUTED: usize = 2;
 
 /// The supervisor's ports.
 struct Ports {
@@ -329,6 +341,7 @@ struct Ports {
     grasps: Subscriber<GraspReport>,
     directions: Subscriber<DirectionReport>,
     notices: Subscriber<Notice>,
+    executed: Subscriber<ExecutionReport>,
 }
 
 impl Ports {
@@ -338,6 +351,7 @@ impl Ports {
             grasps: Subscriber::new(node, run, topics::GRASP, small_topic())?,
             directions: Subscriber::new(node, run, topics::DIRECTION, small_topic())?,
             notices: Subscriber::new(node, run, topics::NOTICE, small_topic())?,
+            executed: Subscriber::new(node, run, topics::EXECUTED, small_topic())?,
         })
     }
 }
@@ -352,6 +366,14 @@ struct Accum {
     reissued: usize,
     rejected: usize,
     kills: usize,
+}
+
+fn held(e: &RunEpisode) -> bool {
+    e.execution.as_ref().is_some_and(|x| x.held)
+}
+
+fn rate(part: usize, whole: usize) -> Option<f64> {
+    (whole > 0).then(|| part as f64 / whole as f64)
 }
 
 impl Accum {
@@ -370,6 +392,11 @@ impl Accum {
             hard: count(&|e| e.hard),
             hard_succeeded: count(&|e| e.hard && e.success_after.is_some()),
             failed: count(&|e| e.failure.is_some()),
+            executed: count(&|e| e.execution.is_some()),
+            held: count(&held),
+            held_rate: rate(count(&held), count(&|e| e.execution.is_some())),
+            hard_executed: count(&|e| e.hard && e.execution.is_some()),
+            hard_held: count(&|e| e.hard && held(e)),
             lost: p.plan.episodes.saturating_sub(self.episodes.len()),
             restarts,
             latency_ms: summaries
@@ -415,6 +442,8 @@ struct Supervise<'a> {
     /// When the last injected fault was sent, until its recovery.
     fault_at: Option<Instant>,
     cycle_timeout: Duration,
+    /// The request in flight asks motion to execute a grasp.
+    executing: bool,
     acc: Accum,
 }
 
@@ -439,6 +468,7 @@ impl<'a> Supervise<'a> {
                 max_steps: p.plan.max_steps,
                 driven: p.plan.clock == Clock::Realtime,
                 max_attempts: MAX_ATTEMPTS,
+                execute: p.plan.execute,
             },
             stateful,
             journal: Journal::open(&p.out, &p.recorded)?,
@@ -452,6 +482,7 @@ impl<'a> Supervise<'a> {
             freeze: p.chaos.freeze,
             fault_at: None,
             cycle_timeout,
+            executing: false,
             acc: Accum {
                 episodes: p.recorded.done.values().cloned().collect(),
                 ..Default::default()
@@ -465,8 +496,13 @@ impl<'a> Supervise<'a> {
         if !self.next_episode(ports)? {
             return Ok(self.acc);
         }
-        // In the order of the GRASPS, DIRECTIONS and NOTICES indices.
-        let inputs: [&dyn Wakeable; 3] = [&ports.grasps, &ports.directions, &ports.notices];
+        // In the order of the GRASPS, DIRECTIONS, EXECUTED and NOTICES indices.
+        let inputs: [&dyn Wakeable; 4] = [
+            &ports.grasps,
+            &ports.directions,
+            &ports.executed,
+            &ports.notices,
+        ];
         let exit = event_loop::run(&inputs, Some(TICK), |wake| self.on_wake(wake, ports));
         match exit {
             Ok(Exit::Stopped) => Ok(self.acc),
@@ -482,7 +518,7 @@ impl<'a> Supervise<'a> {
             Wake::Input(GRASPS) => {
                 while let Some(g) = ports.grasps.receive()? {
                     if let Some(g) = checked("grasp report", g.tag, g) {
-                        self.feed(Event::Grasp(g), ports)?;
+                        self.feed(Event::Grasp(Box::new(g)), ports)?;
                         if self.died_at.is_none() {
                             self.kill_schedule.progressed(Instant::now());
                         }
@@ -493,6 +529,13 @@ impl<'a> Supervise<'a> {
                 while let Some(d) = ports.directions.receive()? {
                     if let Some(d) = checked("direction", d.tag, d) {
                         self.feed(Event::Direction(d), ports)?;
+                    }
+                }
+            }
+            Wake::Input(EXECUTED) => {
+                while let Some(r) = ports.executed.receive()? {
+                    if let Some(r) = checked("execution report", r.tag, r) {
+                        self.feed(Event::Execution(Box::new(r)), ports)?;
                     }
                 }
             }
@@ -546,10 +589,15 @@ impl<'a> Supervise<'a> {
             }
         }
         let answering = self.current.as_ref().is_some_and(|(m, _)| !m.waiting());
-        if answering && self.issued.elapsed() > self.cycle_timeout {
+        let timeout = match self.executing {
+            // Executing a grasp with the arm takes longer than a cycle.
+            true => self.cycle_timeout.max(EXECUTE_TIMEOUT),
+            false => self.cycle_timeout,
+        };
+        if answering && self.issued.elapsed() > timeout {
             eprintln!(
                 "cycle: no answer in {:.1} s; replaying the episode from its start",
-                self.cycle_timeout.as_secs_f64()
+                timeout.as_secs_f64()
             );
             self.feed(Event::Timeout, ports)?;
         }
@@ -571,6 +619,11 @@ impl<'a> Supervise<'a> {
                     req.tag.stamp(Stage::Request);
                     ports.requests.send(req)?;
                     self.issued = Instant::now();
+                    self.executing = req.kind == RequestKind::Execute as u32;
+                }
+                Action::Executed => {
+                    let ns = self.issued.elapsed().as_nanos() as u64;
+                    self.acc.latency.record("execute", ns);
                 }
                 Action::CycleDone { grasp, direction } => {
                     let ns = record_cycle(
@@ -664,6 +717,14 @@ fn print_episode(e: &RunEpisode) {
     }
     if let Some(why) = &e.failure {
         notes += &format!(" ({why})");
+    }
+    if let Some(x) = &e.execution {
+        let tried = x.attempts.len();
+        notes += &match (x.held, x.attempts.last()) {
+            (true, _) => format!(", held (grasp {tried})"),
+            (false, Some(last)) => format!(", not held after {tried}: {}", last.reason),
+            (false, None) => format!(", not executed: {}", x.stopped.as_deref().unwrap_or("")),
+        };
     }
     eprintln!(
         "episode {:>3} {:<18} {verdict:<9} moves {} quality {:>5.1}{notes}",

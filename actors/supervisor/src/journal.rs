@@ -39,6 +39,10 @@ pub struct RunEpisode {
     /// no object in the first view); absent for a normal end.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub failure: Option<String>,
+    /// The found grasp's execution; absent when none was found or the run
+    /// does not execute.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub execution: Option<crate::machine::ExecutionRecord>,
 }
 
 impl RunEpisode {
@@ -65,6 +69,7 @@ impl RunEpisode {
             attempts: o.attempts,
             elapsed_s,
             failure: o.failure,
+            execution: o.execution,
         }
     }
 }
@@ -227,6 +232,17 @@ mod tests {
             attempts: 1,
             elapsed_s: 1.5,
             failure: None,
+            execution: Some(crate::machine::ExecutionRecord {
+                held: true,
+                attempts: vec![crate::machine::ExecutedGrasp {
+                    failure: None,
+                    reason: "lifted and held".into(),
+                    margin: 2.5,
+                    looked_again: false,
+                    lift_m: 0.1,
+                }],
+                stopped: None,
+            }),
         }
     }
 
@@ -241,6 +257,7 @@ mod tests {
             max_steps: 5,
             method: "policy".into(),
             descriptor_digest: String::new(),
+            execute: true,
         }
     }
 

@@ -17,9 +17,13 @@
 //!
 //! It reads no clock: the driver stamps requests and times cycles.
 
+mod execute;
+
+pub use execute::{ExecutedGrasp, ExecutionRecord};
 use vantage_episode::{end_after, EpisodeEnd};
 use vantage_schemas::{
-    CycleRequest, Direction, DirectionReport, GraspReport, Notice, RequestKind, Tag,
+    CycleRequest, Direction, DirectionReport, ExecutionReport, GraspReport, Notice, RequestKind,
+    Tag,
 };
 
 /// The episode to run.
@@ -48,15 +52,21 @@ pub struct MachineConfig {
     pub driven: bool,
     /// Attempts at one episode before giving up.
     pub max_attempts: u32,
+    /// Execute the grasp an episode found (found and held are recorded apart).
+    pub execute: bool,
 }
 
 /// What happened.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Event {
-    /// The grasp planner's answer (validated by the driver).
-    Grasp(GraspReport),
+    /// The grasp planner's answer (validated by the driver; boxed, as it
+    /// carries the planned grasps).
+    Grasp(Box<GraspReport>),
     /// The policy's direction (validated by the driver).
     Direction(DirectionReport),
+    /// Motion's report of an executed grasp (validated by the driver; boxed
+    /// for its texts).
+    Execution(Box<ExecutionReport>),
     /// An actor could not serve a cycle (validated by the driver).
     Notice(Notice),
     /// An actor process died.
@@ -90,6 +100,8 @@ pub enum Action {
     },
     /// The first answer after a death: the recovery is over.
     Recovered,
+    /// An executed grasp's report came in (the driver times the execution).
+    Executed,
     /// The episode is over.
     Finish(Outcome),
     /// The episode cannot be finished.
@@ -113,6 +125,17 @@ pub struct Outcome {
     pub attempts: u32,
     /// Why the episode ended without the loop's verdict, if it did.
     pub failure: Option<String>,
+    /// The grasp's execution, when the episode found one and the run executes.
+    pub execution: Option<ExecutionRecord>,
+}
+
+/// Where in the episode the machine is.
+#[derive(Debug, Clone)]
+enum Phase {
+    /// Views, fusion, grasp synthesis and moves, until the loop's verdict.
+    Explore,
+    /// Executing the grasp found (boxed: it holds a whole grasp report).
+    Execute(Box<execute::Executing>),
 }
 
 /// Counts over the episode, for the run's summary.
@@ -145,6 +168,7 @@ pub struct EpisodeMachine {
     /// A death was seen and no answer has come since.
     recovering: bool,
     finished: bool,
+    phase: Phase,
     /// What the episode has counted so far.
     pub counters: Counters,
 }
@@ -167,6 +191,7 @@ impl EpisodeMachine {
             lost_state: false,
             recovering: false,
             finished: false,
+            phase: Phase::Explore,
             counters: Counters::default(),
         }
     }
@@ -206,19 +231,37 @@ impl EpisodeMachine {
             Event::Timeout => self.replay(),
             Event::Notice(n) => self.notice(&n),
             Event::Grasp(g) if self.current(&g.tag) => {
-                self.grasp = Some(g);
-                let mut actions = Vec::new();
-                if std::mem::take(&mut self.recovering) {
-                    actions.push(Action::Recovered);
+                let mut actions = self.recovered();
+                if matches!(self.phase, Phase::Explore) {
+                    self.grasp = Some(*g);
+                    actions.extend(self.advance());
+                } else {
+                    actions.extend(self.looked(&g));
                 }
-                actions.extend(self.advance());
                 actions
             }
-            Event::Direction(d) if self.current(&d.tag) => {
+            Event::Direction(d) if self.current(&d.tag) && matches!(self.phase, Phase::Explore) => {
                 self.direction = Some(d);
                 self.advance()
             }
-            Event::Grasp(_) | Event::Direction(_) => Vec::new(),
+            Event::Execution(r) if self.current(&r.tag) => {
+                let mut actions = self.recovered();
+                let next = self.executed(&r);
+                if !next.is_empty() {
+                    actions.push(Action::Executed);
+                }
+                actions.extend(next);
+                actions
+            }
+            Event::Grasp(_) | Event::Direction(_) | Event::Execution(_) => Vec::new(),
+        }
+    }
+
+    /// `Recovered` when this is the first answer after a death.
+    fn recovered(&mut self) -> Vec<Action> {
+        match std::mem::take(&mut self.recovering) {
+            true => vec![Action::Recovered],
+            false => Vec::new(),
         }
     }
 
@@ -251,6 +294,9 @@ impl EpisodeMachine {
             self.counters.rejected += 1;
             return self.replay();
         }
+        if let Phase::Execute(_) = self.phase {
+            return self.look_failed(n, reason.name());
+        }
         // The same frames give the same answer: replaying cannot help.
         self.finished = true;
         vec![Action::Finish(self.outcome(
@@ -280,11 +326,16 @@ impl EpisodeMachine {
         let replaying = c < self.asked.len();
         if !replaying {
             if let Some(end) = end_after(c, g.success == 1, self.config.max_steps) {
-                self.finished = true;
                 let done = Action::CycleDone {
                     grasp: g.tag,
                     direction: None,
                 };
+                if self.config.execute && g.success == 1 {
+                    let mut actions = vec![done];
+                    actions.extend(self.begin_execution(end, g));
+                    return actions;
+                }
+                self.finished = true;
                 return vec![done, Action::Finish(self.outcome(end, None))];
             }
         }
@@ -322,6 +373,8 @@ impl EpisodeMachine {
         self.counters.reissued += 1;
         self.attempt += 1;
         self.cycle = 0;
+        // An execution in flight starts again once the replay has found the grasp.
+        self.phase = Phase::Explore;
         self.issue()
     }
 
@@ -336,14 +389,10 @@ impl EpisodeMachine {
                 s.index, s.object, s.seed, self.config.max_attempts
             ))];
         }
-        let tag = Tag {
-            run: self.config.run,
-            episode: self.spec.index as u32,
-            cycle: self.cycle,
-            attempt: self.attempt,
-            seed: self.spec.seed,
-            ..Default::default()
-        };
+        if let Phase::Execute(x) = &self.phase {
+            // A stateless actor restarted during execution: the same request again.
+            return vec![Action::Issue(x.request)];
+        }
         let c = self.cycle as usize;
         let (kind, direction) = match c {
             0 => (RequestKind::Start, 0),
@@ -352,17 +401,34 @@ impl EpisodeMachine {
         self.grasp = None;
         self.direction = None;
         vec![Action::Issue(CycleRequest {
+            direction,
+            // A replayed move (recovery) is placed, not driven again: the
+            // arm got there before, and re-driving would take seconds.
+            driven: (self.config.driven && c >= self.asked.len()) as u32,
+            ..self.request(kind)
+        })]
+    }
+
+    /// A request of `kind` for the current cycle and attempt.
+    fn request(&self, kind: RequestKind) -> CycleRequest {
+        let tag = Tag {
+            run: self.config.run,
+            episode: self.spec.index as u32,
+            cycle: self.cycle,
+            attempt: self.attempt,
+            seed: self.spec.seed,
+            ..Default::default()
+        };
+        CycleRequest {
             tag,
             kind: kind as u32,
             object_id: self.spec.object_id,
             initial_theta_rad: self.spec.start[0],
             initial_phi_rad: self.spec.start[1],
-            direction,
-            // A replayed move (recovery) is placed, not driven again: the
-            // arm got there before, and re-driving would take seconds.
-            driven: (self.config.driven && c >= self.asked.len()) as u32,
+            driven: self.config.driven as u32,
             centre_m: self.centre_m,
-        })]
+            ..Default::default()
+        }
     }
 
     fn outcome(&self, end: EpisodeEnd, failure: Option<String>) -> Outcome {
@@ -374,6 +440,7 @@ impl EpisodeMachine {
             made: self.made.clone(),
             attempts: self.attempt,
             failure,
+            execution: None,
         }
     }
 }

@@ -177,6 +177,10 @@ pub struct Plan {
     /// descriptor file that changed under it (empty in older run folders).
     #[serde(default)]
     pub descriptor_digest: String,
+    /// Whether each episode's grasp is executed (false in run folders from
+    /// before execution, which continue as they began).
+    #[serde(default)]
+    pub execute: bool,
 }
 
 /// A 64-bit FNV-1a digest in hex: enough to notice an edited descriptor.
@@ -233,6 +237,7 @@ impl Plan {
             ("chaos", self.chaos != other.chaos),
             ("max_steps", self.max_steps != other.max_steps),
             ("method", self.method != other.method),
+            ("execute", self.execute != other.execute),
             (
                 "descriptor",
                 self.descriptor_digest != other.descriptor_digest,
@@ -297,6 +302,7 @@ mod tests {
             max_steps: 5,
             method: "policy".into(),
             descriptor_digest: digest("x"),
+            execute: true,
         };
         plan.save(&dir).unwrap();
         let text = std::fs::read_to_string(dir.join("run.json")).unwrap();
@@ -333,14 +339,16 @@ mod tests {
             max_steps: 5,
             method: "policy".into(),
             descriptor_digest: digest("a"),
+            execute: true,
         };
         assert!(a.differences(&a.clone()).is_empty());
         let b = Plan {
             seed: 8,
             descriptor_digest: digest("b"),
+            execute: false,
             ..a.clone()
         };
-        assert_eq!(a.differences(&b), ["seed", "descriptor"]);
+        assert_eq!(a.differences(&b), ["seed", "execute", "descriptor"]);
         assert_ne!(digest("a"), digest("b"));
     }
 }

@@ -44,6 +44,17 @@ pub struct RunSummary {
     pub hard_succeeded: usize,
     /// Episodes ended by a deterministic failure (no table plane, no object).
     pub failed: usize,
+    /// Episodes whose found grasp was executed.
+    pub executed: usize,
+    /// Executed episodes in which a grasp held.
+    pub held: usize,
+    /// `held` over `executed`; None when nothing was executed.
+    pub held_rate: Option<f64>,
+    /// Hard episodes whose grasp was executed, and of those how many held
+    /// (the figures `vantage eval --execute` reports).
+    pub hard_executed: usize,
+    /// Hard executed episodes in which a grasp held.
+    pub hard_held: usize,
     /// Planned episodes not finished.
     pub lost: usize,
     /// Restarts per actor.

@@ -9,7 +9,7 @@ pub mod plan;
 pub mod quality;
 
 pub use collision::{Collision, GripperModel, Obstacles};
-pub use plan::{estimate_mass, plan, HoldModel, MassEstimate, PlannedGrasp};
+pub use plan::{estimate_mass, plan, same_contacts, HoldModel, MassEstimate, PlannedGrasp};
 
 use crate::fusion::FusionOutput;
 use crate::kdtree::Index;

@@ -14,7 +14,7 @@ use crate::fusion::FusionOutput;
 use crate::P3;
 use nalgebra::{Point3, Vector3};
 use serde::{Deserialize, Serialize};
-use std::collections::HashMap;
+use std::collections::BTreeMap;
 
 /// What the planner assumes about the grip and the object.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -110,12 +110,24 @@ impl PlannedGrasp {
     }
 }
 
+/// Whether two grasps touch the object at the same places: each contact
+/// within 1 cm of one of the other's (in either order). Planning keeps one
+/// of such grasps, and re-planning skips those near a failed one.
+pub fn same_contacts(p: &[P3; 2], q: &[P3; 2]) -> bool {
+    let [a, b] = p;
+    let [c, d] = q;
+    ((a - c).norm() < 0.01 && (b - d).norm() < 0.01)
+        || ((a - d).norm() < 0.01 && (b - c).norm() < 0.01)
+}
+
 /// Volume and centre of mass of the fused object, each seen point's column
 /// down to the table plane counted as solid (the object rests on the table
 /// and the camera sees it from above), on a grid of `cell_m`.
 pub fn estimate_mass(fused: &FusionOutput, cell_m: f32, density_kg_m3: f32) -> MassEstimate {
     let up = fused.plane.n();
-    let mut columns: HashMap<(i64, i64), (f32, P3)> = HashMap::new();
+    // Ordered: the sums below must add in the same order in every process
+    // (a HashMap's random order changed the margins in the last digits).
+    let mut columns: BTreeMap<(i64, i64), (f32, P3)> = BTreeMap::new();
     for p in &fused.object {
         let key = ((p.x / cell_m).floor() as i64, (p.y / cell_m).floor() as i64);
         let h = fused.plane.height(p);
@@ -294,12 +306,7 @@ pub fn plan(
     });
     let mut kept: Vec<PlannedGrasp> = Vec::new();
     for p in plans {
-        let near = |k: &PlannedGrasp| {
-            let [a, b] = p.grasp.contacts;
-            let [c, d] = k.grasp.contacts;
-            ((a - c).norm() < 0.01 && (b - d).norm() < 0.01)
-                || ((a - d).norm() < 0.01 && (b - c).norm() < 0.01)
-        };
+        let near = |k: &PlannedGrasp| same_contacts(&p.grasp.contacts, &k.grasp.contacts);
         if !kept.iter().any(near) {
             kept.push(p);
         }

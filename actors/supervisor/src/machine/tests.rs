@@ -19,8 +19,16 @@ fn machine(max_steps: usize, driven: bool) -> EpisodeMachine {
             max_steps,
             driven,
             max_attempts: 4,
+            execute: false,
         },
     )
+}
+
+/// A machine that executes the grasp it finds.
+fn executing(max_steps: usize) -> EpisodeMachine {
+    let mut m = machine(max_steps, false);
+    m.config.execute = true;
+    m
 }
 
 /// The single request among `actions`.
@@ -48,7 +56,7 @@ fn finished(actions: &[Action]) -> Outcome {
 
 /// The grasp answer to `req`: good or not, the move motion made, a quality.
 fn grasp(req: &CycleRequest, good: bool, made: Direction) -> Event {
-    Event::Grasp(GraspReport {
+    Event::Grasp(Box::new(GraspReport {
         tag: req.tag,
         success: good as u32,
         quality_deg: if good {
@@ -59,7 +67,7 @@ fn grasp(req: &CycleRequest, good: bool, made: Direction) -> Event {
         made: made.index() as u32,
         first_centroid: [0.1, 0.2, 0.05],
         ..Default::default()
-    })
+    }))
 }
 
 fn direction(req: &CycleRequest, d: Direction) -> Event {
@@ -331,3 +339,5 @@ fn the_machine_gives_up_after_its_attempts() {
         other => panic!("expected GiveUp, got {other:?}"),
     }
 }
+
+mod execution;

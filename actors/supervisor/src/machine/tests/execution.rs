@@ -1,0 +1,247 @@
+//! The execution phase: one test per rule of `machine/execute.rs`.
+
+use super::*;
+use vantage_schemas::{ExecutionFailure, GraspPlan, Pose, Text, MAX_PLANS};
+
+/// A plan whose contacts are 5 cm apart along x, starting at `x`.
+fn plan_at(x: f64, checked: bool) -> GraspPlan {
+    GraspPlan {
+        gripper_pose: Pose {
+            position_m: [x + 0.025, 0.0, 0.05],
+            ..Pose::IDENTITY
+        },
+        contacts_m: [[x, 0.0, 0.05], [x + 0.05, 0.0, 0.05]],
+        width_m: 0.05,
+        margin: if checked { 2.0 } else { 0.0 },
+        quality_deg: 170.0,
+        checked: checked as u32,
+        _pad: 0,
+    }
+}
+
+/// The grasp report for `req`: good or not, with `plans`.
+fn planned(req: &CycleRequest, good: bool, plans: &[GraspPlan]) -> Event {
+    let Event::Grasp(mut g) = grasp(req, good, Direction::N) else {
+        unreachable!()
+    };
+    g.plan_count = plans.len() as u32;
+    g.plans[..plans.len()].copy_from_slice(plans);
+    assert!(plans.len() <= MAX_PLANS);
+    Event::Grasp(g)
+}
+
+/// Motion's report on the Execute request `req`.
+fn report(req: &CycleRequest, failure: ExecutionFailure, moved: bool) -> Event {
+    Event::Execution(Box::new(ExecutionReport {
+        tag: req.tag,
+        execution: req.execution,
+        held: (failure == ExecutionFailure::None) as u32,
+        failure: failure as u32,
+        moved: moved as u32,
+        lift_m: 0.1,
+        reason: Text::new(failure.name()),
+        ..Default::default()
+    }))
+}
+
+fn executes(actions: &[Action], plan: &GraspPlan, execution: u32) -> CycleRequest {
+    let r = issued(actions);
+    assert_eq!(r.kind().unwrap(), RequestKind::Execute);
+    assert_eq!(r.execution, execution);
+    assert_eq!(r.gripper_pose, plan.gripper_pose);
+    assert_eq!(r.width_m, plan.width_m);
+    r
+}
+
+#[test]
+fn a_found_grasp_is_executed_and_a_hold_ends_the_episode() {
+    let mut m = executing(5);
+    let r0 = issued(&m.start());
+    let plans = [plan_at(0.0, true), plan_at(0.1, true)];
+    let actions = m.handle(planned(&r0, true, &plans));
+    assert!(matches!(actions[0], Action::CycleDone { .. }));
+    let x1 = executes(&actions, &plans[0], 1);
+    assert_eq!(x1.tag.cycle, 0, "executed from the view that found it");
+    let actions = m.handle(report(&x1, ExecutionFailure::None, false));
+    assert_eq!(actions[0], Action::Executed);
+    let o = finished(&actions);
+    assert_eq!(o.success_after, Some(0), "found is the loop's verdict");
+    let x = o.execution.expect("executed");
+    assert!(x.held);
+    assert_eq!(x.attempts.len(), 1);
+    assert_eq!(
+        (x.attempts[0].failure.as_deref(), x.attempts[0].margin),
+        (None, 2.0)
+    );
+}
+
+#[test]
+fn after_a_failure_that_left_the_object_the_next_plan_not_near_it_is_tried() {
+    let mut m = executing(5);
+    let r0 = issued(&m.start());
+    // The second plan touches within 1 cm of the first: skipped after it fails.
+    let plans = [plan_at(0.0, true), plan_at(0.005, true), plan_at(0.1, true)];
+    let x1 = executes(&m.handle(planned(&r0, true, &plans)), &plans[0], 1);
+    let x2 = executes(
+        &m.handle(report(&x1, ExecutionFailure::Slipped, false)),
+        &plans[2],
+        2,
+    );
+    assert_eq!(x2.tag.cycle, 0, "no look: the cloud still shows the object");
+    let o = finished(&m.handle(report(&x2, ExecutionFailure::None, false)));
+    let x = o.execution.unwrap();
+    assert!(x.held);
+    assert_eq!(x.attempts[0].failure.as_deref(), Some("slipped"));
+    assert!(!x.attempts[1].looked_again);
+}
+
+#[test]
+fn a_failure_that_moved_the_object_looks_again_and_plans_on_the_look() {
+    let mut m = executing(5);
+    let r0 = issued(&m.start());
+    let r1 = step(&mut m, &r0, Direction::N);
+    let plans = [plan_at(0.0, true)];
+    let x1 = executes(&m.handle(planned(&r1, true, &plans)), &plans[0], 1);
+    let look = issued(&m.handle(report(&x1, ExecutionFailure::Dropped, true)));
+    assert_eq!(look.kind().unwrap(), RequestKind::Look);
+    assert_eq!((look.tag.cycle, look.execution), (2, 1));
+    // A direction from the policy on the look's frame means nothing now.
+    assert!(m.handle(direction(&look, Direction::E)).is_empty());
+    // On the look, the unchecked found grasp is not offered again.
+    let again = [plan_at(0.3, false), plan_at(0.2, true)];
+    let x2 = executes(&m.handle(planned(&look, false, &again)), &again[1], 2);
+    assert_eq!(x2.tag.cycle, 2);
+    let o = finished(&m.handle(report(&x2, ExecutionFailure::Blocked, false)));
+    let x = o.execution.unwrap();
+    assert!(!x.held);
+    assert_eq!(x.attempts.len(), 2);
+    assert!(x.attempts[1].looked_again);
+    assert_eq!(
+        x.stopped.as_deref(),
+        Some("no untried grasp with a clear approach")
+    );
+    assert_eq!(o.qualities.len(), 2, "a look is not a move of the episode");
+    assert_eq!(o.success_after, Some(1));
+}
+
+#[test]
+fn the_found_grasp_is_executed_unchecked_only_when_nothing_was_planned() {
+    let mut m = executing(5);
+    let r0 = issued(&m.start());
+    let found = [plan_at(0.0, false)];
+    let x1 = executes(&m.handle(planned(&r0, true, &found)), &found[0], 1);
+    let o = finished(&m.handle(report(&x1, ExecutionFailure::Blocked, false)));
+    let x = o.execution.unwrap();
+    assert_eq!((x.held, x.attempts[0].margin), (false, 0.0));
+}
+
+#[test]
+fn execution_stops_after_three_grasps() {
+    let mut m = executing(5);
+    let r0 = issued(&m.start());
+    let plans: Vec<GraspPlan> = (0..5).map(|i| plan_at(0.1 * i as f64, true)).collect();
+    let mut x = executes(&m.handle(planned(&r0, true, &plans)), &plans[0], 1);
+    for (k, next) in plans.iter().enumerate().take(3).skip(1) {
+        let actions = m.handle(report(&x, ExecutionFailure::Missed, false));
+        x = executes(&actions, next, k as u32 + 1);
+    }
+    let o = finished(&m.handle(report(&x, ExecutionFailure::Missed, false)));
+    let rec = o.execution.unwrap();
+    assert_eq!(rec.attempts.len(), 3);
+    assert_eq!(rec.stopped.as_deref(), Some("3 attempts failed"));
+}
+
+#[test]
+fn motion_restarting_during_execution_replays_the_episode_and_executes_again() {
+    let mut m = executing(5);
+    let r0 = issued(&m.start());
+    let r1 = step(&mut m, &r0, Direction::W);
+    let plans = [plan_at(0.0, true)];
+    let x1 = executes(&m.handle(planned(&r1, true, &plans)), &plans[0], 1);
+    m.handle(Event::Died {
+        actor: "motion".into(),
+    });
+    let p0 = issued(&m.handle(Event::Restarted {
+        actor: "motion".into(),
+        stateful: true,
+    }));
+    assert_eq!(
+        (p0.kind().unwrap(), p0.tag.attempt),
+        (RequestKind::Start, 2)
+    );
+    // The old attempt's report is dropped.
+    assert!(m
+        .handle(report(&x1, ExecutionFailure::None, false))
+        .is_empty());
+    let p1 = issued(&m.handle(grasp(&p0, false, Direction::W)));
+    let again = executes(&m.handle(planned(&p1, true, &plans)), &plans[0], 1);
+    assert_eq!(again.tag.attempt, 2);
+    let o = finished(&m.handle(report(&again, ExecutionFailure::None, false)));
+    assert_eq!((o.attempts, o.execution.unwrap().attempts.len()), (2, 1));
+}
+
+#[test]
+fn a_stateless_restart_during_a_look_sends_the_look_again() {
+    let mut m = executing(5);
+    let r0 = issued(&m.start());
+    let plans = [plan_at(0.0, true)];
+    let x1 = executes(&m.handle(planned(&r0, true, &plans)), &plans[0], 1);
+    let look = issued(&m.handle(report(&x1, ExecutionFailure::Dropped, true)));
+    m.handle(Event::Died {
+        actor: "grasp".into(),
+    });
+    let again = issued(&m.handle(Event::Restarted {
+        actor: "grasp".into(),
+        stateful: false,
+    }));
+    assert_eq!(again, look);
+}
+
+#[test]
+fn a_look_that_shows_no_object_stops_execution_but_keeps_the_verdict() {
+    let mut m = executing(5);
+    let r0 = issued(&m.start());
+    let plans = [plan_at(0.0, true)];
+    let x1 = executes(&m.handle(planned(&r0, true, &plans)), &plans[0], 1);
+    let look = issued(&m.handle(report(&x1, ExecutionFailure::Blocked, true)));
+    let o = finished(&m.handle(notice(&look, NoticeReason::NoObject)));
+    assert_eq!((o.success_after, o.failure.as_deref()), (Some(0), None));
+    let x = o.execution.unwrap();
+    assert!(!x.held);
+    assert_eq!(
+        x.stopped.as_deref(),
+        Some("looking again after a failed grasp: no object in the first view")
+    );
+}
+
+#[test]
+fn a_report_for_another_execution_or_cycle_is_dropped() {
+    let mut m = executing(5);
+    let r0 = issued(&m.start());
+    let plans = [plan_at(0.0, true)];
+    let x1 = executes(&m.handle(planned(&r0, true, &plans)), &plans[0], 1);
+    let mut other = x1;
+    other.execution = 2;
+    assert!(m
+        .handle(report(&other, ExecutionFailure::None, false))
+        .is_empty());
+    let mut other = x1;
+    other.tag.cycle = 1;
+    assert!(m
+        .handle(report(&other, ExecutionFailure::None, false))
+        .is_empty());
+    assert!(
+        finished(&m.handle(report(&x1, ExecutionFailure::None, false)))
+            .execution
+            .unwrap()
+            .held
+    );
+}
+
+#[test]
+fn a_run_that_does_not_execute_ends_at_the_verdict() {
+    let mut m = machine(5, false);
+    let r0 = issued(&m.start());
+    let o = finished(&m.handle(planned(&r0, true, &[plan_at(0.0, true)])));
+    assert_eq!(o.execution, None);
+}
