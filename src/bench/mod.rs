@@ -5,6 +5,7 @@
 pub mod cycle;
 pub mod idle;
 pub mod ipc;
+pub mod motion;
 pub mod perception;
 pub mod physics;
 pub mod render;
@@ -67,6 +68,17 @@ pub enum Bench {
         /// realtime is the goal's mode.
         #[arg(long, value_enum, default_value = "realtime")]
         clock: ClockArg,
+    },
+    /// Viewsphere moves of the arm under physics: along the arc, within the joints' limits.
+    Motion {
+        #[arg(long)]
+        json: bool,
+        /// Random walks per test object.
+        #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u64).range(1..=10_000))]
+        walks: u64,
+        /// Moves per walk.
+        #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..=1000))]
+        steps: u64,
     },
     /// Physics speed of the full world against real time.
     Physics {
@@ -131,6 +143,7 @@ pub fn run(what: Bench) -> anyhow::Result<()> {
             cycle::run(episodes, chaos, clock, json)
         }
         Bench::Physics { json, seconds } => physics::run(json, seconds),
+        Bench::Motion { json, walks, steps } => motion::run(json, walks as usize, steps as usize),
     }
 }
 

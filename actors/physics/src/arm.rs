@@ -27,14 +27,28 @@ pub struct ArmConfig {
     pub wrist_m: f64,
     /// Joint limits, per joint, [lower, upper].
     pub limits_rad: [[f64; 2]; 6],
-    /// Position-motor stiffness of every joint (default 4000).
+    /// Position-motor stiffness of every joint in free-space moves, per
+    /// second squared (default 20000: a stiff position servo that ends a
+    /// move within a few per cent of its profile's time).
     pub stiffness: f64,
-    /// Position-motor damping of every joint (default 400).
+    /// Position-motor damping of every joint in free-space moves (default 400).
     pub damping: f64,
+    /// Stiffness while the hand makes contact: the approach, the grip, the
+    /// lift and the hold (default 4000: compliant, as an impedance-controlled
+    /// arm grasps, so that a hand that meets the object is held off its path
+    /// instead of shoving the object).
+    pub contact_stiffness: f64,
+    /// Damping while the hand makes contact (default 400).
+    pub contact_damping: f64,
     /// Largest torque of every joint motor, N m (default 400).
     pub max_torque_nm: f64,
-    /// Joint-space speed limit for planned moves.
-    pub max_joint_speed_rad_s: f64,
+    /// Joint speed limits, rad/s, per joint (default: the Franka Emika
+    /// Panda's datasheet limits of its joints 1, 2, 4, 5, 6 and 7, which
+    /// move as ours do: 2.175, 2.175, 2.175, 2.61, 2.61, 2.61).
+    pub max_speed_rad_s: [f64; 6],
+    /// Joint acceleration limits, rad/s^2, per joint (default: the same
+    /// Panda joints' 15, 7.5, 12.5, 15, 20, 20).
+    pub max_accel_rad_s2: [f64; 6],
 }
 
 impl Default for ArmConfig {
@@ -46,18 +60,25 @@ impl Default for ArmConfig {
             upper_arm_m: 0.48,
             forearm_m: 0.45,
             wrist_m: 0.10,
+            // The yaw and the two rolls turn a full turn each way, as every
+            // joint of a UR5e does: with half a turn each way, the camera
+            // circling the object meets a seam where the yaw must swing
+            // back a whole turn.
             limits_rad: [
-                [-pi, pi],
+                [-2.0 * pi, 2.0 * pi],
                 [-2.2, 2.2],
                 [-2.8, 2.8],
-                [-pi, pi],
+                [-2.0 * pi, 2.0 * pi],
                 [-2.2, 2.2],
-                [-pi, pi],
+                [-2.0 * pi, 2.0 * pi],
             ],
-            stiffness: 4000.0,
+            stiffness: 20000.0,
             damping: 400.0,
+            contact_stiffness: 4000.0,
+            contact_damping: 400.0,
             max_torque_nm: 400.0,
-            max_joint_speed_rad_s: 2.0,
+            max_speed_rad_s: [2.175, 2.175, 2.175, 2.61, 2.61, 2.61],
+            max_accel_rad_s2: [15.0, 7.5, 12.5, 15.0, 20.0, 20.0],
         }
     }
 }
@@ -105,6 +126,26 @@ impl ArmDesign {
             Vector3::zeros(),
             Vector3::new(0.0, 0.0, -c.wrist_m),
         ]
+    }
+
+    /// The frame of each joint's link at angles `q`, world frame: link `i`
+    /// turns about joint `i`; the last is the flange.
+    pub fn link_frames(&self, q: &[f64; 6]) -> [Isometry3<f64>; 6] {
+        let [bx, by, bz] = self.config.base_m;
+        let mut pose = Isometry3::translation(bx, by, bz);
+        let offsets = self.joint_offsets();
+        std::array::from_fn(|i| {
+            let axis = nalgebra::Unit::new_normalize(Vector3::from(JOINT_AXES[i]));
+            pose = pose
+                * Translation3::from(offsets[i])
+                * UnitQuaternion::from_axis_angle(&axis, q[i]);
+            pose
+        })
+    }
+
+    /// The flange frame at joint angles `q` (forward kinematics).
+    pub fn flange_pose(&self, q: &[f64; 6]) -> Isometry3<f64> {
+        self.link_frames(q)[5]
     }
 
     /// Camera frame (optical: x right, y down, z forward) in the flange frame:

@@ -1,8 +1,12 @@
 //! The physics world: table, object, arm, gripper; moves, grasps, snapshots.
 
 use crate::arm::{ArmConfig, ArmDesign, FINGER_HALF_M, FINGER_TRAVEL_M, JOINT_AXES, PALM_HALF_M};
+use crate::profile::TimedPath;
+
+mod planning;
 use crate::error::PhysicsError;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+pub use planning::{PlannedMove, Route};
 use rapier3d::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::time::{Duration, Instant};
@@ -70,6 +74,11 @@ pub struct MotionConfig {
     /// Speed of the hand along the approach from the pre-grasp pose, m/s
     /// (default 0.05).
     pub approach_speed_m_s: f64,
+    /// Scale of the joints' acceleration limits for the approach and the
+    /// lift, in (0, 1] (default 0.2): as MoveIt's acceleration scaling, a
+    /// grasp is not made at the arm's full acceleration (it shakes a caged
+    /// object out of the fingers).
+    pub grasp_accel_scale: f64,
     /// How much wider than the planned grasp the fingers open before the
     /// approach, per side, metres (default 15 mm; capped by the 80 mm stroke).
     pub preshape_margin_m: f64,
@@ -104,6 +113,7 @@ impl Default for MotionConfig {
             grip_force_n: 70.0,
             close_speed_m_s: 0.05,
             approach_speed_m_s: 0.05,
+            grasp_accel_scale: 0.2,
             transit_height_m: 0.35,
             lift_speed_m_s: 0.1,
             blocked_m: 0.010,
@@ -133,6 +143,11 @@ pub enum MoveError {
         /// Remaining angle from the target, degrees.
         error_deg: f64,
     },
+    /// Every route there would bring the arm into the table or the object.
+    Collides {
+        /// Which part would hit what, and where.
+        reason: String,
+    },
 }
 
 impl std::fmt::Display for MoveError {
@@ -145,6 +160,7 @@ impl std::fmt::Display for MoveError {
                 error_m * 1e3,
                 error_deg
             ),
+            MoveError::Collides { reason } => write!(f, "no clear route: {reason}"),
         }
     }
 }
@@ -162,6 +178,11 @@ pub struct MoveReport {
     pub error_m: f64,
     /// Final angle of the moved frame from its target, degrees.
     pub error_deg: f64,
+    /// Seconds the move's speed profile takes (the motors then settle on
+    /// the goal; `sim_s` includes that).
+    pub planned_s: f64,
+    /// How the move was made.
+    pub route: Route,
 }
 
 /// Why an executed grasp did not hold.
@@ -241,6 +262,8 @@ pub struct World {
     pub config: MotionConfig,
     /// The arm's design: geometry, gripper and camera mounts.
     pub design: ArmDesign,
+    /// The joint motors use the contact gains (the hand is making contact).
+    compliant: bool,
     /// The fixed table.
     pub table: Table,
     h: Handles,
@@ -253,16 +276,6 @@ fn v(x: f64, y: f64, z: f64) -> Vector {
 
 fn angle_deg(a: &UnitQuaternion<f64>, b: &UnitQuaternion<f64>) -> f64 {
     a.angle_to(b).to_degrees()
-}
-
-/// Wraps an angle into (-pi, pi].
-fn wrap(a: f64) -> f64 {
-    let t = std::f64::consts::TAU;
-    let mut x = (a + std::f64::consts::PI).rem_euclid(t) - std::f64::consts::PI;
-    if x <= -std::f64::consts::PI {
-        x += t;
-    }
-    x
 }
 
 impl World {
@@ -417,6 +430,7 @@ impl World {
             physics,
             config,
             design,
+            compliant: false,
             table,
             h: Handles {
                 table: table_body,
@@ -489,13 +503,7 @@ impl World {
 
     /// Forward kinematics of the flange for joint angles `q` (world frame).
     pub fn flange_fk(&self, q: &[f64; 6]) -> Isometry3<f64> {
-        let [bx, by, bz] = self.config.arm.base_m;
-        let mut pose = Isometry3::translation(bx, by, bz);
-        for (i, off) in self.design.joint_offsets().iter().enumerate() {
-            let axis = nalgebra::Unit::new_normalize(Vector3::from(JOINT_AXES[i]));
-            pose = pose * Translation3::from(*off) * UnitQuaternion::from_axis_angle(&axis, q[i]);
-        }
-        pose
+        self.design.flange_pose(q)
     }
 
     /// The flange pose as rapier has it now.
@@ -513,116 +521,28 @@ impl World {
         camera * self.design.camera_in_flange().inverse()
     }
 
-    fn within_limits(&self, q: &[f64; 6]) -> bool {
-        q.iter()
-            .zip(self.config.arm.limits_rad.iter())
-            .all(|(a, [lo, hi])| *a >= *lo - 1e-9 && *a <= *hi + 1e-9)
-    }
-
-    /// Inverse kinematics of the flange by rapier's multibody solver (damped
-    /// least squares), tried from the current configuration and from a few
-    /// canonical ones; the first solution within the joint limits and the pose
-    /// tolerances wins.
+    /// Inverse kinematics of the flange (closed form, `ik`): the solution
+    /// within the joint limits nearest the current configuration.
     pub fn solve_ik(&self, target: &Isometry3<f64>) -> Result<[f64; 6], MoveError> {
         self.solve_ik_from(target, &self.joints())
     }
 
-    /// Inverse kinematics tried first from `seed` (then the canonical seeds):
+    /// The joint solution for `target` within the limits nearest `seed`:
     /// seeding with the previous waypoint's solution keeps a path on one branch.
     pub fn solve_ik_from(
         &self,
         target: &Isometry3<f64>,
         seed: &[f64; 6],
     ) -> Result<[f64; 6], MoveError> {
-        let (mb, _) =
-            self.physics
-                .multibody_joints
-                .get(self.h.joints[0])
-                .ok_or(MoveError::Unreachable {
-                    reason: "the arm is missing".into(),
-                })?;
-        let ndofs = mb.ndofs();
-        let ids = self.link_ids();
-        let assembly: Vec<usize> = ids
-            .iter()
-            .map(|id| mb.link(*id).map(|l| l.assembly_id()).unwrap_or(0))
-            .collect();
-        let arm_links: Vec<usize> = ids.to_vec();
-        let current = self.joints();
-        let [bx, by, _] = self.config.arm.base_m;
-        let yaw = (target.translation.y - by).atan2(target.translation.x - bx);
-        let mut seeds = vec![*seed, current];
-        for y in [yaw, wrap(yaw + std::f64::consts::PI)] {
-            for (s, e, w) in [
-                (0.6, -1.2, 0.6),
-                (-0.6, 1.2, -0.6),
-                (0.3, -1.8, 1.5),
-                (1.0, -0.6, 0.2),
-            ] {
-                seeds.push([y, s, e, 0.0, w, 0.0]);
-            }
-        }
-        let options = InverseKinematicsOption {
-            damping: 0.02,
-            max_iters: 150,
-            constrained_axes: JointAxesMask::all(),
-            epsilon_linear: 1e-5,
-            epsilon_angular: 1e-5,
-        };
-        let goal = pose_to_glam(target);
-        let mut best: Option<(f64, f64)> = None;
-        for seed in seeds {
-            let mut disp = DVector::zeros(ndofs);
-            for i in 0..6 {
-                disp[assembly[i]] = (seed[i] - current[i]) as f32;
-            }
-            mb.inverse_kinematics(
-                &self.physics.bodies,
-                ids[5],
-                &options,
-                &goal,
-                |link| arm_links.contains(&link.link_id()),
-                &mut disp,
-            );
-            let mut q = [0.0; 6];
-            for i in 0..6 {
-                let raw = current[i] + disp[assembly[i]] as f64;
-                let [lo, hi] = self.config.arm.limits_rad[i];
-                // Any angle equivalent modulo a full turn will do: take the one
-                // within the limits nearest the seed, so paths do not jump a turn.
-                let tau = std::f64::consts::TAU;
-                let base = seed[i] + wrap(raw - seed[i]);
-                q[i] = [base, base - tau, base + tau]
-                    .into_iter()
-                    .filter(|a| *a >= lo - 1e-9 && *a <= hi + 1e-9)
-                    .min_by(|a, b| (a - seed[i]).abs().total_cmp(&(b - seed[i]).abs()))
-                    .unwrap_or(raw);
-            }
-            let reached = self.flange_fk(&q);
-            let err_m = (reached.translation.vector - target.translation.vector).norm();
-            let err_deg = angle_deg(&reached.rotation, &target.rotation);
-            if self.within_limits(&q)
-                && err_m <= self.config.pose_tolerance_m * 0.2
-                && err_deg <= self.config.pose_tolerance_deg * 0.2
-            {
-                return Ok(q);
-            }
-            if best.is_none_or(|(m, _)| err_m < m) {
-                best = Some((err_m, err_deg));
-            }
-        }
-        let (m, d) = best.unwrap_or((f64::INFINITY, f64::INFINITY));
-        Err(MoveError::Unreachable {
-            reason: format!(
-                "no joint solution within the limits; the closest was {:.1} mm and {:.1} degrees away",
-                m * 1e3,
-                d
-            ),
+        crate::ik::nearest(&self.design, target, seed).map_err(|e| MoveError::Unreachable {
+            reason: format!("no joint solution: {e}"),
         })
     }
 
     /// Puts the arm at `q` at once, without dynamics (the kinematic mode).
     pub fn set_joints_kinematic(&mut self, q: &[f64; 6]) {
+        let (k, d) = self.gains();
+        let (k, d) = (k as f32, d as f32);
         let current = self.joints();
         let ids = self.link_ids();
         if let Some((mb, _)) = self.physics.multibody_joints.get_mut(self.h.joints[0]) {
@@ -638,12 +558,9 @@ impl World {
             }
             for i in 0..6 {
                 if let Some(link) = mb.link_mut(ids[i]) {
-                    link.joint.data.set_motor_position(
-                        JointAxis::AngX,
-                        q[i] as f32,
-                        self.config.arm.stiffness as f32,
-                        self.config.arm.damping as f32,
-                    );
+                    link.joint
+                        .data
+                        .set_motor_position(JointAxis::AngX, q[i] as f32, k, d);
                 }
             }
             mb.forward_kinematics(&self.physics.bodies, true);
@@ -668,12 +585,20 @@ impl World {
         }
     }
 
+    /// The joint motors' stiffness and damping: compliant while the hand
+    /// makes contact, stiff otherwise.
+    fn gains(&self) -> (f64, f64) {
+        let arm = &self.config.arm;
+        match self.compliant {
+            true => (arm.contact_stiffness, arm.contact_damping),
+            false => (arm.stiffness, arm.damping),
+        }
+    }
+
     fn set_arm_targets(&mut self, q: &[f64; 6], velocity: &[f64; 6]) {
         let ids = self.link_ids();
-        let (k, d) = (
-            self.config.arm.stiffness as f32,
-            self.config.arm.damping as f32,
-        );
+        let (k, d) = self.gains();
+        let (k, d) = (k as f32, d as f32);
         if let Some((mb, _)) = self.physics.multibody_joints.get_mut(self.h.joints[0]) {
             for i in 0..6 {
                 if let Some(link) = mb.link_mut(ids[i]) {
@@ -720,15 +645,17 @@ impl World {
         path: &[[f64; 6]],
         timeout_s: f64,
     ) -> Result<MoveReport, MoveError> {
-        self.drive_path_within(path, timeout_s, 0.0)
+        self.drive_path_within(path, timeout_s, 0.0, 1.0)
     }
 
-    /// [`World::drive_path`] taking at least `min_duration_s` (a slow approach).
+    /// [`World::drive_path`] taking at least `min_duration_s` (a slow
+    /// approach), with the acceleration limits scaled by `accel_scale`.
     fn drive_path_within(
         &mut self,
         path: &[[f64; 6]],
         timeout_s: f64,
         min_duration_s: f64,
+        accel_scale: f64,
     ) -> Result<MoveReport, MoveError> {
         let goal = *path.last().ok_or(MoveError::Unreachable {
             reason: "empty path".into(),
@@ -741,51 +668,31 @@ impl World {
                 .map(|(x, y)| (x - y).abs())
                 .fold(0.0, f64::max)
         };
-        let mut cumulative = vec![0.0];
-        for w in points.windows(2) {
-            let last = *cumulative.last().unwrap_or(&0.0);
-            cumulative.push(last + span(&w[0], &w[1]));
-        }
-        let total = *cumulative.last().unwrap_or(&0.0);
-        let duration = (total / self.config.arm.max_joint_speed_rad_s)
-            .max(0.1)
-            .max(min_duration_s);
+        let timed = TimedPath::new(&self.design, points, min_duration_s, accel_scale);
+        let duration = timed.duration();
         let mut pace = Pacer::new();
         let t0 = self.time_s;
         let mut steps = 0u64;
-        let mut previous = points[0];
+        let mut previous = self.joints();
         let mut still = 0;
-        // The target at path time `s` (seconds from the start), on the eased
-        // arc length: the motors never see a jump in the target.
-        let target_at = |s: f64| {
-            let t = (s / duration).clamp(0.0, 1.0);
-            let along = total * t * t * (3.0 - 2.0 * t);
-            let k = cumulative
-                .partition_point(|&c| c < along)
-                .clamp(1, points.len() - 1);
-            let seg = (cumulative[k] - cumulative[k - 1]).max(1e-12);
-            let f = ((along - cumulative[k - 1]) / seg).clamp(0.0, 1.0);
-            let mut target = [0.0; 6];
-            for i in 0..6 {
-                target[i] = points[k - 1][i] + (points[k][i] - points[k - 1][i]) * f;
-            }
-            target
-        };
         let dt = self.config.dt_s;
         loop {
-            // Aim at where the path is at the end of this step, with the
-            // path's speed as the motors' velocity target: without that
+            // Aim at where the profile is at the end of this step, with its
+            // velocity as the motors' velocity target: without that
             // feed-forward the damping makes the hand lag centimetres behind.
             let s = self.time_s - t0 + dt;
-            let t = (s / duration).min(1.0);
-            let (ahead, behind) = (target_at(s + dt / 2.0), target_at(s - dt / 2.0));
-            let velocity: [f64; 6] = std::array::from_fn(|i| (ahead[i] - behind[i]) / dt);
-            let target = target_at(s);
-            self.set_arm_targets(&target, &velocity);
+            let (target, velocity, accel) = timed.at(s);
+            // The motors are acceleration-based PD loops: leading the target
+            // by accel / stiffness feeds the profile's acceleration forward,
+            // so the arm does not trail it and arrives with it.
+            let k = self.gains().0;
+            let lead: [f64; 6] = std::array::from_fn(|i| target[i] + accel[i] / k);
+            self.set_arm_targets(&lead, &velocity);
             self.step(&mut pace);
             steps += 1;
             let now = self.joints();
-            if t >= 1.0 && span(&now, &goal) < 1e-3 {
+            let done = s >= duration;
+            if done && span(&now, &goal) < 1e-3 {
                 break;
             }
             // Held off the goal by a contact (a finger on the object, the
@@ -797,7 +704,7 @@ impl World {
                 0
             };
             previous = now;
-            if t >= 1.0 && still >= 20 {
+            if done && still >= 20 {
                 break;
             }
             // Out of time: the report's error says how far off it stayed.
@@ -809,6 +716,8 @@ impl World {
         let want = self.flange_fk(&goal);
         Ok(MoveReport {
             steps,
+            planned_s: duration,
+            route: Route::Joint,
             sim_s: self.time_s - t0,
             error_m: (reached.translation.vector - want.translation.vector).norm(),
             error_deg: angle_deg(&reached.rotation, &want.rotation),
@@ -854,13 +763,28 @@ impl World {
                 sim_s: 0.0,
                 error_m: 0.0,
                 error_deg: 0.0,
+                planned_s: 0.0,
+                route: Route::Placed,
             }
         } else {
             // A straight camera path keeps the hand away from the table, which a
             // straight joint-space path does not.
             let path = self.cartesian_path(&flange)?;
-            self.drive_path(&path, self.config.move_timeout_s)?
+            MoveReport {
+                route: Route::Line,
+                ..self.drive_path(&path, self.config.move_timeout_s)?
+            }
         };
+        self.check_reached(camera, report)
+    }
+
+    /// `report` with the camera's final error from `camera`; an error when
+    /// it stayed outside the pose tolerances.
+    fn check_reached(
+        &self,
+        camera: &Isometry3<f64>,
+        report: MoveReport,
+    ) -> Result<MoveReport, MoveError> {
         let reached = self.camera_pose();
         let error_m = (reached.translation.vector - camera.translation.vector).norm();
         let error_deg = angle_deg(&reached.rotation, &camera.rotation);
@@ -1023,6 +947,17 @@ impl World {
         gripper: &Isometry3<f64>,
         width_m: f64,
     ) -> Result<GraspOutcome, PhysicsError> {
+        let outcome = self.grasp_and_lift(gripper, width_m);
+        // Free-space moves again (a compliant arm lags its path by centimetres).
+        self.compliant = false;
+        outcome
+    }
+
+    fn grasp_and_lift(
+        &mut self,
+        gripper: &Isometry3<f64>,
+        width_m: f64,
+    ) -> Result<GraspOutcome, PhysicsError> {
         let body = self.h.object.ok_or(PhysicsError::NoObject)?;
         // The rise is the centre of mass's: an object that swings about the
         // grasp as it is lifted has not risen with the gripper.
@@ -1051,7 +986,8 @@ impl World {
         match self.cartesian_path(&(lifted * to_flange)) {
             Ok(path) => {
                 let min_s = self.config.lift_m / self.config.lift_speed_m_s;
-                let _ = self.drive_path_within(&path, self.config.move_timeout_s, min_s);
+                let scale = self.config.grasp_accel_scale;
+                let _ = self.drive_path_within(&path, self.config.move_timeout_s, min_s, scale);
             }
             Err(e) => {
                 return Ok(outcome(
@@ -1119,15 +1055,20 @@ impl World {
                 .map_err(|e| (Failure::Unreachable, format!("{what} pose {e}")))?;
             // The approach is slow, as a real grasp's last centimetres are:
             // at speed the joints lag and the pads swing into the object.
-            let min_s = if what == "approach" {
-                self.config.approach_offset_m / self.config.approach_speed_m_s
+            let (min_s, scale) = if what == "approach" {
+                // From here on the hand makes contact: compliant joints.
+                self.compliant = true;
+                (
+                    self.config.approach_offset_m / self.config.approach_speed_m_s,
+                    self.config.grasp_accel_scale,
+                )
             } else {
-                0.0
+                (0.0, 1.0)
             };
             let before = self.object_pose();
             // A hand held off its path by a contact has stopped within a second.
             let report = self
-                .drive_path_within(&path, 1.0, min_s)
+                .drive_path_within(&path, 1.0, min_s, scale)
                 .map_err(|e| (Failure::Blocked, format!("{what} move {e}")))?;
             // On the way to the pre-grasp pose nothing may touch the object.
             if what == "pre-grasp" {

@@ -169,16 +169,15 @@ fn a_box_grasped_across_opposite_faces_is_lifted_and_held() {
 }
 
 #[test]
-fn a_rod_pinched_at_its_equator_or_above_it_is_held() {
-    // A 40 mm rod lying on the table, pinched from above with 40 N a finger.
-    // With the gripper centre 3 mm above the rod's axis the flat 40 mm pads
-    // reach past its equator: held. With the centre 36 mm above the axis
-    // only the pads' lower edges reach the rod, 16 mm above its axis, where
-    // its normals are 53 degrees off the closing axis (antipodal quality 74,
-    // far below 150). A position-controlled grip used to let it squeeze out;
-    // a force-controlled one keeps the pads 24 mm apart at their edges, so
-    // the 40 mm rod hangs caged under them and is held too: the quality
-    // threshold is stricter than the physics here.
+fn a_rod_pinched_at_its_equator_is_held_and_pinched_by_the_pad_edges_it_squeezes_out() {
+    // A 40 mm rod lying on the table, pinched from above with 40 N a finger
+    // by 40 mm deep pads. With the gripper centre 3 mm above the rod's axis
+    // the pads reach past its equator: held. 30 mm above, the pads' lower
+    // edges touch it 10 mm above the axis, where its normals are 30 degrees
+    // off the closing axis, inside the friction cone of 0.8 (38.7 degrees):
+    // held. 36 mm above, the edges touch 16 mm above the axis, 53 degrees
+    // off, outside the cone: the rod squeezes out from under the pads
+    // (antipodal quality 74 there, far below the 150 threshold).
     let rod = ObjectModel {
         name: "rod".into(),
         split: Split::Test,
@@ -196,7 +195,7 @@ fn a_rod_pinched_at_its_equator_or_above_it_is_held() {
         Translation3::new(0.0f32, 0.075, 0.0205),
         UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f32::consts::FRAC_PI_2),
     );
-    for (height, should_hold) in [(0.003, true), (0.036, true)] {
+    for (height, should_hold) in [(0.003, true), (0.030, true), (0.036, false)] {
         let mut w = World::new(
             MotionConfig {
                 grip_force_n: 40.0,
@@ -210,11 +209,17 @@ fn a_rod_pinched_at_its_equator_or_above_it_is_held() {
         let out = w
             .execute_grasp(&top_down(0.0, 0.0, axis_z + height, 0.0), 0.04)
             .unwrap();
-        eprintln!("gripper centre {height} m above the axis: {out:?}");
         assert_eq!(
             out.held, should_hold,
             "gripper centre {height} m above the axis: {out:?}"
         );
+        if !should_hold {
+            assert_eq!(
+                out.failure,
+                Some(vantage_physics::Failure::Slipped),
+                "{out:?}"
+            );
+        }
     }
 }
 
@@ -414,4 +419,84 @@ fn meshes_get_their_hulls_stable_rests_and_the_flat_sided_ones_settle_in_them() 
             );
         }
     }
+}
+
+#[test]
+fn every_move_between_neighbouring_views_of_the_band_is_continuous_within_limits_and_clear() {
+    let mut w = world();
+    let prism = library()
+        .into_iter()
+        .find(|o| o.name == "test_square_prism")
+        .unwrap();
+    w.spawn_object(&prism, &Isometry3::translation(0.0, 0.0, 0.08))
+        .unwrap();
+    let vs = sphere();
+    let limits = w.config.arm.limits_rad;
+    let (mut arcs, mut joints, mut timed) = (0, 0, 0);
+    for k in 0..12 {
+        for phi in [5.0f64, 20.0, 35.0, 50.0, 65.0, 80.0] {
+            let from = View {
+                theta_rad: (k as f64 * 30.0).to_radians(),
+                phi_rad: phi.to_radians(),
+            };
+            for d in Direction::ALL {
+                let to = vs.step(&from, d);
+                // Targets outside the band or the arm's reach are refused
+                // before any move (move_or_replace).
+                if !vs.in_workspace(&to) || !w.reachable(&vs.camera_pose(&to)) {
+                    continue;
+                }
+                w.set_joints_kinematic(&vantage_physics::HOME);
+                w.move_camera(&vs.camera_pose(&from), true).unwrap();
+                let arc = vs.arc(&from.unit(), &to, 2.0);
+                let plan = w
+                    .plan_camera_move(&arc)
+                    .unwrap_or_else(|e| panic!("{from:?} {d:?}: {e}"));
+                for q in &plan.path {
+                    for (a, [lo, hi]) in q.iter().zip(limits) {
+                        assert!(*a >= lo - 1e-9 && *a <= hi + 1e-9, "{q:?}");
+                    }
+                }
+                assert!(w.path_clear(&plan.path).is_ok());
+                match plan.route {
+                    vantage_physics::Route::Arc => {
+                        arcs += 1;
+                        // The camera stays on the sphere looking at its
+                        // centre, and the joints move a little at a time.
+                        let mut last = w.joints();
+                        for q in &plan.path {
+                            let cam = w.flange_fk(q) * w.design.camera_in_flange();
+                            let r = (cam.translation.vector - vs.centre.coords).norm();
+                            assert!((r - 0.40).abs() < 1e-3, "{r} m from the centre");
+                            let forward = cam.rotation * Vector3::z();
+                            let to_centre = (vs.centre.coords - cam.translation.vector).normalize();
+                            assert!(
+                                forward.angle(&to_centre) < 0.01,
+                                "{from:?} {d:?}: looks {} rad off",
+                                forward.angle(&to_centre)
+                            );
+                            let step = (0..6).map(|i| (q[i] - last[i]).abs()).fold(0.0, f64::max);
+                            assert!(step < 0.2, "{from:?} {d:?}: a joint jumps {step} rad");
+                            last = *q;
+                        }
+                        let end = w.flange_fk(plan.path.last().unwrap());
+                        let goal = w.flange_for_camera(arc.last().unwrap());
+                        assert!((end.translation.vector - goal.translation.vector).norm() < 1e-6);
+                    }
+                    _ => joints += 1,
+                }
+                // Drive some of them: the move takes its profile's time.
+                if (k + d.index()) % 7 == 0 {
+                    let r = w.move_camera_along(&arc).unwrap();
+                    let off = (r.sim_s - r.planned_s).abs() / r.planned_s;
+                    assert!(off <= 0.10, "{from:?} {d:?}: {r:?}");
+                    timed += 1;
+                }
+            }
+        }
+    }
+    // Joint paths only where the arc passes the wrist over the base axis
+    // (the yaw's singularity, views 5 degrees from the pole).
+    assert!(arcs > 5 * joints, "{arcs} arcs, {joints} joint paths");
+    assert!(timed >= 30, "{timed}");
 }

@@ -138,6 +138,42 @@ impl Viewsphere {
         )
     }
 
+    /// Camera poses along the great-circle arc from the direction `from`
+    /// (a unit vector from the centre; for the camera's own position, see
+    /// `View::from_unit`) to `to`, each looking at the centre, at most
+    /// `max_step_deg` apart in position and in orientation (near the pole
+    /// the camera's roll turns faster than it moves); the last is `to`'s
+    /// pose, the start is left out.
+    pub fn arc(&self, from: &Vector3<f64>, to: &View, max_step_deg: f64) -> Vec<Isometry3<f64>> {
+        let (a, b) = (from.normalize(), to.unit());
+        let angle = a.angle(&b);
+        let turn = self
+            .camera_pose(&View::from_unit(&a))
+            .rotation
+            .angle_to(&self.camera_pose(to).rotation);
+        let widest = angle.max(turn).to_degrees();
+        let n = ((widest / max_step_deg.max(1e-3)).ceil() as usize).max(1);
+        (1..=n)
+            .map(|k| {
+                let s = k as f64 / n as f64;
+                // (Opposite directions have no one arc: go straight there.)
+                let u = if !(1e-9..=std::f64::consts::PI - 1e-6).contains(&angle) {
+                    b
+                } else {
+                    // Slerp of the two directions: the arc stays on the sphere.
+                    (a * ((1.0 - s) * angle).sin() + b * (s * angle).sin()) / angle.sin()
+                };
+                let view = if k == n { *to } else { View::from_unit(&u) };
+                self.camera_pose(&view)
+            })
+            .collect()
+    }
+
+    /// The unit direction from the centre to `point` (a camera position).
+    pub fn direction_to(&self, point: &Point3<f64>) -> Vector3<f64> {
+        (point - self.centre).normalize()
+    }
+
     /// Unit tangent at `view` for a compass direction: north toward the pole
     /// (image up), east to camera-right, diagonals halfway.
     pub fn tangent(&self, view: &View, direction: Direction) -> Vector3<f64> {

@@ -13,7 +13,7 @@ mod encoder;
 mod error;
 mod fusion;
 mod grasp;
-mod motion;
+pub mod motion;
 pub mod policy;
 pub mod probe;
 mod sensor;

@@ -17,6 +17,9 @@ use vantage_schemas::{
     Text,
 };
 
+/// Spacing of the waypoints of a camera move along the viewsphere arc, degrees.
+pub const ARC_STEP_DEG: f64 = 2.0;
+
 /// The motion actor.
 pub struct Motion {
     camera: Publisher<CameraState>,
@@ -191,12 +194,20 @@ impl Motion {
         let ep = ep.ok_or(ShellError::NotStarted)?;
         let sphere = sphere_of(req, &self.config);
         let asked = Direction::from_index(req.direction)?;
-        let (world, check_reach) = (&ep.world, self.check_reach);
+        let (world, check_reach, driven) = (&ep.world, self.check_reach, req.driven == 1);
+        let from = sphere.direction_to(&Point3::from(world.camera_pose().translation.vector));
         // Reach is judged from the home configuration, as the in-process
-        // engine judges it, so both refuse the same moves.
+        // engine judges it, so both refuse the same moves; a driven move
+        // must also have a clear route there.
         let reach = |v: &View| {
             let flange = world.flange_for_camera(&sphere.camera_pose(v));
-            !check_reach || world.solve_ik_from(&flange, &vantage_physics::HOME).is_ok()
+            let ik = world.solve_ik_from(&flange, &vantage_physics::HOME).is_ok();
+            let route = || {
+                world
+                    .plan_camera_move(&sphere.arc(&from, v, ARC_STEP_DEG))
+                    .is_ok()
+            };
+            !check_reach || (ik && (!driven || route()))
         };
         let mut rng = Stream::Replace {
             k: t.cycle as usize - 1,
@@ -206,10 +217,9 @@ impl Motion {
             .move_or_replace(&ep.view, asked, &mut rng, reach)
             .ok_or(ShellError::NoMove)?;
         ep.view = outcome.view();
-        let move_s = if req.driven == 1 {
-            ep.world
-                .move_camera(&sphere.camera_pose(&ep.view), false)?
-                .sim_s
+        let move_s = if driven {
+            let arc = sphere.arc(&from, &ep.view, ARC_STEP_DEG);
+            ep.world.move_camera_along(&arc)?.sim_s
         } else {
             0.0
         };
