@@ -480,3 +480,41 @@ fn a_frozen_actor_is_named_killed_and_restarted_and_outcomes_do_not_change() {
     same_outcomes(&clean, &frozen);
     std::fs::remove_dir_all(dir).ok();
 }
+
+#[test]
+fn a_motion_killed_during_realtime_moves_resumes_them_from_the_arms_state() {
+    let dir = common::temp_dir("resume");
+    let out = vantage(&[
+        "run",
+        "--clock",
+        "realtime",
+        "--episodes",
+        "4",
+        "--no-execute",
+        "--chaos",
+        "kill=motion,every=400ms",
+        "--json",
+        "--out",
+        dir.join("run").to_str().unwrap(),
+    ]);
+    let doc = ok(&out);
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(
+        (doc["episodes"].as_u64(), doc["lost"].as_u64()),
+        (Some(4), Some(0)),
+        "{log}"
+    );
+    assert!(doc["kills"].as_u64().unwrap() >= 3, "{doc}");
+    // At least one kill landed during a driven move, which then went on
+    // from where the arm was instead of starting over.
+    assert!(
+        log.contains("resuming the move from the arm's last joint state"),
+        "{log}"
+    );
+    // Each kill's recovery is timed to the restarted motion's first answer.
+    let recovery = &doc["latency_ms"]["recovery"];
+    assert!(recovery["count"].as_u64().unwrap() >= 3, "{doc}");
+    assert!(log.contains("`motion` answered"), "{log}");
+    nothing_left(doc["run"].as_str().unwrap());
+    std::fs::remove_dir_all(dir).ok();
+}

@@ -81,20 +81,25 @@ pub struct CycleRequest {
     /// The direction to move in (Step), `Direction` index.
     pub direction: u32,
     /// Move the arm with its motors, paced by the wall clock (realtime), or
-    /// place the camera kinematically (lockstep).
+    /// place the camera kinematically (lockstep, and a replayed move). For
+    /// Start: 1 in a realtime run, whose physics is paced by the wall clock
+    /// from then on (the first view is placed either way).
     pub driven: u32,
     /// The viewsphere's centre (Step): the first view's object centroid, m.
     pub centre_m: [f64; 3],
     /// The grasp execution this request belongs to, 1 for the first grasp
     /// tried (Execute, Look); 0 while exploring.
     pub execution: u32,
-    /// Explicit padding before the 8-byte pose; senders write 0.
-    pub _pad: u32,
+    /// 1 when a driven step resumes a move a restarted motion lost: the
+    /// arm is where `resume_q` says, and moves on from there.
+    pub resume: u32,
     /// The grasp to execute (Execute): gripper frame into world, x the
     /// closing axis, z the approach; the identity otherwise.
     pub gripper_pose: Pose,
     /// Distance between the grasp's contacts, metres (Execute); 0 otherwise.
     pub width_m: f64,
+    /// The arm's last reported joint angles, radians (when `resume` is 1).
+    pub resume_q: [f64; 6],
 }
 
 impl CycleRequest {
@@ -132,6 +137,8 @@ impl Validate for CycleRequest {
             in_range("width_m", self.width_m, 0.0, 0.2)?;
         }
         in_range("driven", self.driven as f64, 0.0, 1.0)?;
+        in_range("resume", self.resume as f64, 0.0, 1.0)?;
+        finite("resume_q", &self.resume_q)?;
         finite(
             "initial_view",
             &[self.initial_theta_rad, self.initial_phi_rad],
@@ -417,5 +424,24 @@ impl Notice {
 impl Validate for Notice {
     fn validate(&self) -> Result<(), ValidationError> {
         self.reason().map(|_| ())
+    }
+}
+
+/// Motion to supervisor: the arm's joint angles, every 20 ms of a driven
+/// move and at its end, as a real arm's driver publishes its joint states;
+/// a restarted motion resumes from the last.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("vantage.ArmState.v1")]
+#[repr(C)]
+pub struct ArmState {
+    /// The tag of the request being served.
+    pub tag: Tag,
+    /// Joint angles, radians.
+    pub q: [f64; 6],
+}
+
+impl Validate for ArmState {
+    fn validate(&self) -> Result<(), ValidationError> {
+        finite("q", &self.q)
     }
 }

@@ -24,8 +24,8 @@ mod validate;
 pub use cloud::{Cloud, CloudMessage};
 pub use command::{Direction, GraspFailure};
 pub use cycle::{
-    CameraState, CycleRequest, DirectionReport, FrameHeader, FusedHeader, GraspReport, Notice,
-    NoticeReason, RequestKind, StateMsg, Tag,
+    ArmState, CameraState, CycleRequest, DirectionReport, FrameHeader, FusedHeader, GraspReport,
+    Notice, NoticeReason, RequestKind, StateMsg, Tag,
 };
 pub use execution::{ExecutionFailure, ExecutionReport, GraspPlan, Text, MAX_PLANS, TEXT_BYTES};
 pub use geometry::{CloudHeader, Point, Pose, STATE_LEN};

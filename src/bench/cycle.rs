@@ -12,6 +12,7 @@ pub fn run(
     episodes: usize,
     chaos: Option<String>,
     clock: ClockArg,
+    execute: bool,
     json: bool,
 ) -> anyhow::Result<()> {
     let out = std::env::temp_dir().join(format!("vantage-bench-cycle-{}", std::process::id()));
@@ -25,8 +26,7 @@ pub fn run(
         out: Some(out.clone()),
         resume: None,
         cycle_timeout: Duration::from_secs(20),
-        // As `vantage run` does: the grasp found is executed.
-        execute: true,
+        execute,
     };
     let report = vantage_supervisor::run(&opts);
     std::fs::remove_dir_all(&out).ok();

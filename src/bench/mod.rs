@@ -68,6 +68,10 @@ pub enum Bench {
         /// realtime is the goal's mode.
         #[arg(long, value_enum, default_value = "realtime")]
         clock: ClockArg,
+        /// Also execute each grasp found, as `vantage run` does (the cycle
+        /// and recovery figures are the exploration loop's without it).
+        #[arg(long)]
+        execute: bool,
     },
     /// Viewsphere moves of the arm under physics: along the arc, within the joints' limits.
     Motion {
@@ -137,10 +141,11 @@ pub fn run(what: Bench) -> anyhow::Result<()> {
             kill_every,
             freeze,
             clock,
+            execute,
         } => {
             let signal = if freeze { ",signal=stop" } else { "" };
             let chaos = kill_every.map(|d| format!("kill=each,every={d}{signal}"));
-            cycle::run(episodes, chaos, clock, json)
+            cycle::run(episodes, chaos, clock, execute, json)
         }
         Bench::Physics { json, seconds } => physics::run(json, seconds),
         Bench::Motion { json, walks, steps } => motion::run(json, walks as usize, steps as usize),

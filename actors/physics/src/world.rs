@@ -112,10 +112,10 @@ impl Default for MotionConfig {
             move_timeout_s: 6.0,
             grip_force_n: 70.0,
             close_speed_m_s: 0.05,
-            approach_speed_m_s: 0.05,
+            approach_speed_m_s: 0.10,
             grasp_accel_scale: 0.2,
             transit_height_m: 0.35,
-            lift_speed_m_s: 0.1,
+            lift_speed_m_s: 0.2,
             blocked_m: 0.010,
             blocked_deg: 10.0,
             preshape_margin_m: 0.015,
@@ -185,6 +185,15 @@ pub struct MoveReport {
     pub route: Route,
 }
 
+/// One move of a grasp's way in.
+#[derive(Debug, Clone, Copy)]
+enum Leg {
+    /// To these joint angles, on a straight joint path.
+    Joints([f64; 6]),
+    /// The flange to this pose on a straight line.
+    Line(Isometry3<f64>),
+}
+
 /// Why an executed grasp did not hold.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -251,6 +260,12 @@ struct Snapshot {
 /// down, well clear of the table and the object.
 pub const HOME: [f64; 6] = [0.0, 1.2, -2.4, 0.0, 1.2, 0.0];
 
+/// What a world tells the arm's joint angles to (see [`World::set_observer`]).
+pub type JointObserver = Box<dyn FnMut(&[f64; 6])>;
+
+/// Physics steps between two reports of the joint angles: 20 ms at 240 Hz.
+pub const OBSERVE_STEPS: u64 = 5;
+
 /// The object's (linear, angular) damping: air and rolling resistance.
 const OBJECT_DAMPING: (f32, f32) = (0.05, 0.3);
 
@@ -264,6 +279,10 @@ pub struct World {
     pub design: ArmDesign,
     /// The joint motors use the contact gains (the hand is making contact).
     compliant: bool,
+    /// Told the arm's joint angles every `OBSERVE_STEPS` steps (as a real
+    /// arm's driver publishes its joint states).
+    observer: Option<JointObserver>,
+    steps: u64,
     /// The fixed table.
     pub table: Table,
     h: Handles,
@@ -431,6 +450,8 @@ impl World {
             config,
             design,
             compliant: false,
+            observer: None,
+            steps: 0,
             table,
             h: Handles {
                 table: table_body,
@@ -619,6 +640,24 @@ impl World {
         pace.wait(self.config.clock, self.config.dt_s);
         self.physics.step();
         self.time_s += self.config.dt_s;
+        self.steps += 1;
+        if self.steps.is_multiple_of(OBSERVE_STEPS) {
+            self.observe();
+        }
+    }
+
+    /// Tells the observer the joint angles now.
+    pub fn observe(&mut self) {
+        if let Some(mut tell) = self.observer.take() {
+            tell(&self.joints());
+            self.observer = Some(tell);
+        }
+    }
+
+    /// Sets (or with None removes) the observer of the arm's joint angles,
+    /// told every `OBSERVE_STEPS` physics steps.
+    pub fn set_observer(&mut self, observer: Option<JointObserver>) {
+        self.observer = observer;
     }
 
     /// Steps `n` times.
@@ -987,7 +1026,10 @@ impl World {
             Ok(path) => {
                 let min_s = self.config.lift_m / self.config.lift_speed_m_s;
                 let scale = self.config.grasp_accel_scale;
-                let _ = self.drive_path_within(&path, self.config.move_timeout_s, min_s, scale);
+                // A load the compliant joints sag under keeps them creeping
+                // toward the target: half a second past the profile is
+                // enough, the hold's judgement says how high it got.
+                let _ = self.drive_path_within(&path, 0.5, min_s, scale);
             }
             Err(e) => {
                 return Ok(outcome(
@@ -1029,30 +1071,21 @@ impl World {
             ),
             gripper.rotation,
         );
-        self.set_finger_opening(width_m / 2.0 + self.config.preshape_margin_m);
-        // Let the fingers reach the pre-shape before the arm moves.
-        self.run((0.3 / self.config.dt_s).round() as u64);
-        // Over the top: up to the transit height, across, down to the
-        // pre-grasp pose; a straight line from the camera's view can pass
-        // through the object.
-        let transit = self.table.top_z_m as f64 + self.config.transit_height_m;
-        let now = self.flange_pose();
+        // The fingers pre-shape while the arm moves to the pre-grasp pose.
+        let preshape = width_m / 2.0 + self.config.preshape_margin_m;
+        self.set_finger_opening(preshape);
         let pre_flange = pre * to_flange;
-        let high = |p: &Isometry3<f64>| {
-            let mut p = *p;
-            p.translation.z = p.translation.z.max(transit);
-            p
-        };
-        let legs = [
-            ("pre-grasp", high(&now)),
-            ("pre-grasp", high(&pre_flange)),
-            ("pre-grasp", pre_flange),
-            ("approach", *gripper * to_flange),
-        ];
-        for (what, flange) in legs {
-            let path = self
-                .cartesian_path(&flange)
-                .map_err(|e| (Failure::Unreachable, format!("{what} pose {e}")))?;
+        let mut legs = self.transit_legs(&pre_flange);
+        legs.push(("approach", Leg::Line(*gripper * to_flange)));
+        for (what, leg) in legs {
+            if what == "approach" {
+                self.wait_fingers(preshape, 0.5);
+            }
+            let path = match leg {
+                Leg::Joints(q) => Ok(vec![q]),
+                Leg::Line(flange) => self.cartesian_path(&flange),
+            }
+            .map_err(|e| (Failure::Unreachable, format!("{what} pose {e}")))?;
             // The approach is slow, as a real grasp's last centimetres are:
             // at speed the joints lag and the pads swing into the object.
             let (min_s, scale) = if what == "approach" {
@@ -1104,6 +1137,41 @@ impl World {
             }
         }
         Ok(())
+    }
+
+    /// The moves to the pre-grasp pose: one joint move when its path is
+    /// clear of table and object; else over the top (up to the transit
+    /// height, across, down), since a straight line from the camera's view
+    /// can pass through the object.
+    fn transit_legs(&self, pre_flange: &Isometry3<f64>) -> Vec<(&'static str, Leg)> {
+        if let Ok(q) = self.solve_ik(pre_flange) {
+            if self.path_clear(&[q]).is_ok() {
+                return vec![("pre-grasp", Leg::Joints(q))];
+            }
+        }
+        let transit = self.table.top_z_m as f64 + self.config.transit_height_m;
+        let high = |p: &Isometry3<f64>| {
+            let mut p = *p;
+            p.translation.z = p.translation.z.max(transit);
+            p
+        };
+        vec![
+            ("pre-grasp", Leg::Line(high(&self.flange_pose()))),
+            ("pre-grasp", Leg::Line(high(pre_flange))),
+            ("pre-grasp", Leg::Line(*pre_flange)),
+        ]
+    }
+
+    /// Steps until both fingers are within 1 mm of `pad_m` or `max_s` passed.
+    fn wait_fingers(&mut self, pad_m: f64, max_s: f64) {
+        let mut pace = Pacer::new();
+        let target = pad_m.clamp(0.0, FINGER_TRAVEL_M);
+        for _ in 0..(max_s / self.config.dt_s).round() as u64 {
+            if self.fingers().iter().all(|f| (f - target).abs() < 1e-3) {
+                return;
+            }
+            self.step(&mut pace);
+        }
     }
 
     /// Closes the fingers at `close_speed_m_s` with at most `grip_force_n`

@@ -75,6 +75,9 @@ pub enum ShellError {
     /// Every direction from the current view is refused.
     #[error("no valid move from this view")]
     NoMove,
+    /// A resumed move's joint angles are beyond the arm's limits.
+    #[error("a move resumed from joint angles {0:?} beyond the arm's limits")]
+    BadResume([f64; 6]),
 }
 
 impl ShellError {

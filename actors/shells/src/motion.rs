@@ -2,10 +2,12 @@
 //! camera on the viewsphere as the supervisor's requests ask.
 
 use crate::config_params::param;
-use crate::shell::{Actor, Ports};
+use crate::shell::{say, Actor, Ports};
 use crate::wire::{from_pose, object_by_id, to_pose};
 use crate::{topics, ActorKind, ShellError};
 use nalgebra::{Isometry3, Point3};
+use std::cell::RefCell;
+use std::rc::Rc;
 use vantage_episode::execution::{object_moved, GRASP_ATTEMPTS};
 use vantage_episode::{initial_sphere, settle_trial, EpisodeConfig, Stream};
 use vantage_physics::{Failure, PhysicsError, World};
@@ -13,8 +15,8 @@ use vantage_runtime::descriptor::{ParamKind, ParamSpec, ParamValue, Params};
 use vantage_runtime::port::{Publisher, Subscriber};
 use vantage_scene::viewsphere::{View, Viewsphere};
 use vantage_schemas::{
-    CameraState, CycleRequest, Direction, ExecutionFailure, ExecutionReport, RequestKind, Stage,
-    Text,
+    ArmState, CameraState, CycleRequest, Direction, ExecutionFailure, ExecutionReport, RequestKind,
+    Stage, Tag, Text,
 };
 
 /// Spacing of the waypoints of a camera move along the viewsphere arc, degrees.
@@ -24,6 +26,8 @@ pub const ARC_STEP_DEG: f64 = 2.0;
 pub struct Motion {
     camera: Publisher<CameraState>,
     executed: Publisher<ExecutionReport>,
+    /// The arm's joint states, published from inside the world's steps.
+    arm: Rc<RefCell<ArmFeed>>,
     config: EpisodeConfig,
     check_reach: bool,
     episode: Option<Episode>,
@@ -41,6 +45,30 @@ struct Episode {
     served: Option<(u32, CameraState)>,
     /// The last grasp executed (cycle, execution) and its report, likewise.
     executed: Option<((u32, u32), ExecutionReport)>,
+}
+
+/// Where the world's observer publishes the arm's joint angles, and the
+/// tag of the request being served.
+struct ArmFeed {
+    publisher: Publisher<ArmState>,
+    tag: Tag,
+    /// A viewsphere step is being driven (only such a move is resumed).
+    stepping: bool,
+}
+
+impl ArmFeed {
+    fn send(&self, q: &[f64; 6]) {
+        if !self.stepping {
+            return;
+        }
+        let state = ArmState {
+            tag: self.tag,
+            q: *q,
+        };
+        if let Err(e) = self.publisher.send(state) {
+            say(format_args!("arm state not sent: {e}"));
+        }
+    }
 }
 
 /// What one request did to the view.
@@ -74,6 +102,11 @@ impl Actor for Motion {
         let motion = Motion {
             camera: ports.publisher(topics::CAMERA, topics::small_topic())?,
             executed: ports.publisher(topics::EXECUTED, topics::small_topic())?,
+            arm: Rc::new(RefCell::new(ArmFeed {
+                publisher: ports.publisher(topics::ARM, topics::small_topic())?,
+                tag: Tag::default(),
+                stepping: false,
+            })),
             config: EpisodeConfig::new(),
             check_reach: params.boolean("check_reach")?,
             episode: None,
@@ -82,6 +115,11 @@ impl Actor for Motion {
     }
 
     fn handle(&mut self, req: CycleRequest) -> Result<(), ShellError> {
+        {
+            let mut feed = self.arm.borrow_mut();
+            feed.tag = req.tag;
+            feed.stepping = req.kind()? == RequestKind::Step && req.driven == 1;
+        }
         if req.kind()? == RequestKind::Execute {
             let report = self.execute(&req)?;
             return Ok(self.executed.send(report)?);
@@ -168,6 +206,9 @@ impl Motion {
             served: None,
             executed: None,
         };
+        let feed = Rc::clone(&self.arm);
+        ep.world
+            .set_observer(Some(Box::new(move |q| feed.borrow().send(q))));
         if req.driven == 1 {
             // Settled as fast as the machine steps (as in lockstep, so the
             // object rests where the evaluator's does); from here on
@@ -194,6 +235,24 @@ impl Motion {
         let ep = ep.ok_or(ShellError::NotStarted)?;
         let sphere = sphere_of(req, &self.config);
         let asked = Direction::from_index(req.direction)?;
+        if req.resume == 1 {
+            // A move the last motion process lost: the arm is where it last
+            // reported, and goes on from there rather than again.
+            let limits = ep.world.config.arm.limits_rad;
+            let within = req
+                .resume_q
+                .iter()
+                .zip(limits)
+                .all(|(a, [lo, hi])| *a >= lo && *a <= hi);
+            if !within {
+                return Err(ShellError::BadResume(req.resume_q));
+            }
+            ep.world.set_joints_kinematic(&req.resume_q);
+            say(format_args!(
+                "episode {} cycle {}: resuming the move from the arm's last joint state",
+                t.episode, t.cycle
+            ));
+        }
         let (world, check_reach, driven) = (&ep.world, self.check_reach, req.driven == 1);
         let from = sphere.direction_to(&Point3::from(world.camera_pose().translation.vector));
         // Reach is judged from the home configuration, as the in-process
@@ -219,7 +278,9 @@ impl Motion {
         ep.view = outcome.view();
         let move_s = if driven {
             let arc = sphere.arc(&from, &ep.view, ARC_STEP_DEG);
-            ep.world.move_camera_along(&arc)?.sim_s
+            let moved = ep.world.move_camera_along(&arc)?.sim_s;
+            ep.world.observe();
+            moved
         } else {
             0.0
         };

@@ -28,6 +28,8 @@ pub const DIRECTION: &str = "direction";
 pub const NOTICE: &str = "notice";
 /// Motion to supervisor: what an executed grasp did.
 pub const EXECUTED: &str = "executed";
+/// Motion to supervisor: the arm's joint angles during driven moves.
+pub const ARM: &str = "arm";
 
 /// Largest fused payload: object points and their viewpoints, table, unexplored.
 pub const FUSED_CAPACITY: usize = 400_000;

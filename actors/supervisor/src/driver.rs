@@ -9,6 +9,7 @@ use crate::journal::{self, Journal, RunEpisode};
 use crate::lock::RunLock;
 use crate::machine::{Action, EpisodeMachine, EpisodeSpec, Event, MachineConfig};
 use crate::plan::{digest, Clock, Plan, PlanSource};
+use crate::recovery::Recoveries;
 use crate::stages::{record_cycle, FRAME_NS};
 use crate::summary::{RunSummary, StageStats};
 use crate::SupervisorError;
@@ -24,8 +25,8 @@ use vantage_runtime::port::{Publisher, Subscriber, Wakeable};
 use vantage_runtime::{iox, RunId};
 use vantage_scene::objects::{self, Split};
 use vantage_schemas::{
-    CycleRequest, DirectionReport, ExecutionReport, GraspReport, Notice, RequestKind, Stage, Tag,
-    Validate,
+    ArmState, CycleRequest, DirectionReport, ExecutionReport, GraspReport, Notice, RequestKind,
+    Stage, Tag, Validate,
 };
 use vantage_shells::topics::{self, small_topic};
 use vantage_shells::ActorKind;
@@ -334,6 +335,7 @@ fn object_ids(plan: &Plan) -> Result<Vec<u32>, SupervisorError> {
 const GRASPS: usize = 0;
 const DIRECTIONS: usize = 1;
 const EXECUTED: usize = 2;
+const ARM: usize = 3;
 
 /// The supervisor's ports.
 struct Ports {
@@ -342,6 +344,7 @@ struct Ports {
     directions: Subscriber<DirectionReport>,
     notices: Subscriber<Notice>,
     executed: Subscriber<ExecutionReport>,
+    arm: Subscriber<ArmState>,
 }
 
 impl Ports {
@@ -352,6 +355,7 @@ impl Ports {
             directions: Subscriber::new(node, run, topics::DIRECTION, small_topic())?,
             notices: Subscriber::new(node, run, topics::NOTICE, small_topic())?,
             executed: Subscriber::new(node, run, topics::EXECUTED, small_topic())?,
+            arm: Subscriber::new(node, run, topics::ARM, small_topic())?,
         })
     }
 }
@@ -444,6 +448,12 @@ struct Supervise<'a> {
     cycle_timeout: Duration,
     /// The request in flight asks motion to execute a grasp.
     executing: bool,
+    /// When the last injected fault was sent, CLOCK_MONOTONIC ns.
+    fault_ns: Option<u64>,
+    /// Each actor's kind, by name.
+    kinds: BTreeMap<String, ActorKind>,
+    /// Dead actors whose first answer is awaited.
+    recoveries: Recoveries,
     acc: Accum,
 }
 
@@ -483,6 +493,12 @@ impl<'a> Supervise<'a> {
             fault_at: None,
             cycle_timeout,
             executing: false,
+            fault_ns: None,
+            kinds: actors
+                .iter()
+                .filter_map(|a| Some((a.name.clone(), ActorKind::from_name(&a.kind)?)))
+                .collect(),
+            recoveries: Recoveries::default(),
             acc: Accum {
                 episodes: p.recorded.done.values().cloned().collect(),
                 ..Default::default()
@@ -496,11 +512,12 @@ impl<'a> Supervise<'a> {
         if !self.next_episode(ports)? {
             return Ok(self.acc);
         }
-        // In the order of the GRASPS, DIRECTIONS, EXECUTED and NOTICES indices.
-        let inputs: [&dyn Wakeable; 4] = [
+        // In the order of the GRASPS, DIRECTIONS, EXECUTED, ARM and NOTICES indices.
+        let inputs: [&dyn Wakeable; 5] = [
             &ports.grasps,
             &ports.directions,
             &ports.executed,
+            &ports.arm,
             &ports.notices,
         ];
         let exit = event_loop::run(&inputs, Some(TICK), |wake| self.on_wake(wake, ports));
@@ -539,6 +556,16 @@ impl<'a> Supervise<'a> {
                     }
                 }
             }
+            Wake::Input(ARM) => {
+                // Only the latest matters.
+                let mut last = None;
+                while let Some(a) = ports.arm.receive()? {
+                    last = checked("arm state", a.tag, a).or(last);
+                }
+                if let Some(a) = last {
+                    self.feed(Event::Arm(a), ports)?;
+                }
+            }
             Wake::Input(_) => {
                 while let Some(n) = ports.notices.receive()? {
                     if let Some(n) = checked("notice", n.tag, n) {
@@ -568,6 +595,8 @@ impl<'a> Supervise<'a> {
                 // Recovery is timed from the fault itself: for a freeze that
                 // includes the heartbeat's detection.
                 self.fault_at.get_or_insert(now);
+                self.fault_ns
+                    .get_or_insert_with(vantage_schemas::monotonic_ns);
                 eprintln!("chaos: {name} to `{target}` (pid {pid})");
             }
         }
@@ -576,9 +605,17 @@ impl<'a> Supervise<'a> {
             match event {
                 LauncherEvent::Died { actor, .. } => {
                     self.died_at.get_or_insert_with(Instant::now);
+                    let since = self.fault_ns.unwrap_or_else(vantage_schemas::monotonic_ns);
+                    let kind = self.kinds.get(&actor).copied();
+                    self.recoveries.died(&actor, kind, since);
                     self.feed(Event::Died { actor }, ports)?;
                 }
                 LauncherEvent::Restarted { actor, .. } => {
+                    // Fault to ready again: detection, clean-up, spawn, handshake.
+                    let now_ns = vantage_schemas::monotonic_ns();
+                    if let Some(ns) = self.recoveries.since(&actor, now_ns) {
+                        self.acc.latency.record("restart", ns);
+                    }
                     let stateful = self.stateful.contains(&actor);
                     self.feed(Event::Restarted { actor, stateful }, ports)?;
                 }
@@ -605,6 +642,22 @@ impl<'a> Supervise<'a> {
     }
 
     fn feed(&mut self, event: Event, ports: &Ports) -> Result<(), SupervisorError> {
+        let tag = match &event {
+            Event::Grasp(g) => Some(g.tag),
+            Event::Direction(d) => Some(d.tag),
+            Event::Execution(r) => Some(r.tag),
+            _ => None,
+        };
+        for (actor, ns) in tag
+            .map(|t| self.recoveries.answered(&t))
+            .unwrap_or_default()
+        {
+            eprintln!(
+                "`{actor}` answered {:.0} ms after its fault",
+                ns as f64 / 1e6
+            );
+            self.acc.latency.record("recovery", ns);
+        }
         let Some((machine, _)) = self.current.as_mut() else {
             return Ok(());
         };
@@ -637,12 +690,15 @@ impl<'a> Supervise<'a> {
                     }
                 }
                 Action::Recovered => {
+                    // The loop answers again: `resumed` times that; the
+                    // restarted actor's own first answer is `recovery`.
                     let fault = self.fault_at.take();
                     if let Some(d) = fault.or(self.died_at.take()) {
                         self.died_at = None;
+                        self.fault_ns = None;
                         self.acc
                             .latency
-                            .record("recovery", d.elapsed().as_nanos() as u64);
+                            .record("resumed", d.elapsed().as_nanos() as u64);
                     }
                 }
                 Action::Finish(outcome) => {

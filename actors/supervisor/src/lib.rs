@@ -19,6 +19,7 @@ pub mod journal;
 pub mod lock;
 pub mod machine;
 pub mod plan;
+pub mod recovery;
 pub mod stages;
 pub mod summary;
 

@@ -22,8 +22,8 @@ mod execute;
 pub use execute::{ExecutedGrasp, ExecutionRecord};
 use vantage_episode::{end_after, EpisodeEnd};
 use vantage_schemas::{
-    CycleRequest, Direction, DirectionReport, ExecutionReport, GraspReport, Notice, RequestKind,
-    Tag,
+    ArmState, CycleRequest, Direction, DirectionReport, ExecutionReport, GraspReport, Notice,
+    RequestKind, Tag,
 };
 
 /// The episode to run.
@@ -67,6 +67,8 @@ pub enum Event {
     /// Motion's report of an executed grasp (validated by the driver; boxed
     /// for its texts).
     Execution(Box<ExecutionReport>),
+    /// The arm's joint angles during a driven move (validated by the driver).
+    Arm(ArmState),
     /// An actor could not serve a cycle (validated by the driver).
     Notice(Notice),
     /// An actor process died.
@@ -169,6 +171,9 @@ pub struct EpisodeMachine {
     recovering: bool,
     finished: bool,
     phase: Phase,
+    /// The arm's last reported joint angles, with the cycle whose move
+    /// they belong to: a replayed episode resumes that move from them.
+    arm: Option<(u32, [f64; 6])>,
     /// What the episode has counted so far.
     pub counters: Counters,
 }
@@ -192,6 +197,7 @@ impl EpisodeMachine {
             recovering: false,
             finished: false,
             phase: Phase::Explore,
+            arm: None,
             counters: Counters::default(),
         }
     }
@@ -217,6 +223,13 @@ impl EpisodeMachine {
             return Vec::new();
         }
         match event {
+            Event::Arm(a) => {
+                let t = a.tag;
+                if (t.run, t.episode) == (self.config.run, self.spec.index as u32) {
+                    self.arm = Some((t.cycle, a.q));
+                }
+                Vec::new()
+            }
             Event::Died { actor } => {
                 if !self.waiting_for.contains(&actor) {
                     self.waiting_for.push(actor);
@@ -400,11 +413,20 @@ impl EpisodeMachine {
         };
         self.grasp = None;
         self.direction = None;
+        // A Start is driven in every attempt of a realtime run: it sets the
+        // world's clock (its first view is placed either way).
+        let driven = self.config.driven && (c == 0 || c >= self.asked.len());
+        // The move a fault interrupted goes on from where the arm was.
+        let resume = self
+            .arm
+            .filter(|(cycle, _)| driven && c > 0 && *cycle as usize == c && self.attempt > 1);
         vec![Action::Issue(CycleRequest {
             direction,
             // A replayed move (recovery) is placed, not driven again: the
             // arm got there before, and re-driving would take seconds.
-            driven: (self.config.driven && c >= self.asked.len()) as u32,
+            driven: driven as u32,
+            resume: resume.is_some() as u32,
+            resume_q: resume.map(|(_, q)| q).unwrap_or_default(),
             ..self.request(kind)
         })]
     }

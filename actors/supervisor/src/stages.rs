@@ -26,7 +26,10 @@ pub fn record_cycle(
         }
     };
     let g = |st| s(grasp, st);
-    span("motion", g(Stage::Request), g(Stage::Motion), 1);
+    // The first view's request spawns and settles the object: `start`;
+    // `motion` is the viewsphere moves alone.
+    let moved = if grasp.cycle == 0 { "start" } else { "motion" };
+    span(moved, g(Stage::Request), g(Stage::Motion), 1);
     span("render", g(Stage::Motion), g(Stage::Capture), 2);
     span("sensor_send", g(Stage::Capture), g(Stage::SensorSend), 2);
     span("fusion", g(Stage::SensorSend), g(Stage::Fusion), 3);

@@ -1,7 +1,7 @@
 //! One test per recovery rule, without processes.
 
 use super::*;
-use vantage_schemas::NoticeReason;
+use vantage_schemas::{ArmState, NoticeReason};
 
 const RUN: u64 = 77;
 
@@ -224,7 +224,7 @@ fn a_stateful_actor_restart_replays_the_episode_with_the_chosen_directions() {
         stateful: true,
     }));
     assert_eq!((p0.tag.cycle, p0.tag.attempt), (0, 2));
-    assert_eq!(p0.driven, 0, "a replayed view is placed, not driven");
+    assert_eq!(p0.driven, 1, "a realtime Start sets the clock");
     // The replay does not wait for the policy: it knows the directions.
     let actions = m.handle(grasp(&p0, false, Direction::N));
     assert_eq!(actions[0], Action::Recovered);
@@ -245,6 +245,39 @@ fn a_stateful_actor_restart_replays_the_episode_with_the_chosen_directions() {
     assert_eq!(o.asked, vec![Direction::N, Direction::W, Direction::E]);
     assert_eq!((o.attempts, o.success_after), (2, Some(3)));
     assert_eq!(m.counters.reissued, 1);
+}
+
+#[test]
+fn a_driven_move_motion_lost_resumes_from_the_arms_last_joint_state() {
+    let mut m = machine(5, true);
+    let r0 = issued(&m.start());
+    let r1 = step(&mut m, &r0, Direction::N);
+    assert_eq!(r1.resume, 0);
+    let q = [0.1, 0.2, -0.3, 0.4, 0.5, -0.6];
+    // Motion reports the arm during the move of cycle 1, then dies.
+    m.handle(Event::Arm(ArmState { tag: r1.tag, q }));
+    m.handle(Event::Died {
+        actor: "motion".into(),
+    });
+    let p0 = issued(&m.handle(Event::Restarted {
+        actor: "motion".into(),
+        stateful: true,
+    }));
+    assert_eq!(p0.resume, 0, "the first view is placed");
+    let p1 = issued(&m.handle(grasp(&p0, false, Direction::N)));
+    assert_eq!((p1.tag.cycle, p1.driven, p1.resume), (1, 1, 1));
+    assert_eq!(p1.resume_q, q);
+    // A state of another episode changes nothing.
+    let mut other = r1.tag;
+    other.episode += 1;
+    m.handle(Event::Arm(ArmState {
+        tag: other,
+        q: [0.0; 6],
+    }));
+    let again = issued(&m.handle(Event::Timeout));
+    assert_eq!(again.tag.cycle, 0);
+    let p1 = issued(&m.handle(grasp(&again, false, Direction::N)));
+    assert_eq!(p1.resume_q, q);
 }
 
 #[test]
