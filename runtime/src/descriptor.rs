@@ -278,8 +278,9 @@ pub struct RestartPolicy {
     pub max_restarts: u32,
     /// Span over which restarts are counted against `max_restarts` (default 30 s).
     pub window: Duration,
-    /// Delay before the first restart after a death; doubled for each further
-    /// restart inside the window, up to `backoff_max`.
+    /// Delay before a restart after a death; doubled for each further death
+    /// within a second of its start (a crash loop), up to `backoff_max`. A
+    /// process that ran longer restarts after this delay again.
     pub backoff_initial: Duration,
     /// Upper bound of the doubled delay (default 2 s; never below `backoff_initial`).
     pub backoff_max: Duration,

@@ -236,13 +236,31 @@ enum Msg {
     },
 }
 
+/// A death this soon after the process started counts toward a crash loop.
+const CRASH_LOOP: Duration = Duration::from_secs(1);
+
+/// The delay before a restart after `quick_deaths` deaths in a row, each
+/// within `CRASH_LOOP` of its start: the initial delay, doubled for each
+/// such death after the first, at most `backoff_max`.
+fn backoff(policy: &crate::descriptor::RestartPolicy, quick_deaths: u32) -> Duration {
+    let factor = 1u32 << quick_deaths.saturating_sub(1).min(16);
+    policy
+        .backoff_initial
+        .saturating_mul(factor)
+        .min(policy.backoff_max)
+}
+
 struct ActorProc {
     entry: ActorEntry,
     pid: Option<u32>,
     generation: u64,
     ready: bool,
-    /// Deaths inside the restart window, for the restart limit and backoff.
+    /// Deaths inside the restart window, for the restart limit.
     deaths: VecDeque<Instant>,
+    /// Deaths in a row within `CRASH_LOOP` of their start: the backoff's exponent.
+    quick_deaths: u32,
+    /// When the current process was started.
+    started_at: Instant,
     restarts: u32,
     restart_at: Option<Instant>,
     died_at: Option<Instant>,
@@ -323,6 +341,8 @@ impl Launcher {
                 generation: 0,
                 ready: false,
                 deaths: VecDeque::new(),
+                quick_deaths: 0,
+                started_at: Instant::now(),
                 restarts: 0,
                 restart_at: None,
                 died_at: None,
@@ -450,6 +470,7 @@ impl Launcher {
         a.generation += 1;
         a.ready = false;
         a.silenced = false;
+        a.started_at = Instant::now();
         let generation = a.generation;
         let mut cmd = Command::new(&self.opts.exe);
         cmd.arg("actor")
@@ -670,11 +691,13 @@ impl Launcher {
                                 policy.window.as_secs_f64()
                             ))
                         } else {
-                            let factor = 1u32 << a.deaths.len().min(16);
-                            Ok(policy
-                                .backoff_initial
-                                .saturating_mul(factor)
-                                .min(policy.backoff_max))
+                            // A process that ran for a while was healthy: it
+                            // comes back after the initial delay. Only a
+                            // crash loop (deaths soon after each start)
+                            // backs off further.
+                            let quick = now.duration_since(a.started_at) < CRASH_LOOP;
+                            a.quick_deaths = if quick { a.quick_deaths + 1 } else { 0 };
+                            Ok(backoff(&policy, a.quick_deaths))
                         }
                     }
                 };
@@ -776,5 +799,25 @@ impl Launcher {
 impl Drop for Launcher {
     fn drop(&mut self) {
         self.shutdown();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_a_crash_loop_backs_off() {
+        let policy = crate::descriptor::RestartPolicy {
+            backoff_initial: Duration::from_millis(10),
+            backoff_max: Duration::from_millis(500),
+            ..Default::default()
+        };
+        let ms = |n| backoff(&policy, n).as_millis();
+        // A healthy process killed: the initial delay, however often.
+        assert_eq!(ms(0), 10);
+        // Deaths right after each start: doubled, to the bound.
+        assert_eq!((ms(1), ms(2), ms(3), ms(4)), (10, 20, 40, 80));
+        assert_eq!(ms(12), 500);
     }
 }
