@@ -516,5 +516,30 @@ fn a_motion_killed_during_realtime_moves_resumes_them_from_the_arms_state() {
     assert!(recovery["count"].as_u64().unwrap() >= 3, "{doc}");
     assert!(log.contains("`motion` answered"), "{log}");
     nothing_left(doc["run"].as_str().unwrap());
+    // With execution, kills more often than a grasp takes cut it off: after
+    // three, the episode is recorded with its verdict and why it was not
+    // executed, and the run goes on.
+    let out = vantage(&[
+        "run",
+        "--episodes",
+        "2",
+        "--seed",
+        "3",
+        "--chaos",
+        "kill=motion,every=1s",
+        "--json",
+        "--out",
+        dir.join("executing").to_str().unwrap(),
+    ]);
+    let doc = ok(&out);
+    assert_eq!(
+        (doc["episodes"].as_u64(), doc["lost"].as_u64()),
+        (Some(2), Some(0))
+    );
+    for e in journal(&dir.join("executing")) {
+        let x = &e["execution"];
+        assert!(x["held"] == true || x["stopped"].is_string(), "{e}");
+    }
+    nothing_left(doc["run"].as_str().unwrap());
     std::fs::remove_dir_all(dir).ok();
 }

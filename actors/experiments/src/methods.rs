@@ -195,8 +195,15 @@ impl MethodSet {
         } else {
             None
         };
+        // A method named twice runs once: its episodes would count twice.
+        let mut unique: Vec<String> = Vec::new();
+        for n in names {
+            if !unique.contains(n) {
+                unique.push(n.clone());
+            }
+        }
         Ok(MethodSet {
-            names: names.to_vec(),
+            names: unique,
             policy,
             oracle_depth,
         })

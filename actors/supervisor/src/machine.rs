@@ -26,6 +26,10 @@ use vantage_schemas::{
     RequestKind, Tag,
 };
 
+/// Executions of an episode's grasp that faults may cut off before the
+/// episode is recorded with its verdict and the execution's reason.
+pub const MAX_CUT_EXECUTIONS: u32 = 3;
+
 /// The episode to run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EpisodeSpec {
@@ -174,6 +178,8 @@ pub struct EpisodeMachine {
     /// The arm's last reported joint angles, with the cycle whose move
     /// they belong to: a replayed episode resumes that move from them.
     arm: Option<(u32, [f64; 6])>,
+    /// Executions a replay cut off.
+    cut_executions: u32,
     /// What the episode has counted so far.
     pub counters: Counters,
 }
@@ -198,6 +204,7 @@ impl EpisodeMachine {
             finished: false,
             phase: Phase::Explore,
             arm: None,
+            cut_executions: 0,
             counters: Counters::default(),
         }
     }
@@ -383,10 +390,22 @@ impl EpisodeMachine {
 
     /// The episode again from its start, under a new attempt.
     fn replay(&mut self) -> Vec<Action> {
+        if matches!(self.phase, Phase::Execute(_)) {
+            // An execution in flight starts again once the replay has found
+            // the grasp; one cut off time after time (faults more often
+            // than a grasp takes) ends the episode with its verdict.
+            self.cut_executions += 1;
+            if self.cut_executions >= MAX_CUT_EXECUTIONS {
+                let why = format!(
+                    "the grasp's execution was cut off {} times (motion or fusion restarted, or no answer in time)",
+                    self.cut_executions
+                );
+                return self.end_execution(false, Some(why));
+            }
+        }
         self.counters.reissued += 1;
         self.attempt += 1;
         self.cycle = 0;
-        // An execution in flight starts again once the replay has found the grasp.
         self.phase = Phase::Explore;
         self.issue()
     }

@@ -194,7 +194,7 @@ impl EpisodeMachine {
         self.end_execution(false, Some(why))
     }
 
-    fn end_execution(&mut self, held: bool, stopped: Option<String>) -> Vec<Action> {
+    pub(super) fn end_execution(&mut self, held: bool, stopped: Option<String>) -> Vec<Action> {
         let Some(x) = self.executing() else {
             return Vec::new();
         };

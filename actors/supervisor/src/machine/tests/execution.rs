@@ -245,3 +245,30 @@ fn a_run_that_does_not_execute_ends_at_the_verdict() {
     let o = finished(&m.handle(planned(&r0, true, &[plan_at(0.0, true)])));
     assert_eq!(o.execution, None);
 }
+
+#[test]
+fn an_execution_cut_off_by_faults_again_and_again_ends_the_episode_with_its_verdict() {
+    let mut m = executing(5);
+    let plans = [plan_at(0.0, true)];
+    let mut start = issued(&m.start());
+    for cut in 1..=MAX_CUT_EXECUTIONS {
+        let x = executes(&m.handle(planned(&start, true, &plans)), &plans[0], 1);
+        m.handle(Event::Died {
+            actor: "motion".into(),
+        });
+        let actions = m.handle(Event::Restarted {
+            actor: "motion".into(),
+            stateful: true,
+        });
+        if cut < MAX_CUT_EXECUTIONS {
+            start = issued(&actions);
+            assert_eq!(start.kind().unwrap(), RequestKind::Start);
+            continue;
+        }
+        let o = finished(&actions);
+        assert_eq!(o.success_after, Some(0), "the verdict stands");
+        let rec = o.execution.unwrap();
+        assert!(!rec.held);
+        assert!(rec.stopped.unwrap().contains("cut off 3 times"), "{x:?}");
+    }
+}
