@@ -16,15 +16,20 @@ pub fn run(json: bool, seconds: f64) -> anyhow::Result<()> {
     let mut moves = 0;
     while t.elapsed().as_secs_f64() < seconds {
         let d = vantage_schemas::Direction::ALL[rng.below(8)];
-        let world = &s.world;
-        let out = s
-            .sphere
+        let (world, sphere) = (&s.world, &s.sphere);
+        let from = sphere.direction_to(&world.camera_pose().translation.vector.into());
+        let step = vantage_shells::motion::ARC_STEP_DEG;
+        // As `vantage run` drives it: along the viewsphere arc, a move
+        // without a clear route refused.
+        let out = sphere
             .move_or_replace(&view, d, &mut rng, |v| {
-                world.reachable(&s.sphere.camera_pose(v))
+                world.reachable(&sphere.camera_pose(v))
+                    && world.plan_camera_move(&sphere.arc(&from, v, step)).is_ok()
             })
             .ok_or_else(|| anyhow::anyhow!("no valid move"))?;
         view = out.view();
-        s.world.move_camera(&s.sphere.camera_pose(&view), false)?;
+        let arc = s.sphere.arc(&from, &view, step);
+        s.world.move_camera_along(&arc)?;
         moves += 1;
     }
     let wall = t.elapsed().as_secs_f64();

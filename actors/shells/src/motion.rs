@@ -364,7 +364,14 @@ fn recover(
     before: &Isometry3<f64>,
 ) -> Result<Option<Isometry3<f64>>, String> {
     world.release();
-    if let Err(e) = world.move_camera(camera, !driven) {
+    // Driven back as any move is (a planned route), else on a straight line.
+    let back = match driven {
+        true => world
+            .move_camera_along(&[*camera])
+            .or_else(|_| world.move_camera(camera, false)),
+        false => world.move_camera(camera, true),
+    };
+    if let Err(e) = back {
         return Err(format!("the view cannot be reached again: {e}"));
     }
     let after = world

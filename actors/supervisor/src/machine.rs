@@ -26,8 +26,8 @@ use vantage_schemas::{
     RequestKind, Tag,
 };
 
-/// Executions of an episode's grasp that faults may cut off before the
-/// episode is recorded with its verdict and the execution's reason.
+/// Executions of an episode's grasp that faults may cut off in a realtime
+/// run before the episode is recorded with its verdict and the reason.
 pub const MAX_CUT_EXECUTIONS: u32 = 3;
 
 /// The episode to run.
@@ -392,10 +392,12 @@ impl EpisodeMachine {
     fn replay(&mut self) -> Vec<Action> {
         if matches!(self.phase, Phase::Execute(_)) {
             // An execution in flight starts again once the replay has found
-            // the grasp; one cut off time after time (faults more often
-            // than a grasp takes) ends the episode with its verdict.
+            // the grasp. In realtime, one cut off time after time (faults
+            // more often than a grasp's seconds) ends the episode with its
+            // verdict; in lockstep a grasp takes milliseconds and is made
+            // again exactly, so outcomes do not depend on the faults.
             self.cut_executions += 1;
-            if self.cut_executions >= MAX_CUT_EXECUTIONS {
+            if self.config.driven && self.cut_executions >= MAX_CUT_EXECUTIONS {
                 let why = format!(
                     "the grasp's execution was cut off {} times (motion or fusion restarted, or no answer in time)",
                     self.cut_executions

@@ -247,8 +247,9 @@ fn a_run_that_does_not_execute_ends_at_the_verdict() {
 }
 
 #[test]
-fn an_execution_cut_off_by_faults_again_and_again_ends_the_episode_with_its_verdict() {
+fn an_execution_cut_off_by_faults_again_and_again_ends_a_realtime_episode_with_its_verdict() {
     let mut m = executing(5);
+    m.config.driven = true;
     let plans = [plan_at(0.0, true)];
     let mut start = issued(&m.start());
     for cut in 1..=MAX_CUT_EXECUTIONS {
@@ -270,5 +271,17 @@ fn an_execution_cut_off_by_faults_again_and_again_ends_the_episode_with_its_verd
         let rec = o.execution.unwrap();
         assert!(!rec.held);
         assert!(rec.stopped.unwrap().contains("cut off 3 times"), "{x:?}");
+    }
+}
+
+#[test]
+fn in_lockstep_a_cut_off_execution_is_made_again() {
+    let mut m = executing(5);
+    let plans = [plan_at(0.0, true)];
+    let mut start = issued(&m.start());
+    for _ in 0..MAX_CUT_EXECUTIONS {
+        executes(&m.handle(planned(&start, true, &plans)), &plans[0], 1);
+        start = issued(&m.handle(Event::Timeout));
+        assert_eq!(start.kind().unwrap(), RequestKind::Start);
     }
 }
