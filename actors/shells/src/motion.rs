@@ -10,7 +10,7 @@ use std::cell::RefCell;
 use std::rc::Rc;
 use vantage_episode::execution::{object_moved, GRASP_ATTEMPTS};
 use vantage_episode::{initial_sphere, settle_trial, EpisodeConfig, Stream};
-use vantage_physics::{Failure, PhysicsError, World};
+use vantage_physics::{Failure, PhysicsError, PlannedMove, World};
 use vantage_runtime::descriptor::{ParamKind, ParamSpec, ParamValue, Params};
 use vantage_runtime::port::{Publisher, Subscriber};
 use vantage_scene::viewsphere::{View, Viewsphere};
@@ -257,14 +257,17 @@ impl Motion {
         let from = sphere.direction_to(&Point3::from(world.camera_pose().translation.vector));
         // Reach is judged from the home configuration, as the in-process
         // engine judges it, so both refuse the same moves; a driven move
-        // must also have a clear route there.
+        // must also have a clear route there (kept, to drive the one chosen).
+        let mut routes: Vec<(View, PlannedMove)> = Vec::new();
         let reach = |v: &View| {
             let flange = world.flange_for_camera(&sphere.camera_pose(v));
             let ik = world.solve_ik_from(&flange, &vantage_physics::HOME).is_ok();
-            let route = || {
-                world
-                    .plan_camera_move(&sphere.arc(&from, v, ARC_STEP_DEG))
-                    .is_ok()
+            let mut route = || match world.plan_camera_move(&sphere.arc(&from, v, ARC_STEP_DEG)) {
+                Ok(planned) => {
+                    routes.push((*v, planned));
+                    true
+                }
+                Err(_) => false,
             };
             !check_reach || (ik && (!driven || route()))
         };
@@ -277,10 +280,19 @@ impl Motion {
             .ok_or(ShellError::NoMove)?;
         ep.view = outcome.view();
         let move_s = if driven {
-            let arc = sphere.arc(&from, &ep.view, ARC_STEP_DEG);
-            let moved = ep.world.move_camera_along(&arc)?.sim_s;
+            let moved = match routes.iter().find(|(v, _)| *v == ep.view) {
+                Some((_, planned)) => {
+                    let goal = sphere.camera_pose(&ep.view);
+                    ep.world.drive_camera_move(planned, &goal)?
+                }
+                // Not planned while choosing (reach not checked): plan now.
+                None => {
+                    let arc = sphere.arc(&from, &ep.view, ARC_STEP_DEG);
+                    ep.world.move_camera_along(&arc)?
+                }
+            };
             ep.world.observe();
-            moved
+            moved.sim_s
         } else {
             0.0
         };

@@ -25,8 +25,8 @@ use vantage_runtime::port::{Publisher, Subscriber, Wakeable};
 use vantage_runtime::{iox, RunId};
 use vantage_scene::objects::{self, Split};
 use vantage_schemas::{
-    ArmState, CycleRequest, DirectionReport, ExecutionReport, GraspReport, Notice, RequestKind,
-    Stage, Tag, Validate,
+    monotonic_ns, ArmState, CycleRequest, DirectionReport, ExecutionReport, GraspReport, Notice,
+    RequestKind, Stage, Tag, Validate,
 };
 use vantage_shells::topics::{self, small_topic};
 use vantage_shells::ActorKind;
@@ -439,16 +439,17 @@ struct Supervise<'a> {
     todo: VecDeque<usize>,
     current: Option<(EpisodeMachine, Instant)>,
     issued: Instant,
-    died_at: Option<Instant>,
+    /// When the death of an actor was seen, CLOCK_MONOTONIC ns, until the
+    /// loop answers again.
+    died_ns: Option<u64>,
     kill_schedule: KillSchedule,
     /// Chaos freezes (SIGSTOP) rather than kills.
     freeze: bool,
-    /// When the last injected fault was sent, until its recovery.
-    fault_at: Option<Instant>,
     cycle_timeout: Duration,
     /// The request in flight asks motion to execute a grasp.
     executing: bool,
-    /// When the last injected fault was sent, CLOCK_MONOTONIC ns.
+    /// When the last injected fault was sent, CLOCK_MONOTONIC ns (shared by
+    /// every process, so the actors' stamps compare with it), until its recovery.
     fault_ns: Option<u64>,
     /// Each actor's kind, by name.
     kinds: BTreeMap<String, ActorKind>,
@@ -487,10 +488,9 @@ impl<'a> Supervise<'a> {
                 .collect(),
             current: None,
             issued: Instant::now(),
-            died_at: None,
+            died_ns: None,
             kill_schedule: KillSchedule::new(&p.chaos, names, p.plan.seed, Instant::now()),
             freeze: p.chaos.freeze,
-            fault_at: None,
             cycle_timeout,
             executing: false,
             fault_ns: None,
@@ -536,7 +536,7 @@ impl<'a> Supervise<'a> {
                 while let Some(g) = ports.grasps.receive()? {
                     if let Some(g) = checked("grasp report", g.tag, g) {
                         self.feed(Event::Grasp(Box::new(g)), ports)?;
-                        if self.died_at.is_none() {
+                        if self.died_ns.is_none() {
                             self.kill_schedule.progressed(Instant::now());
                         }
                     }
@@ -594,9 +594,7 @@ impl<'a> Supervise<'a> {
                 self.acc.kills += 1;
                 // Recovery is timed from the fault itself: for a freeze that
                 // includes the heartbeat's detection.
-                self.fault_at.get_or_insert(now);
-                self.fault_ns
-                    .get_or_insert_with(vantage_schemas::monotonic_ns);
+                self.fault_ns.get_or_insert_with(monotonic_ns);
                 eprintln!("chaos: {name} to `{target}` (pid {pid})");
             }
         }
@@ -604,16 +602,15 @@ impl<'a> Supervise<'a> {
             eprintln!("run {}: {}", self.launcher.run_id(), event);
             match event {
                 LauncherEvent::Died { actor, .. } => {
-                    self.died_at.get_or_insert_with(Instant::now);
-                    let since = self.fault_ns.unwrap_or_else(vantage_schemas::monotonic_ns);
+                    let died = *self.died_ns.get_or_insert_with(monotonic_ns);
+                    let since = self.fault_ns.unwrap_or(died);
                     let kind = self.kinds.get(&actor).copied();
                     self.recoveries.died(&actor, kind, since);
                     self.feed(Event::Died { actor }, ports)?;
                 }
                 LauncherEvent::Restarted { actor, .. } => {
                     // Fault to ready again: detection, clean-up, spawn, handshake.
-                    let now_ns = vantage_schemas::monotonic_ns();
-                    if let Some(ns) = self.recoveries.since(&actor, now_ns) {
+                    if let Some(ns) = self.recoveries.since(&actor, monotonic_ns()) {
                         self.acc.latency.record("restart", ns);
                     }
                     let stateful = self.stateful.contains(&actor);
@@ -692,13 +689,11 @@ impl<'a> Supervise<'a> {
                 Action::Recovered => {
                     // The loop answers again: `resumed` times that; the
                     // restarted actor's own first answer is `recovery`.
-                    let fault = self.fault_at.take();
-                    if let Some(d) = fault.or(self.died_at.take()) {
-                        self.died_at = None;
-                        self.fault_ns = None;
-                        self.acc
-                            .latency
-                            .record("resumed", d.elapsed().as_nanos() as u64);
+                    let fault = self.fault_ns.take();
+                    if let Some(since) = fault.or(self.died_ns.take()) {
+                        self.died_ns = None;
+                        let ns = monotonic_ns().saturating_sub(since);
+                        self.acc.latency.record("resumed", ns);
                     }
                 }
                 Action::Finish(outcome) => {
@@ -716,7 +711,7 @@ impl<'a> Supervise<'a> {
                     print_episode(&e);
                     self.journal.append(&e)?;
                     self.acc.episodes.push(e);
-                    self.died_at = None;
+                    self.died_ns = None;
                     self.next_episode(ports)?;
                 }
                 Action::GiveUp(why) => return Err(SupervisorError::Episode(why)),

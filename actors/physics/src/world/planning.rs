@@ -108,9 +108,19 @@ impl World {
             .last()
             .copied()
             .unwrap_or_else(|| self.camera_pose());
+        self.drive_camera_move(&planned, &goal)
+    }
+
+    /// Drives a move `plan_camera_move` planned from here; `goal` is its
+    /// last camera pose, which the camera must reach within the tolerances.
+    pub fn drive_camera_move(
+        &mut self,
+        planned: &PlannedMove,
+        goal: &Isometry3<f64>,
+    ) -> Result<MoveReport, MoveError> {
         let report = self.drive_path(&planned.path, self.config.move_timeout_s)?;
         self.check_reached(
-            &goal,
+            goal,
             MoveReport {
                 route: planned.route,
                 ..report

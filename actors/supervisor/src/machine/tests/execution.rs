@@ -44,6 +44,17 @@ fn report(req: &CycleRequest, failure: ExecutionFailure, moved: bool) -> Event {
     }))
 }
 
+/// `actor` dies and is back: what the machine does then.
+fn restart(m: &mut EpisodeMachine, actor: &str, stateful: bool) -> Vec<Action> {
+    m.handle(Event::Died {
+        actor: actor.into(),
+    });
+    m.handle(Event::Restarted {
+        actor: actor.into(),
+        stateful,
+    })
+}
+
 fn executes(actions: &[Action], plan: &GraspPlan, execution: u32) -> CycleRequest {
     let r = issued(actions);
     assert_eq!(r.kind().unwrap(), RequestKind::Execute);
@@ -158,13 +169,7 @@ fn motion_restarting_during_execution_replays_the_episode_and_executes_again() {
     let r1 = step(&mut m, &r0, Direction::W);
     let plans = [plan_at(0.0, true)];
     let x1 = executes(&m.handle(planned(&r1, true, &plans)), &plans[0], 1);
-    m.handle(Event::Died {
-        actor: "motion".into(),
-    });
-    let p0 = issued(&m.handle(Event::Restarted {
-        actor: "motion".into(),
-        stateful: true,
-    }));
+    let p0 = issued(&restart(&mut m, "motion", true));
     assert_eq!(
         (p0.kind().unwrap(), p0.tag.attempt),
         (RequestKind::Start, 2)
@@ -187,13 +192,7 @@ fn a_stateless_restart_during_a_look_sends_the_look_again() {
     let plans = [plan_at(0.0, true)];
     let x1 = executes(&m.handle(planned(&r0, true, &plans)), &plans[0], 1);
     let look = issued(&m.handle(report(&x1, ExecutionFailure::Dropped, true)));
-    m.handle(Event::Died {
-        actor: "grasp".into(),
-    });
-    let again = issued(&m.handle(Event::Restarted {
-        actor: "grasp".into(),
-        stateful: false,
-    }));
+    let again = issued(&restart(&mut m, "grasp", false));
     assert_eq!(again, look);
 }
 
@@ -254,13 +253,7 @@ fn an_execution_cut_off_by_faults_again_and_again_ends_a_realtime_episode_with_i
     let mut start = issued(&m.start());
     for cut in 1..=MAX_CUT_EXECUTIONS {
         let x = executes(&m.handle(planned(&start, true, &plans)), &plans[0], 1);
-        m.handle(Event::Died {
-            actor: "motion".into(),
-        });
-        let actions = m.handle(Event::Restarted {
-            actor: "motion".into(),
-            stateful: true,
-        });
+        let actions = restart(&mut m, "motion", true);
         if cut < MAX_CUT_EXECUTIONS {
             start = issued(&actions);
             assert_eq!(start.kind().unwrap(), RequestKind::Start);
