@@ -167,58 +167,68 @@ method = "policy"
     format!("{}{external}", &text[..start])
 }
 
+/// The journal of a 4-episode lockstep run (seed 3) of `launch` (else the
+/// default dataflow), episode by episode, without its timings; with
+/// `chaos`, at least one policy restart is required.
+pub fn lockstep_journal(
+    out: &std::path::Path,
+    launch: Option<&std::path::Path>,
+    chaos: Option<&str>,
+    env: &[(&str, &std::ffi::OsStr)],
+) -> Vec<serde_json::Value> {
+    let mut cmd = Command::new(common::EXE);
+    cmd.args([
+        "run",
+        "--clock",
+        "lockstep",
+        "--episodes",
+        "4",
+        "--seed",
+        "3",
+        "--no-record",
+        "--json",
+        "--out",
+    ])
+    .arg(out)
+    .envs(env.iter().copied());
+    if let Some(l) = launch {
+        cmd.arg("--launch").arg(l);
+    }
+    if let Some(c) = chaos {
+        cmd.args(["--chaos", c]);
+    }
+    let done = output_within(&mut cmd, LIMIT);
+    assert!(
+        done.status.success(),
+        "{}",
+        String::from_utf8_lossy(&done.stderr)
+    );
+    if chaos.is_some() {
+        let doc: serde_json::Value = serde_json::from_slice(&done.stdout).unwrap();
+        assert!(
+            doc["restarts"]["policy"].as_u64() >= Some(1),
+            "no kill came: {doc}"
+        );
+    }
+    let text = std::fs::read_to_string(out.join("episodes.jsonl")).unwrap();
+    let mut eps: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    eps.sort_by_key(|e| e["index"].as_u64());
+    for e in &mut eps {
+        for k in ["elapsed_s", "attempts"] {
+            e.as_object_mut().unwrap().remove(k);
+        }
+    }
+    eps
+}
+
 #[test]
 fn an_external_policy_runs_the_closed_loop_with_the_built_in_policy_s_outcomes() {
     let dir = temp_dir("ext-loop");
     let desc = write(&dir, "external_policy.toml", &external_policy_descriptor());
-    let run = |out: &str, launch: Option<&std::path::Path>, chaos: Option<&str>| {
-        let out = dir.join(out);
-        let mut cmd = Command::new(common::EXE);
-        cmd.args([
-            "run",
-            "--clock",
-            "lockstep",
-            "--episodes",
-            "4",
-            "--seed",
-            "3",
-            "--no-record",
-            "--json",
-            "--out",
-        ])
-        .arg(&out);
-        if let Some(l) = launch {
-            cmd.arg("--launch").arg(l);
-        }
-        if let Some(c) = chaos {
-            cmd.args(["--chaos", c]);
-        }
-        let done = output_within(&mut cmd, LIMIT);
-        assert!(
-            done.status.success(),
-            "{}",
-            String::from_utf8_lossy(&done.stderr)
-        );
-        if chaos.is_some() {
-            let doc: serde_json::Value = serde_json::from_slice(&done.stdout).unwrap();
-            assert!(
-                doc["restarts"]["policy"].as_u64() >= Some(1),
-                "no kill came: {doc}"
-            );
-        }
-        let text = std::fs::read_to_string(out.join("episodes.jsonl")).unwrap();
-        let mut eps: Vec<serde_json::Value> = text
-            .lines()
-            .map(|l| serde_json::from_str(l).unwrap())
-            .collect();
-        eps.sort_by_key(|e| e["index"].as_u64());
-        for e in &mut eps {
-            for k in ["elapsed_s", "attempts"] {
-                e.as_object_mut().unwrap().remove(k);
-            }
-        }
-        eps
-    };
+    let run = |out: &str, launch, chaos| lockstep_journal(&dir.join(out), launch, chaos, &[]);
     let built_in = run("built-in", None, None);
     assert_eq!(run("external", Some(&desc), None), built_in);
     // Killed in turn, the external policy is restarted and nothing changes.

@@ -11,6 +11,7 @@ mod ipc_exchange;
 mod launcher_kill;
 mod learn_cli;
 mod private_memory;
+mod python;
 mod recording;
 mod replay;
 mod run_folder;

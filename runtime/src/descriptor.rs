@@ -322,8 +322,10 @@ pub struct ActorEntry {
     /// external actor's as written: no spec checks them).
     pub params: Params,
     /// An external actor's command line (kind [`EXTERNAL_KIND`]): any
-    /// executable, run and supervised as a built-in actor is; `{run}` and
-    /// `{name}` in it become the run id and the actor's name.
+    /// executable, run and supervised as a built-in actor is; `{dir}` in
+    /// it was made the descriptor's folder, and at launch `{run}`,
+    /// `{name}` and `{python}` become the run id, the actor's name and
+    /// the Python interpreter (`launcher::python_interpreter`).
     pub command: Option<Vec<String>>,
     /// The part an external actor plays in the application (`role =
     /// "policy"`): the runtime does not read it; a supervisor does.
@@ -853,9 +855,17 @@ fn parse_actor(
     Ok(entry)
 }
 
-/// An external actor's command: a non-empty array of non-empty strings. A
-/// relative program path with a `/` is taken relative to the descriptor's
-/// folder, as path parameters are; a bare name is looked up in PATH.
+/// The absolute folder of a descriptor file (None for a built-in one).
+fn descriptor_folder(file: &Path) -> Option<String> {
+    let dir = file.parent().filter(|_| file.is_file())?;
+    let abs = std::path::absolute(dir).unwrap_or_else(|_| dir.to_path_buf());
+    Some(abs.display().to_string())
+}
+
+/// An external actor's command: a non-empty array of non-empty strings.
+/// `{dir}` in any of them is the descriptor's folder. A relative program
+/// path with a `/` is taken relative to that folder, as path parameters
+/// are; a bare name is looked up in PATH.
 fn command(
     ctx: &Ctx,
     v: &Spanned<DeValue<'_>>,
@@ -875,6 +885,17 @@ fn command(
         match item.get_ref() {
             DeValue::String(s) if !s.is_empty() => argv.push(s.to_string()),
             _ => return Err(bad()),
+        }
+    }
+    if argv.iter().any(|a| a.contains("{dir}")) {
+        let folder = descriptor_folder(ctx.file).ok_or_else(|| {
+            ctx.err(
+                v.span(),
+                format!("{where_}: `{{dir}}` stands for the descriptor's folder, and this descriptor is not a file"),
+            )
+        })?;
+        for arg in &mut argv {
+            *arg = arg.replace("{dir}", &folder);
         }
     }
     let Some(program) = argv.first_mut() else {

@@ -847,8 +847,22 @@ impl Drop for Launcher {
 /// services' name prefix `VANTAGE_SERVICE_PREFIX` (`vantage/RUN/`), and this
 /// user's iceoryx2 prefix and root (`VANTAGE_IOX_PREFIX`, `VANTAGE_IOX_ROOT`),
 /// so that it opens the same shared memory.
+/// The interpreter `{python}` stands for in an external command:
+/// `$VANTAGE_PYTHON`, else `python3` from PATH.
+pub fn python_interpreter() -> String {
+    match std::env::var("VANTAGE_PYTHON") {
+        Ok(p) if !p.is_empty() => p,
+        _ => "python3".to_string(),
+    }
+}
+
 fn external_command(argv: &[String], run: &str, entry: &crate::descriptor::ActorEntry) -> Command {
-    let fill = |s: &String| s.replace("{run}", run).replace("{name}", &entry.name);
+    let python = python_interpreter();
+    let fill = |s: &String| {
+        s.replace("{run}", run)
+            .replace("{name}", &entry.name)
+            .replace("{python}", &python)
+    };
     let mut cmd = Command::new(fill(&argv[0]));
     cmd.args(argv[1..].iter().map(fill))
         .env("VANTAGE_RUN", run)

@@ -1,10 +1,11 @@
 //! The wire layout of every message: type name, size, alignment, and each
 //! field's offset, size and meaning, read from the compiled types (so they
 //! cannot drift from the code). Another language's mirror of a message
-//! (ctypes, a C struct) must match this to the byte; docs/schemas.md is
-//! generated from it, and `schemas/layout.lock` holds the layouts the type
-//! names stand for: a test fails when a layout changes while its type name
-//! (and so its version) stays the same.
+//! (ctypes, a C struct) must match this to the byte; docs/schemas.md and
+//! python/vantage/messages.py are generated from it, and
+//! `schemas/layout.lock` holds the layouts the type names stand for: a test
+//! fails when a layout changes while its type name (and so its version)
+//! stays the same.
 
 use crate::*;
 use iceoryx2::prelude::ZeroCopySend;
@@ -328,12 +329,17 @@ mod tests {
         let lock: String = now.iter().map(|m| lock_line(m) + "\n").collect();
         let doc = markdown(&now);
         let doc_path = repo("docs/schemas.md");
+        let mirror = crate::python_mirror::python_module(&now).unwrap();
+        let mirror_path = repo("python/vantage/messages.py");
         if std::env::var_os("VANTAGE_BLESS").is_some() {
             std::fs::write(&lock_path, &lock).unwrap();
             std::fs::write(&doc_path, &doc).unwrap();
+            std::fs::write(&mirror_path, &mirror).unwrap();
         }
         assert_eq!(locked, lock, "schemas/layout.lock is out of date: run VANTAGE_BLESS=1 cargo test -p vantage-schemas layout");
         let written = std::fs::read_to_string(&doc_path).unwrap_or_default();
         assert_eq!(written, doc, "docs/schemas.md is out of date: run VANTAGE_BLESS=1 cargo test -p vantage-schemas layout");
+        let written = std::fs::read_to_string(&mirror_path).unwrap_or_default();
+        assert_eq!(written, mirror, "python/vantage/messages.py is out of date: run VANTAGE_BLESS=1 cargo test -p vantage-schemas layout");
     }
 }

@@ -19,6 +19,7 @@ mod cycle;
 mod execution;
 mod geometry;
 pub mod layout;
+pub mod python_mirror;
 mod trace;
 mod validate;
 

@@ -8,6 +8,7 @@ pub mod ipc;
 pub mod motion;
 pub mod perception;
 pub mod physics;
+pub mod python;
 pub mod render;
 pub mod replay;
 
@@ -100,6 +101,22 @@ pub enum Bench {
         #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..=1000))]
         steps: u64,
     },
+    /// The Python actors beside the Rust ones: a 1k to 300k-point cloud read
+    /// in place as a numpy array, and the policy stage.
+    Python {
+        #[arg(long)]
+        json: bool,
+        /// Clouds timed per size and receiver.
+        #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u64).range(10..=100_000))]
+        iterations: u64,
+        /// HAF states sent to each policy.
+        #[arg(long, default_value_t = 2000, value_parser = clap::value_parser!(u64).range(30..=1_000_000))]
+        states: u64,
+        /// The repository's python/ folder (default: ./python, else the one
+        /// beside the binary's target folder).
+        #[arg(long)]
+        python_dir: Option<PathBuf>,
+    },
     /// Physics speed of the full world against real time.
     Physics {
         #[arg(long)]
@@ -165,6 +182,17 @@ pub fn run(what: Bench) -> anyhow::Result<()> {
             cycle::run(episodes, chaos, clock, execute, record, json)
         }
         Bench::Physics { json, seconds } => physics::run(json, seconds),
+        Bench::Python {
+            json,
+            iterations,
+            states,
+            python_dir,
+        } => python::run(
+            json,
+            iterations as usize,
+            states as usize,
+            python_dir.as_deref(),
+        ),
         Bench::Replay {
             json,
             episodes,

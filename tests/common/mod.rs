@@ -8,6 +8,7 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 pub mod bounded;
+pub mod python;
 pub mod shm;
 
 pub use bounded::{output_within, Reaped, LIMIT};

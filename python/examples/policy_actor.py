@@ -1,0 +1,57 @@
+"""The policy actor in Python: reads each HAF state from `state`, chooses
+the next direction with the shipped policy in numpy, and publishes it on
+`direction`, exactly as the Rust policy actor does (launch/python_policy.toml).
+
+    policy_actor.py [--policy FILE]
+
+FILE defaults to policies/default.json beside this repository's python/.
+"""
+
+import argparse
+import os
+import sys
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+
+import vantage  # noqa: E402
+from vantage import messages as m  # noqa: E402
+from vantage.policy import Policy, PolicyFileError  # noqa: E402
+
+SHIPPED = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "policies", "default.json")
+
+
+def validate(sample) -> None:
+    """A state is usable when every value is finite (as Rust's Validate)."""
+    vantage.finite("values", sample.payload().contents.values)
+
+
+def serve(policy_file: str) -> None:
+    try:
+        policy = Policy.load(policy_file)
+    except PolicyFileError as e:
+        raise vantage.ActorError(str(e)) from e
+    actor = vantage.Actor()
+    method = actor.params.get("method", "policy")
+    if method != "policy":
+        raise vantage.ActorError(
+            f"param `method` is {method!r}: this actor plays the learned policy only (\"policy\")"
+        )
+    directions = actor.publish("direction", m.DirectionReport)
+
+    def on_state(sample) -> None:
+        state = sample.payload().contents
+        report = m.DirectionReport()
+        report.tag = state.tag
+        report.direction = policy.predict(state.values)
+        vantage.stamp(report.tag, m.STAGE_POLICY)
+        directions.send(report)
+
+    actor.subscribe("state", m.StateMsg, on_state, validate=validate)
+    actor.run_loop()
+
+
+if __name__ == "__main__":
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--policy", default=SHIPPED, help="the policy file (JSON)")
+    args = parser.parse_args()
+    vantage.main(lambda: serve(args.policy))

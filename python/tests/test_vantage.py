@@ -1,0 +1,141 @@
+"""Unit tests of the Python package (run by tests/python.rs, or
+`python -m unittest discover -s python/tests` with the requirements)."""
+
+import ctypes
+import json
+import math
+import os
+import sys
+import tempfile
+import unittest
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+
+import vantage  # noqa: E402
+from vantage import messages as m  # noqa: E402
+from vantage.policy import CLASSES, Policy, PolicyFileError  # noqa: E402
+
+SHIPPED = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "policies", "default.json")
+
+
+class Layouts(unittest.TestCase):
+    def test_every_mirror_is_laid_out_as_rust_measured(self):
+        vantage.check_layouts()
+        self.assertEqual(ctypes.sizeof(m.StateMsg), m.StateMsg._layout_[0])
+
+    def test_a_mirror_that_differs_is_named_with_its_field(self):
+        class StateMsg(ctypes.Structure):
+            _fields_ = [("tag", m.Tag), ("values", ctypes.c_float * 51)]
+            _layout_ = m.StateMsg._layout_
+
+            @staticmethod
+            def type_name():
+                return "vantage.StateMsg.v1"
+
+        with self.assertRaises(vantage.ActorError) as e:
+            vantage.check_layouts([StateMsg])
+        self.assertIn("vantage.StateMsg.v1", str(e.exception))
+        self.assertIn("values", str(e.exception))
+
+
+class Validation(unittest.TestCase):
+    def test_a_value_that_is_not_finite_is_named_by_index(self):
+        vantage.finite("values", [0.0, 1.5])
+        with self.assertRaises(vantage.Rejected) as e:
+            vantage.finite("values", [0.0, math.nan])
+        self.assertIn("values[1]", str(e.exception))
+
+    def test_an_actor_outside_a_dataflow_says_what_is_missing(self):
+        saved = os.environ.pop("VANTAGE_RUN", None)
+        try:
+            with self.assertRaises(vantage.ActorError) as e:
+                vantage.Actor()
+            self.assertIn("VANTAGE_RUN", str(e.exception))
+        finally:
+            if saved is not None:
+                os.environ["VANTAGE_RUN"] = saved
+
+    def test_malformed_params_are_named_with_their_position(self):
+        os.environ["VANTAGE_PARAMS"] = '{"method": }'
+        try:
+            with self.assertRaises(vantage.ActorError) as e:
+                vantage.Actor(run="t")
+            self.assertIn("line 1 column 12", str(e.exception))
+        finally:
+            del os.environ["VANTAGE_PARAMS"]
+
+
+def sequential_scores(doc, state):
+    """Rust's arithmetic written out in plain Python floats, as a reference."""
+    d, k = doc["input_dims"], doc["dims"]
+    xs = [(float(state[j]) - doc["mean"][j]) / doc["scale"][j] for j in range(d)]
+    f = []
+    for c in range(k):
+        acc = 0.0
+        for j in range(d):
+            acc += xs[j] * doc["projection"][j * k + c]
+        f.append(acc)
+    out = []
+    for c in range(CLASSES):
+        row = doc["weights"][c * (k + 1) : (c + 1) * (k + 1)]
+        acc = 0.0
+        for a, b in zip(f, row):
+            acc += a * b
+        out.append(row[k] + acc)
+    return out
+
+
+class PolicyFile(unittest.TestCase):
+    def setUp(self):
+        with open(SHIPPED, encoding="utf-8") as f:
+            self.doc = json.load(f)
+
+    def write(self, doc):
+        f = tempfile.NamedTemporaryFile("w", suffix=".json", delete=False)
+        json.dump(doc, f)
+        f.close()
+        self.addCleanup(os.unlink, f.name)
+        return f.name
+
+    def test_scores_are_rust_s_sums_to_the_bit(self):
+        policy = Policy.load(SHIPPED)
+        values = (ctypes.c_float * 52)()
+        for trial in range(200):
+            for j in range(52):
+                values[j] = ((trial * 53 + j * 17) % 101) / 100.0
+            got = list(policy.scores(values))
+            self.assertEqual(got, sequential_scores(self.doc, list(values)))
+            self.assertEqual(policy.predict(values), got.index(max(got)))
+
+    def test_bad_files_are_refused_naming_the_field(self):
+        for field, value, says in [
+            ("format", "other", "`format`"),
+            ("version", 2, "`version`"),
+            ("mean", [0.0] * 3, "`mean`: 3 numbers, expected 52"),
+            ("scale", [0.0] * 52, "`scale`: number 0 is not positive"),
+            ("weights", "x", "`weights`"),
+        ]:
+            doc = dict(self.doc, **{field: value})
+            with self.assertRaises(PolicyFileError) as e:
+                Policy.load(self.write(doc))
+            self.assertIn(says, str(e.exception), field)
+        doc = dict(self.doc)
+        del doc["projection"]
+        with self.assertRaises(PolicyFileError) as e:
+            Policy.load(self.write(doc))
+        self.assertIn("`projection`: missing", str(e.exception))
+        with self.assertRaises(PolicyFileError) as e:
+            Policy.load("/no/such/policy.json")
+        self.assertIn("/no/such/policy.json", str(e.exception))
+
+    def test_a_file_that_is_not_json_is_refused_with_its_line(self):
+        path = self.write({})
+        with open(path, "w", encoding="utf-8") as f:
+            f.write('{\n  "format": nope\n}')
+        with self.assertRaises(PolicyFileError) as e:
+            Policy.load(path)
+        self.assertIn(":2:", str(e.exception))
+
+
+if __name__ == "__main__":
+    unittest.main()

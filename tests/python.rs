@@ -1,0 +1,153 @@
+//! The Python actors (python/): the package's own unit tests, the Python
+//! policy in the closed loop against the Rust one, a killed Python actor,
+//! a Python mirror whose layout differs, and a 300k-point cloud read in
+//! place by numpy. The interpreter comes from `common::python`, which sets
+//! up a virtual environment the first time; nothing here is skipped.
+
+use crate::common;
+use crate::external::lockstep_journal;
+use common::python::{interpreter, package_dir};
+use common::{output_within, temp_dir, LIMIT};
+use std::process::Command;
+use std::time::Duration;
+use vantage_runtime::port::{SlicePublisher, TopicOptions};
+use vantage_runtime::{iox, private, RunId};
+use vantage_schemas::{pattern_point, CloudHeader, Point};
+
+/// `python ARGS` with the environment an external actor of `run` gets.
+fn python(run: &RunId, args: &[&str]) -> Command {
+    let mut cmd = Command::new(interpreter());
+    cmd.args(args)
+        .env("VANTAGE_RUN", run.as_str())
+        .env("VANTAGE_ACTOR", "py-test")
+        .env("VANTAGE_IOX_PREFIX", private::prefix())
+        .env("VANTAGE_IOX_ROOT", private::root());
+    cmd
+}
+
+fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+#[test]
+fn the_python_package_s_own_tests_pass_and_its_run_ids_are_rust_s() {
+    let run = RunId::new("r1a-Zx_9").unwrap();
+    let dir = package_dir();
+    let out = output_within(
+        python(&run, &["-m", "unittest", "discover", "-v", "-s"]).arg(dir.join("tests")),
+        LIMIT,
+    );
+    assert!(
+        out.status.success(),
+        "{}{}",
+        text(&out.stdout),
+        text(&out.stderr)
+    );
+    let code = "import sys; sys.path.insert(0, sys.argv[1]); import vantage; print(vantage.run_id_number(sys.argv[2]))";
+    let out = output_within(
+        python(&run, &["-c", code]).arg(&dir).arg(run.as_str()),
+        LIMIT,
+    );
+    assert_eq!(
+        text(&out.stdout).trim(),
+        run.as_u64().to_string(),
+        "{}",
+        text(&out.stderr)
+    );
+}
+
+#[test]
+fn the_python_policy_runs_the_closed_loop_with_the_rust_policy_s_outcomes_also_when_killed() {
+    let dir = temp_dir("py-loop");
+    let launch = package_dir().join("../launch/python_policy.toml");
+    let py = interpreter();
+    let env = [("VANTAGE_PYTHON", py.as_os_str())];
+    let rust = lockstep_journal(&dir.join("rust"), None, None, &[]);
+    let python = lockstep_journal(&dir.join("python"), Some(&launch), None, &env);
+    assert_eq!(python, rust);
+    // SIGKILLed every 300 ms, the Python policy is restarted and the
+    // supervisor replays what it lost: the outcomes do not change.
+    let killed = lockstep_journal(
+        &dir.join("killed"),
+        Some(&launch),
+        Some("kill=policy,every=300ms"),
+        &env,
+    );
+    assert_eq!(killed, rust);
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn a_python_actor_whose_message_layout_differs_is_refused_naming_the_type() {
+    let run = RunId::new(&common::run_id("pylay")).unwrap();
+    // The state topic exists with Rust's layout, as in a running loop.
+    let node = iox::node("py-layout-test").unwrap();
+    let _state: vantage_runtime::port::Subscriber<vantage_schemas::StateMsg> =
+        vantage_runtime::port::Subscriber::new(
+            &node,
+            &run,
+            vantage_shells::topics::STATE,
+            vantage_shells::topics::small_topic(),
+        )
+        .unwrap();
+    let script = package_dir().join("tests/wrong_layout.py");
+    let out = output_within(python(&run, &[]).arg(script), LIMIT);
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("vantage.StateMsg.v1") && err.contains("328 bytes") && err.contains("/state"),
+        "{err}"
+    );
+    assert!(!text(&out.stdout).contains("vantage-actor-ready"));
+}
+
+#[test]
+fn numpy_reads_a_300k_point_cloud_in_place_from_shared_memory() {
+    let run = RunId::new(&common::run_id("pyzc")).unwrap();
+    let node = iox::node("py-zero-copy-test").unwrap();
+    let n = 300_000;
+    let clouds: SlicePublisher<CloudHeader, Point> =
+        SlicePublisher::new(&node, &run, "zc/cloud", n, TopicOptions::default()).unwrap();
+    let script = package_dir().join("tests/receive_cloud.py");
+    let mut child = python(&run, &[])
+        .arg(script)
+        .arg("zc/cloud")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let stdout = child.stdout.take().unwrap();
+    let mut child = common::Reaped(child);
+    let mut lines = std::io::BufRead::lines(std::io::BufReader::new(stdout));
+    let ready = lines.next().and_then(Result::ok).unwrap_or_default();
+    assert_eq!(ready, vantage_runtime::READY_LINE);
+    let sequence = 7;
+    clouds
+        .send_from_fn(
+            n,
+            |i| pattern_point(sequence, i),
+            |h| {
+                h.sequence = sequence;
+                h.point_count = n as u32;
+            },
+        )
+        .unwrap();
+    let report = lines
+        .map_while(Result::ok)
+        .find(|l| l.starts_with('{'))
+        .expect("the receiver reports the cloud");
+    let status = common::bounded::wait_within(&mut child.0, Duration::from_secs(30));
+    assert!(status.is_some_and(|s| s.success()), "{status:?}");
+    let seen: serde_json::Value = serde_json::from_str(&report).unwrap();
+    assert_eq!(seen["points"], n as u64, "{seen}");
+    assert_eq!(seen["equal"], true, "{seen}");
+    // The array starts at the sample's address, owns nothing, and that
+    // address is shared memory: iceoryx2's segment under /dev/shm.
+    assert_eq!(seen["same_address"], true, "{seen}");
+    assert_eq!(seen["owndata"], false, "{seen}");
+    let mapping = seen["mapping"].as_str().unwrap();
+    assert!(
+        mapping.starts_with("/dev/shm/") && mapping.contains(&private::prefix()),
+        "{seen}"
+    );
+}
