@@ -377,7 +377,7 @@ pub fn run(
         let f = |k: &str| r[k].as_f64().unwrap_or(0.0);
         eprintln!(
             "{:>8} | {:>9.1} {:>9.1} | {:>9.1} {:>9.1} | {:>5.1}x | {:>10.1} {:>10.1}",
-            r["points"],
+            r["points"].as_u64().unwrap_or(0),
             f("rust_p50_us"),
             f("rust_p99_us"),
             f("python_p50_us"),
