@@ -151,3 +151,75 @@ fn numpy_reads_a_300k_point_cloud_in_place_from_shared_memory() {
         "{seen}"
     );
 }
+
+#[test]
+fn a_python_policy_that_answers_out_of_range_is_refused_and_the_run_ends_saying_why() {
+    let dir = temp_dir("py-bad");
+    let script = common::write(
+        &dir,
+        "bad_policy.py",
+        &format!(
+            r#"import sys
+sys.path.insert(0, {pkg:?})
+import vantage
+from vantage import messages as m
+actor = vantage.Actor()
+out = actor.publish("direction", m.DirectionReport)
+def on_state(sample):
+    report = m.DirectionReport()
+    report.tag = sample.payload().contents.tag
+    report.direction = 99
+    out.send(report)
+actor.subscribe("state", m.StateMsg, on_state)
+actor.run_loop()
+"#,
+            pkg = package_dir().display().to_string()
+        ),
+    );
+    let shipped =
+        std::fs::read_to_string(package_dir().join("../launch/python_policy.toml")).unwrap();
+    let descriptor = shipped
+        .replace(
+            "{dir}/../python/examples/policy_actor.py",
+            &script.display().to_string(),
+        )
+        .replace(
+            "{dir}/../policies",
+            &package_dir().join("../policies").display().to_string(),
+        );
+    let desc = common::write(&dir, "bad.toml", &descriptor);
+    let py = interpreter();
+    let started = std::time::Instant::now();
+    let out = output_within(
+        Command::new(common::EXE)
+            .args([
+                "run",
+                "--clock",
+                "lockstep",
+                "--episodes",
+                "2",
+                "--no-record",
+            ])
+            .args(["--cycle-timeout", "2", "--launch"])
+            .arg(&desc)
+            .arg("--out")
+            .arg(dir.join("run"))
+            .env("VANTAGE_PYTHON", &py),
+        LIMIT,
+    );
+    let err = text(&out.stderr);
+    assert!(!out.status.success());
+    // The supervisor validates what the Python actor sent, and gives up
+    // after three timeouts at the same cycle rather than retrying for ever.
+    assert!(err.contains("`direction` = 99 is outside [0, 7]"), "{err}");
+    assert!(
+        err.contains("no direction (encoder, policy) came in 3 tries in a row"),
+        "{err}"
+    );
+    assert!(
+        started.elapsed() < Duration::from_secs(60),
+        "{:?}",
+        started.elapsed()
+    );
+    std::fs::remove_dir_all(dir).ok();
+}

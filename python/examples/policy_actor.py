@@ -4,7 +4,8 @@ the next direction with the shipped policy in numpy, and publishes it on
 
     policy_actor.py [--policy FILE]
 
-FILE defaults to policies/default.json beside this repository's python/.
+FILE defaults to the actor's `policy_file` param, else to
+policies/default.json beside this repository's python/.
 """
 
 import argparse
@@ -25,17 +26,21 @@ def validate(sample) -> None:
     vantage.finite("values", sample.payload().contents.values)
 
 
-def serve(policy_file: str) -> None:
-    try:
-        policy = Policy.load(policy_file)
-    except PolicyFileError as e:
-        raise vantage.ActorError(str(e)) from e
+def serve(flag_file) -> None:
     actor = vantage.Actor()
     method = actor.params.get("method", "policy")
     if method != "policy":
         raise vantage.ActorError(
             f"param `method` is {method!r}: this actor plays the learned policy only (\"policy\")"
         )
+    # --policy, else the descriptor's `policy_file` param, else the shipped file.
+    policy_file = flag_file or actor.params.get("policy_file") or SHIPPED
+    if not isinstance(policy_file, str):
+        raise vantage.ActorError(f"param `policy_file` must be a path, found {policy_file!r}")
+    try:
+        policy = Policy.load(policy_file)
+    except PolicyFileError as e:
+        raise vantage.ActorError(str(e)) from e
     directions = actor.publish("direction", m.DirectionReport)
 
     def on_state(sample) -> None:
@@ -52,6 +57,6 @@ def serve(policy_file: str) -> None:
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--policy", default=SHIPPED, help="the policy file (JSON)")
+    parser.add_argument("--policy", help="the policy file (JSON); default: the `policy_file` param, else the shipped policy")
     args = parser.parse_args()
     vantage.main(lambda: serve(args.policy))

@@ -113,7 +113,12 @@ class PolicyFile(unittest.TestCase):
             ("version", 2, "`version`"),
             ("mean", [0.0] * 3, "`mean`: 3 numbers, expected 52"),
             ("scale", [0.0] * 52, "`scale`: number 0 is not positive"),
-            ("weights", "x", "`weights`"),
+            ("weights", "x", "`weights`: expected a list of 64 numbers"),
+            ("weights", [[0.0] * 64], "`weights`: item 0 is [0.0"),
+            ("mean", ["0.5"] * 52, "`mean`: item 0 is '0.5', not a number"),
+            ("mean", [True] * 52, "`mean`: item 0 is True"),
+            ("input_dims", True, "`input_dims`: True, expected a positive integer"),
+            ("version", 1.0, "`version`: 1.0"),
         ]:
             doc = dict(self.doc, **{field: value})
             with self.assertRaises(PolicyFileError) as e:
@@ -127,6 +132,23 @@ class PolicyFile(unittest.TestCase):
         with self.assertRaises(PolicyFileError) as e:
             Policy.load("/no/such/policy.json")
         self.assertIn("/no/such/policy.json", str(e.exception))
+
+    def test_a_nan_score_never_wins_as_in_rust(self):
+        policy = Policy.load(SHIPPED)
+        policy.scores = lambda state: [1.0, math.nan, 2.0, math.nan, 0.0, 0.0, 0.0, 0.0]
+        self.assertEqual(policy.predict([0.0] * 52), 2)
+        policy.scores = lambda state: [math.nan, 5.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+        # Rust starts from index 0 and a NaN compares false both ways.
+        self.assertEqual(policy.predict([0.0] * 52), 0)
+
+    def test_a_path_that_is_not_a_regular_file_is_refused_at_once(self):
+        fifo = os.path.join(tempfile.mkdtemp(), "fifo")
+        os.mkfifo(fifo)
+        self.addCleanup(os.unlink, fifo)
+        for path in ("/dev/zero", fifo, tempfile.gettempdir()):
+            with self.assertRaises(PolicyFileError) as e:
+                Policy.load(path)
+            self.assertIn("not a regular file", str(e.exception))
 
     def test_a_file_that_is_not_json_is_refused_with_its_line(self):
         path = self.write({})

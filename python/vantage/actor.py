@@ -22,7 +22,14 @@ import threading
 import time
 from dataclasses import dataclass
 
-import iceoryx2 as iox2
+try:
+    import iceoryx2 as iox2
+except ImportError as _missing:
+    raise SystemExit(
+        f"error: {sys.executable} cannot import iceoryx2 ({_missing}): install "
+        "python/requirements.txt into it, or set VANTAGE_PYTHON to an interpreter "
+        "that has them (docs/python.md)"
+    ) from None
 
 from . import messages
 
@@ -112,6 +119,11 @@ def _env(name: str) -> str:
 
 
 def _config(prefix: str, root: str):
+    # Only errors, as the Rust side (VANTAGE_IOX_LOG brings the rest back):
+    # vantage sets everything iceoryx2 would read from a config file.
+    levels = {"trace": "Trace", "debug": "Debug", "info": "Info", "warn": "Warn"}
+    level = levels.get(os.environ.get("VANTAGE_IOX_LOG", ""), "Error")
+    iox2.set_log_level(getattr(iox2.LogLevel, level))
     config = iox2.config.default()
     config.global_cfg.prefix = iox2.FileName.new(prefix)
     config.global_cfg.root_path = iox2.Path.new(root.rstrip("/") + "/")

@@ -11,12 +11,29 @@ another order and move a near-tie.
 """
 
 import json
+import os
+import sys
 
-import numpy as np
+try:
+    import numpy as np
+except ImportError as _missing:
+    raise SystemExit(
+        f"error: {sys.executable} cannot import numpy ({_missing}): install "
+        "python/requirements.txt into it, or set VANTAGE_PYTHON (docs/python.md)"
+    ) from None
 
 FORMAT = "vantage.policy"
 VERSION = 1
 CLASSES = 8
+
+
+def _is_int(v) -> bool:
+    # JSON true/false are bools, which Python counts as ints; 1.0 is no int.
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
 class PolicyFileError(Exception):
@@ -34,12 +51,13 @@ class Policy:
             if name not in doc:
                 raise field(name, "missing")
         if doc["format"] != FORMAT:
-            raise field("format", f"`{doc['format']}`, expected `{FORMAT}`")
-        if doc["version"] != VERSION:
-            raise field("version", f"{doc['version']}, this reader reads version {VERSION}")
+            raise field("format", f"{doc['format']!r}, expected `{FORMAT}`")
+        if not _is_int(doc["version"]) or doc["version"] != VERSION:
+            raise field("version", f"{doc['version']!r}, this reader reads version {VERSION}")
+        for name in ("input_dims", "dims"):
+            if not _is_int(doc[name]) or doc[name] <= 0:
+                raise field(name, f"{doc[name]!r}, expected a positive integer")
         d, k = doc["input_dims"], doc["dims"]
-        if not (isinstance(d, int) and isinstance(k, int) and d > 0 and k > 0):
-            raise field("dims", f"input_dims {d!r} and dims {k!r} must be positive integers")
         shapes = {
             "mean": d,
             "scale": d,
@@ -48,12 +66,15 @@ class Policy:
         }
         arrays = {}
         for name, want in shapes.items():
-            try:
-                a = np.asarray(doc[name], dtype=np.float64)
-            except (TypeError, ValueError) as e:
-                raise field(name, f"not a list of numbers ({e})") from e
-            if a.ndim != 1 or a.size != want:
-                raise field(name, f"{a.size} numbers, expected {want}")
+            values = doc[name]
+            if not isinstance(values, list):
+                raise field(name, f"expected a list of {want} numbers")
+            bad = [i for i, v in enumerate(values) if not _is_number(v)]
+            if bad:
+                raise field(name, f"item {bad[0]} is {values[bad[0]]!r}, not a number")
+            if len(values) != want:
+                raise field(name, f"{len(values)} numbers, expected {want}")
+            a = np.asarray(values, dtype=np.float64)
             bad = np.flatnonzero(~np.isfinite(a))
             if bad.size:
                 raise field(name, f"number {bad[0]} is not finite")
@@ -70,6 +91,9 @@ class Policy:
     @classmethod
     def load(cls, path: str) -> "Policy":
         """Reads and checks a policy file."""
+        # A device or a pipe (/dev/zero, a FIFO) would be read for ever.
+        if os.path.exists(path) and not os.path.isfile(path):
+            raise PolicyFileError(f"policy file {path}: not a regular file")
         try:
             with open(path, encoding="utf-8") as f:
                 doc = json.load(f)
@@ -97,5 +121,13 @@ class Policy:
         return self.weights[:, self.dims] + acc
 
     def predict(self, state) -> int:
-        """The direction index with the highest score (ties to the lower)."""
-        return int(np.argmax(self.scores(state)))
+        """The direction index with the highest score (ties to the lower).
+
+        As Rust's loop: a later score wins only when greater, so a NaN
+        score never wins (np.argmax would pick the first NaN)."""
+        s = self.scores(state)
+        best = 0
+        for c in range(1, CLASSES):
+            if s[c] > s[best]:
+                best = c
+        return best

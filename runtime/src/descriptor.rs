@@ -793,6 +793,19 @@ fn parse_actor(
                             ),
                         )
                     })?;
+                    let value = match value {
+                        // `{dir}` is the descriptor's folder, as in `command`.
+                        ParamValue::Str(text) if text.contains("{dir}") => {
+                            let folder = descriptor_folder(ctx.file).ok_or_else(|| {
+                                ctx.err(
+                                    pv.span(),
+                                    format!("{where_}: parameter `{pname}`: `{{dir}}` stands for the descriptor's folder, and this descriptor is not a file"),
+                                )
+                            })?;
+                            ParamValue::Str(text.replace("{dir}", &folder))
+                        }
+                        other => other,
+                    };
                     entry.params.0.insert(pname.to_string(), value);
                 }
             }
@@ -936,6 +949,34 @@ mod tests {
                 },
             ],
         }]
+    }
+
+    #[test]
+    fn dir_in_an_external_command_is_the_descriptor_s_folder() {
+        let dir = std::env::temp_dir().join(format!("vantage-dir-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("py.toml");
+        let text = "[actors.p]\nkind = \"external\"\ncommand = [\"{python}\", \"{dir}/a.py\", \"--in={dir}\"]\n\n[actors.p.params]\nfile = \"{dir}/b.json\"\n";
+        std::fs::write(&file, text).unwrap();
+        let desc = load(&file, &catalog()).unwrap();
+        let folder = std::path::absolute(&dir).unwrap().display().to_string();
+        let argv = desc.actors[0].command.clone().unwrap();
+        assert_eq!(
+            argv,
+            vec![
+                "{python}".to_string(),
+                format!("{folder}/a.py"),
+                format!("--in={folder}")
+            ]
+        );
+        assert_eq!(
+            desc.actors[0].params.string("file").unwrap(),
+            format!("{folder}/b.json")
+        );
+        // Text that is no file has no folder to stand for.
+        let e = parse(Path::new("builtin:x"), text, &catalog()).unwrap_err();
+        assert!(e.to_string().contains("{dir}"), "{e}");
+        std::fs::remove_dir_all(dir).ok();
     }
 
     fn err(text: &str) -> String {

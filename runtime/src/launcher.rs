@@ -518,9 +518,17 @@ impl Launcher {
                 Ok(())
             });
         }
+        // The command as run, placeholders filled in ({python} named).
+        let shown = std::iter::once(cmd.get_program())
+            .chain(cmd.get_args())
+            .map(|s| s.to_string_lossy())
+            .collect::<Vec<_>>()
+            .join(" ");
         let shown = match &a.entry.command {
-            Some(argv) => argv.join(" "),
-            None => format!("{} actor {}", self.opts.exe.display(), a.entry.kind),
+            Some(argv) if argv[0].contains("{python}") => {
+                format!("{shown}; the interpreter is VANTAGE_PYTHON's, else python3")
+            }
+            _ => shown,
         };
         let mut child = cmd.spawn().map_err(|source| LaunchError::Spawn {
             actor: a.entry.name.clone(),

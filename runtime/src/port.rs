@@ -149,7 +149,17 @@ macro_rules! pubsub_builder {
             .max_subscribers($opts.max_subscribers)
             .max_publishers($opts.max_publishers)
             .open_or_create()
-            .map_err(|e| IoxError::new(format!("opening topic `{}`", $full), e))?
+            .map_err(|e| {
+                // Name the types: an incompatible-types refusal means another
+                // process (an external actor, an older build) opened the topic
+                // with another message or layout.
+                let types = format!(
+                    "{} with header {}",
+                    std::any::type_name::<$payload>(),
+                    std::any::type_name::<$header>()
+                );
+                IoxError::new(format!("opening topic `{}` for {types}", $full), e)
+            })?
     };
 }
 

@@ -106,10 +106,10 @@ pub enum Bench {
     Python {
         #[arg(long)]
         json: bool,
-        /// Clouds timed per size and receiver.
+        /// Clouds timed per size and receiver (10 to 100000).
         #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u64).range(10..=100_000))]
         iterations: u64,
-        /// HAF states sent to each policy.
+        /// HAF states sent to each policy (30 to 1000000).
         #[arg(long, default_value_t = 2000, value_parser = clap::value_parser!(u64).range(30..=1_000_000))]
         states: u64,
         /// The repository's python/ folder (default: ./python, else the one

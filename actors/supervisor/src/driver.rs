@@ -34,6 +34,10 @@ use vantage_shells::ActorKind;
 /// Attempts at one episode before the run gives up on it.
 pub const MAX_ATTEMPTS: u32 = 50;
 
+/// Cycle timeouts in a row before the run gives up on an episode (faults
+/// make replays, not timeouts: a restarted actor answers).
+pub const MAX_TIMEOUTS: u32 = 3;
+
 /// The least time an executed grasp gets before it is taken for lost:
 /// driven in real time, pre-grasp, approach, close, lift and hold take
 /// about 10 s.
@@ -403,14 +407,21 @@ fn check_policy_encoder(desc: &Descriptor) -> Result<(), SupervisorError> {
     let (Some(policy), Some(encoder)) = (of(ActorKind::Policy), of(ActorKind::Encoder)) else {
         return Ok(());
     };
-    if policy.command.is_some() || encoder.command.is_some() {
-        // An external actor's parameters are its own; nothing to check here.
+    if encoder.command.is_some() {
+        // An external encoder's parameters are its own: its states' meaning
+        // is unknown here.
         return Ok(());
     }
-    if policy.params.string("method").ok().as_deref() != Some("policy") {
-        return Ok(());
-    }
-    let file = policy.params.string("policy_file").unwrap_or_default();
+    let file = match policy.command {
+        // An external policy's parameters are its own; one that names its
+        // file in `policy_file` (the Python policy) gets the same check.
+        Some(_) => match policy.params.string("policy_file") {
+            Ok(file) if !file.is_empty() => file,
+            _ => return Ok(()),
+        },
+        None if policy.params.string("method").ok().as_deref() != Some("policy") => return Ok(()),
+        None => policy.params.string("policy_file").unwrap_or_default(),
+    };
     let (model, origin) = match file.as_str() {
         "" => (vantage_episode::Policy::shipped()?, "(shipped)".to_string()),
         path => (
@@ -604,6 +615,7 @@ impl<'a> Supervise<'a> {
                 max_steps: p.plan.max_steps,
                 driven: p.plan.clock == Clock::Realtime,
                 max_attempts: MAX_ATTEMPTS,
+                max_timeouts: MAX_TIMEOUTS,
                 execute: p.plan.execute,
             },
             stateful,

@@ -56,6 +56,9 @@ pub struct MachineConfig {
     pub driven: bool,
     /// Attempts at one episode before giving up.
     pub max_attempts: u32,
+    /// Cycle timeouts in a row at the same cycle before giving up: an actor that rejects its input every time, answers
+    /// wrongly or hangs must not make the run retry for its every attempt.
+    pub max_timeouts: u32,
     /// Execute the grasp an episode found (found and held are recorded apart).
     pub execute: bool,
 }
@@ -180,6 +183,10 @@ pub struct EpisodeMachine {
     arm: Option<(u32, [f64; 6])>,
     /// Executions a replay cut off.
     cut_executions: u32,
+    /// Cycle timeouts in a row at one cycle (and phase), and where: a
+    /// replay re-answers the cycles before, so only getting further resets it.
+    timeouts: u32,
+    timeout_at: Option<(u32, bool)>,
     /// What the episode has counted so far.
     pub counters: Counters,
 }
@@ -205,6 +212,8 @@ impl EpisodeMachine {
             phase: Phase::Explore,
             arm: None,
             cut_executions: 0,
+            timeouts: 0,
+            timeout_at: None,
             counters: Counters::default(),
         }
     }
@@ -248,8 +257,11 @@ impl EpisodeMachine {
             // Answers while an actor is down are dropped: the re-issue after
             // its restart brings fresh ones.
             _ if self.waiting() => Vec::new(),
-            Event::Timeout => self.replay(),
+            Event::Timeout => self.timed_out(),
             Event::Notice(n) => self.notice(&n),
+            Event::Grasp(_) if self.grasp.is_some() && matches!(self.phase, Phase::Explore) => {
+                Vec::new()
+            }
             Event::Grasp(g) if self.current(&g.tag) => {
                 let mut actions = self.recovered();
                 if matches!(self.phase, Phase::Explore) {
@@ -260,6 +272,9 @@ impl EpisodeMachine {
                 }
                 actions
             }
+            // The first answer to a request counts; a repeat (an external
+            // actor answering twice) is dropped.
+            Event::Direction(_) if self.direction.is_some() => Vec::new(),
             Event::Direction(d) if self.current(&d.tag) && matches!(self.phase, Phase::Explore) => {
                 self.direction = Some(d);
                 self.advance()
@@ -399,6 +414,31 @@ impl EpisodeMachine {
     }
 
     /// The episode again from its start, under a new attempt.
+    /// The current request went unanswered: replay, unless the same cycle
+    /// has gone so several times in a row.
+    fn timed_out(&mut self) -> Vec<Action> {
+        let here = (self.cycle, matches!(self.phase, Phase::Execute(_)));
+        match self.timeout_at == Some(here) {
+            true => self.timeouts += 1,
+            false => self.timeouts = 1,
+        }
+        self.timeout_at = Some(here);
+        if self.timeouts < self.config.max_timeouts {
+            return self.replay();
+        }
+        self.finished = true;
+        let owed = match (&self.phase, &self.grasp) {
+            (Phase::Execute(_), _) => "no execution report (motion)",
+            (Phase::Explore, None) => "no grasp report (sensor, fusion, grasp)",
+            (Phase::Explore, Some(_)) => "no direction (encoder, policy)",
+        };
+        let s = &self.spec;
+        vec![Action::GiveUp(format!(
+            "episode {} ({}, seed {}), cycle {}: {owed} came in {} tries in a row: an actor rejects its input, answers wrongly or hangs; the `rejected` lines and the actors' messages above say which",
+            s.index, s.object, s.seed, self.cycle, self.timeouts
+        ))]
+    }
+
     fn replay(&mut self) -> Vec<Action> {
         if matches!(self.phase, Phase::Execute(_)) {
             // An execution in flight starts again once the replay has found

@@ -261,6 +261,17 @@ fn with_set(
             "`{actor}` is motion, whose answers come from the recording in a replay; its parameters cannot change them"
         )));
     }
+    if entry.kind == descriptor::EXTERNAL_KIND {
+        // No spec describes an external actor's parameters: set as written
+        // (a number, a boolean, else a string), checked by the actor itself.
+        let value = raw
+            .parse::<toml::Value>()
+            .unwrap_or_else(|_| toml::Value::String(raw.to_string()));
+        entry.params.0.insert(param.to_string(), from_toml(&value));
+        let text = desc.to_toml();
+        return descriptor::parse(Path::new("--set"), &text, catalog)
+            .map_err(|e| refuse(e.message));
+    }
     let spec = catalog
         .iter()
         .find(|s| s.kind == entry.kind)

@@ -19,6 +19,7 @@ fn machine(max_steps: usize, driven: bool) -> EpisodeMachine {
             max_steps,
             driven,
             max_attempts: 4,
+            max_timeouts: 10,
             execute: false,
         },
     )
@@ -371,6 +372,48 @@ fn the_machine_gives_up_after_its_attempts() {
         [Action::GiveUp(why)] => assert!(why.contains("episode 3 (drill, seed 42)"), "{why}"),
         other => panic!("expected GiveUp, got {other:?}"),
     }
+}
+
+#[test]
+fn the_first_answer_to_a_request_counts_and_a_repeat_is_dropped() {
+    let mut m = machine(5, false);
+    let r0 = issued(&m.start());
+    assert!(m.handle(direction(&r0, Direction::NE)).is_empty());
+    // A second, different answer to the same request changes nothing.
+    assert!(m.handle(direction(&r0, Direction::S)).is_empty());
+    let r1 = issued(&m.handle(grasp(&r0, false, Direction::N)));
+    assert_eq!((r1.tag.cycle, r1.direction), (1, Direction::NE.index() as u32));
+}
+
+#[test]
+fn timeouts_in_a_row_at_one_cycle_give_up_naming_the_missing_answer() {
+    let mut m = machine(5, false);
+    m.config.max_timeouts = 3;
+    m.config.max_attempts = 50;
+    let r0 = issued(&m.start());
+    // A timeout at cycle 0, then one at cycle 1: no two at one cycle.
+    let r = issued(&m.handle(Event::Timeout));
+    assert_eq!(r.tag.attempt, r0.tag.attempt + 1);
+    m.handle(grasp(&r, false, Direction::N));
+    let r1 = issued(&m.handle(direction(&r, Direction::N)));
+    assert_eq!(r1.tag.cycle, 1);
+    let mut r = issued(&m.handle(Event::Timeout));
+    // Each replay: cycle 0 is answered again, cycle 1's grasp never comes.
+    for _ in 0..2 {
+        // The replay keeps the direction chosen: the grasp alone moves on.
+        let again = issued(&m.handle(grasp(&r, false, Direction::N)));
+        assert_eq!(again.tag.cycle, 1);
+        let actions = m.handle(Event::Timeout);
+        if let [Action::GiveUp(why)] = &actions[..] {
+            assert!(
+                why.contains("cycle 1: no grasp report") && why.contains("3 tries in a row"),
+                "{why}"
+            );
+            return;
+        }
+        r = issued(&actions);
+    }
+    panic!("no GiveUp after three timeouts at cycle 1");
 }
 
 mod execution;
