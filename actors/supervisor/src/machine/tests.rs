@@ -382,7 +382,10 @@ fn the_first_answer_to_a_request_counts_and_a_repeat_is_dropped() {
     // A second, different answer to the same request changes nothing.
     assert!(m.handle(direction(&r0, Direction::S)).is_empty());
     let r1 = issued(&m.handle(grasp(&r0, false, Direction::N)));
-    assert_eq!((r1.tag.cycle, r1.direction), (1, Direction::NE.index() as u32));
+    assert_eq!(
+        (r1.tag.cycle, r1.direction),
+        (1, Direction::NE.index() as u32)
+    );
 }
 
 #[test]
