@@ -152,6 +152,100 @@ fn numpy_reads_a_300k_point_cloud_in_place_from_shared_memory() {
     );
 }
 
+/// `python_policy.toml` with its command running `script` (a path).
+fn python_policy_running(script: &std::path::Path) -> String {
+    let shipped =
+        std::fs::read_to_string(package_dir().join("../launch/python_policy.toml")).unwrap();
+    let policies = package_dir().join("../policies").display().to_string();
+    shipped
+        .replace(
+            "{dir}/../python/examples/policy_actor.py",
+            &script.display().to_string(),
+        )
+        .replace("{dir}/../policies", &policies)
+}
+
+/// A run's journal without its timings.
+fn journal(run: &std::path::Path) -> Vec<serde_json::Value> {
+    let text = std::fs::read_to_string(run.join("episodes.jsonl")).unwrap();
+    let mut eps: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    for e in &mut eps {
+        for k in ["elapsed_s", "attempts"] {
+            e.as_object_mut().unwrap().remove(k);
+        }
+    }
+    eps
+}
+
+#[test]
+fn a_python_policy_that_hangs_is_restarted_after_two_timeouts_and_nothing_changes() {
+    let dir = temp_dir("py-hang");
+    let marker = dir.join("hung-once");
+    // The first process hangs in its handler (its heartbeat thread goes on);
+    // the restarted one is the real policy.
+    let script = common::write(
+        &dir,
+        "hang_once.py",
+        &format!(
+            r#"import os, runpy, sys, time
+marker = {marker:?}
+if not os.path.exists(marker):
+    sys.path.insert(0, {pkg:?})
+    import vantage
+    from vantage import messages as m
+    actor = vantage.Actor()
+    actor.publish("direction", m.DirectionReport)
+    def hang(sample):
+        open(marker, "w").close()
+        time.sleep(1000)
+    actor.subscribe("state", m.StateMsg, hang)
+    actor.run_loop()
+else:
+    sys.argv = [sys.argv[0]]
+    runpy.run_path({real:?}, run_name="__main__")
+"#,
+            marker = marker.display().to_string(),
+            pkg = package_dir().display().to_string(),
+            real = package_dir()
+                .join("examples/policy_actor.py")
+                .display()
+                .to_string(),
+        ),
+    );
+    let desc = common::write(&dir, "hang.toml", &python_policy_running(&script));
+    let lockstep = |out: &str| {
+        let mut cmd = Command::new(common::EXE);
+        cmd.args([
+            "run",
+            "--clock",
+            "lockstep",
+            "--episodes",
+            "2",
+            "--seed",
+            "3",
+        ])
+        .args(["--no-record", "--cycle-timeout", "2", "--out"])
+        .arg(dir.join(out))
+        .env("VANTAGE_PYTHON", interpreter());
+        cmd
+    };
+    let out = output_within(lockstep("hung").arg("--launch").arg(&desc), LIMIT);
+    let err = text(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(marker.exists(), "the policy never hung: {err}");
+    assert!(
+        err.contains("no answer twice; restarting `policy`"),
+        "{err}"
+    );
+    let rust = output_within(&mut lockstep("rust"), LIMIT);
+    assert!(rust.status.success(), "{}", text(&rust.stderr));
+    assert_eq!(journal(&dir.join("hung")), journal(&dir.join("rust")));
+    std::fs::remove_dir_all(dir).ok();
+}
+
 #[test]
 fn a_python_policy_that_answers_out_of_range_is_refused_and_the_run_ends_saying_why() {
     let dir = temp_dir("py-bad");
@@ -176,18 +270,7 @@ actor.run_loop()
             pkg = package_dir().display().to_string()
         ),
     );
-    let shipped =
-        std::fs::read_to_string(package_dir().join("../launch/python_policy.toml")).unwrap();
-    let descriptor = shipped
-        .replace(
-            "{dir}/../python/examples/policy_actor.py",
-            &script.display().to_string(),
-        )
-        .replace(
-            "{dir}/../policies",
-            &package_dir().join("../policies").display().to_string(),
-        );
-    let desc = common::write(&dir, "bad.toml", &descriptor);
+    let desc = common::write(&dir, "bad.toml", &python_policy_running(&script));
     let py = interpreter();
     let started = std::time::Instant::now();
     let out = output_within(

@@ -7,7 +7,7 @@ use crate::chaos::{self, ChaosSpec, KillSchedule};
 use crate::error::write_json;
 use crate::journal::{self, Journal, RunEpisode};
 use crate::lock::RunLock;
-use crate::machine::{Action, EpisodeMachine, EpisodeSpec, Event, MachineConfig};
+use crate::machine::{Action, EpisodeMachine, EpisodeSpec, Event, MachineConfig, Owed};
 use crate::plan::{digest, Clock, Plan, PlanSource, RecordPlan};
 use crate::recovery::Recoveries;
 use crate::stages::{record_cycle, FRAME_NS};
@@ -779,9 +779,46 @@ impl<'a> Supervise<'a> {
                 "cycle: no answer in {:.1} s; replaying the episode from its start",
                 timeout.as_secs_f64()
             );
+            // What was missing, before the replay's request replaces it.
+            let owed = self.current.as_ref().map(|(m, _)| m.owed());
             self.feed(Event::Timeout, ports)?;
+            if let Some(owed) = owed {
+                self.restart_owing_parts(owed);
+            }
         }
         Ok(())
+    }
+
+    /// After a second timeout in a row at one cycle, restarts the parts that
+    /// owe the answer: a handler that hangs keeps its heartbeat (it comes
+    /// from a thread), so only this finds it. A third timeout ends the run.
+    fn restart_owing_parts(&mut self, owed: Owed) {
+        let Some((machine, _)) = self.current.as_ref() else {
+            return;
+        };
+        if machine.timeouts_in_a_row() != 2 {
+            return;
+        }
+        let parts: &[ActorKind] = match owed {
+            Owed::Grasp => &[ActorKind::Sensor, ActorKind::Fusion, ActorKind::Grasp],
+            Owed::Direction => &[ActorKind::Encoder, ActorKind::Policy],
+            Owed::Execution => &[ActorKind::Motion],
+            Owed::Look => &[
+                ActorKind::Motion,
+                ActorKind::Sensor,
+                ActorKind::Fusion,
+                ActorKind::Grasp,
+            ],
+        };
+        for (name, kind) in &self.kinds {
+            if parts.contains(kind) {
+                if let Some(pid) = self.launcher.signal(name, libc::SIGKILL) {
+                    eprintln!(
+                        "cycle: no answer twice; restarting `{name}` (pid {pid}), which owes it"
+                    );
+                }
+            }
+        }
     }
 
     fn feed(&mut self, event: Event, ports: &Ports) -> Result<(), SupervisorError> {

@@ -117,6 +117,20 @@ pub enum Action {
     GiveUp(String),
 }
 
+/// The answer a request waits for, and so the parts that owe it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Owed {
+    /// The grasp report: sensor, fusion and grasp.
+    Grasp,
+    /// The direction: encoder and policy.
+    Direction,
+    /// The execution report: motion.
+    Execution,
+    /// The grasp report of a look after a failed grasp: motion, sensor,
+    /// fusion and grasp.
+    Look,
+}
+
 /// How an episode went.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Outcome {
@@ -414,6 +428,21 @@ impl EpisodeMachine {
     }
 
     /// The episode again from its start, under a new attempt.
+    /// The answer the current request waits for.
+    pub fn owed(&self) -> Owed {
+        match (&self.phase, &self.grasp) {
+            (Phase::Execute(x), _) if x.looking() => Owed::Look,
+            (Phase::Execute(_), _) => Owed::Execution,
+            (Phase::Explore, None) => Owed::Grasp,
+            (Phase::Explore, Some(_)) => Owed::Direction,
+        }
+    }
+
+    /// Timeouts in a row at the cycle that timed out last.
+    pub fn timeouts_in_a_row(&self) -> u32 {
+        self.timeouts
+    }
+
     /// The current request went unanswered: replay, unless the same cycle
     /// has gone so several times in a row.
     fn timed_out(&mut self) -> Vec<Action> {
@@ -427,10 +456,13 @@ impl EpisodeMachine {
             return self.replay();
         }
         self.finished = true;
-        let owed = match (&self.phase, &self.grasp) {
-            (Phase::Execute(_), _) => "no execution report (motion)",
-            (Phase::Explore, None) => "no grasp report (sensor, fusion, grasp)",
-            (Phase::Explore, Some(_)) => "no direction (encoder, policy)",
+        let owed = match self.owed() {
+            Owed::Execution => "no execution report (motion)",
+            Owed::Look => {
+                "no grasp report of the look after a grasp (motion, sensor, fusion, grasp)"
+            }
+            Owed::Grasp => "no grasp report (sensor, fusion, grasp)",
+            Owed::Direction => "no direction (encoder, policy)",
         };
         let s = &self.spec;
         vec![Action::GiveUp(format!(
