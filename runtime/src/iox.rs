@@ -298,39 +298,72 @@ pub fn run_is_live(run: &RunId) -> Result<bool, IoxError> {
     Ok(live)
 }
 
+/// Of `services` (full name, whether a living node has it open), the
+/// orphans: vantage's, of runs other than `keep`, and of runs none of whose
+/// services has a living node.
+fn orphans(services: &[(String, bool)], keep: Option<&RunId>) -> Vec<String> {
+    let run_of = |name: &str| name.split('/').nth(1).unwrap_or("").to_string();
+    let alive_runs: std::collections::BTreeSet<String> = services
+        .iter()
+        .filter(|(_, alive)| *alive)
+        .map(|(name, _)| run_of(name))
+        .collect();
+    let ours = |name: &str| keep.is_some_and(|run| run_of(name) == run.as_str());
+    services
+        .iter()
+        .filter(|(name, alive)| {
+            !alive
+                && !ours(name)
+                && name.starts_with(&format!("{SERVICE_ROOT}/"))
+                && !alive_runs.contains(&run_of(name))
+        })
+        .map(|(name, _)| name.clone())
+        .collect()
+}
+
 /// Services of runs other than `keep` that no living node uses any more, and
 /// their removal: what an earlier run that was killed before it could clean up
 /// left behind. Returns the names removed.
+///
+/// A run counts as alive while any of its services has a living node: a
+/// service it is creating right now has no node registered yet, and removing
+/// it would leave its publisher and its subscribers on two different
+/// services of one name (a run in CI lost every execution report so).
 pub fn remove_orphan_services(
     node: &Node<ipc::Service>,
     keep: Option<&RunId>,
 ) -> Result<Vec<String>, IoxError> {
     crate::unfinished::remove_unfinished_storage();
-    let mut orphans = Vec::new();
+    let mut listed = Vec::new();
     ipc::Service::list(config(), |details| {
-        let name = details.static_details.name().to_string();
-        let ours = keep.is_some_and(|run| name.starts_with(&format!("{SERVICE_ROOT}/{run}/")));
         let alive = details.dynamic_details.as_ref().is_some_and(|d| {
             d.nodes
                 .iter()
                 .any(|n| matches!(n, NodeState::Alive(_) | NodeState::Inaccessible(_)))
         });
-        if !ours && !alive && name.starts_with(&format!("{SERVICE_ROOT}/")) {
-            use iceoryx2::service::static_config::messaging_pattern::MessagingPattern as Static;
-            let pattern = match details.static_details.messaging_pattern() {
-                Static::PublishSubscribe(_) => Some(MessagingPattern::PublishSubscribe),
-                Static::Event(_) => Some(MessagingPattern::Event),
-                Static::RequestResponse(_) => Some(MessagingPattern::RequestResponse),
-                // vantage creates no other kind of service.
-                _ => None,
-            };
-            if let Some(pattern) = pattern {
-                orphans.push((*details.static_details.name(), pattern));
-            }
+        use iceoryx2::service::static_config::messaging_pattern::MessagingPattern as Static;
+        let pattern = match details.static_details.messaging_pattern() {
+            Static::PublishSubscribe(_) => Some(MessagingPattern::PublishSubscribe),
+            Static::Event(_) => Some(MessagingPattern::Event),
+            Static::RequestResponse(_) => Some(MessagingPattern::RequestResponse),
+            // vantage creates no other kind of service.
+            _ => None,
+        };
+        if let Some(pattern) = pattern {
+            listed.push((*details.static_details.name(), pattern, alive));
         }
         CallbackProgression::Continue
     })
     .map_err(|e| IoxError::new("listing iceoryx2 services", e))?;
+    let names: Vec<(String, bool)> = listed
+        .iter()
+        .map(|(name, _, alive)| (name.to_string(), *alive))
+        .collect();
+    let chosen = orphans(&names, keep);
+    let orphans = listed
+        .into_iter()
+        .filter(|(name, _, _)| chosen.contains(&name.to_string()))
+        .map(|(name, pattern, _)| (name, pattern));
     let mut removed = Vec::new();
     for (name, pattern) in orphans {
         // SAFETY (iceoryx2's contract for force removal): no living node uses
@@ -343,4 +376,33 @@ pub fn remove_orphan_services(
     removed.sort();
     removed.dedup();
     Ok(removed)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_service_of_a_living_run_is_no_orphan_even_without_a_node() {
+        let s = |name: &str, alive: bool| (name.to_string(), alive);
+        let services = [
+            // Run a lives: its `executed` is being created (no node yet).
+            s("vantage/a/request", true),
+            s("vantage/a/executed", false),
+            // Run b was killed: every service is without a living node.
+            s("vantage/b/request", false),
+            s("vantage/b/frame", false),
+            // Ours, and not vantage's: never touched.
+            s("vantage/me/frame", false),
+            s("other/x", false),
+        ];
+        let me = RunId::new("me").unwrap();
+        assert_eq!(
+            orphans(&services, Some(&me)),
+            vec![
+                "vantage/b/request".to_string(),
+                "vantage/b/frame".to_string()
+            ]
+        );
+    }
 }
