@@ -223,9 +223,12 @@ fn a_killed_recorder_leaves_a_readable_file_and_the_run_goes_on_unchanged() {
     // Only the magic bytes: no message, no summary.
     std::fs::write(&stub, &bytes[..8]).unwrap();
     assert!(Recording::read(&stub).is_err());
-    // One flipped byte in a chunk: its CRC stops the reading there.
+    // One flipped byte in a chunk's records (the last byte of a middle
+    // chunk: not a header, not a message index): its CRC stops the reading.
+    let summary = mcap::read::Summary::read(&bytes).unwrap().unwrap();
+    let chunk = &summary.chunk_indexes[summary.chunk_indexes.len() / 2];
+    let at = (chunk.chunk_start_offset + chunk.chunk_length - 1) as usize;
     let mut flipped = bytes.clone();
-    let at = bytes.len() / 2;
     flipped[at] ^= 0xff;
     let damaged = dir.join("damaged.mcap");
     std::fs::write(&damaged, &flipped).unwrap();
@@ -245,7 +248,8 @@ fn a_killed_recorder_leaves_a_readable_file_and_the_run_goes_on_unchanged() {
         path,
     ]);
     assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("the recording itself"));
+    let said = String::from_utf8_lossy(&out.stderr);
+    assert!(said.contains("the recording itself"), "{said}");
     let junk = dir.join("junk.mcap");
     std::fs::write(&junk, b"not a recording").unwrap();
     let out = vantage(&["export", junk.to_str().unwrap()]);

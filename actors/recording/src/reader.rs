@@ -63,6 +63,35 @@ impl CloudKind {
     }
 }
 
+/// Messages in the chunks before the first whose CRC fails, or None when
+/// every chunk read is intact (a cut file's torn end is the stream's to
+/// report). The recorder writes its chunks uncompressed, so a chunk's CRC
+/// is of the bytes as they lie.
+fn messages_in_intact_chunks(bytes: &[u8]) -> Option<usize> {
+    use mcap::records::Record;
+    let options = mcap::read::Options::IgnoreEndMagic.into();
+    let records = mcap::read::LinearReader::new_with_options(bytes, options).ok()?;
+    let mut count = 0;
+    for record in records {
+        match record {
+            Ok(Record::Chunk { header, data }) => {
+                let crc = header.uncompressed_crc;
+                if header.compression.is_empty() && crc != 0 && crc32fast::hash(&data) != crc {
+                    return Some(count);
+                }
+                let inner = mcap::read::ChunkReader::new(header, &data).ok()?;
+                count += inner
+                    .filter(|r| matches!(r, Ok(Record::Message { .. })))
+                    .count();
+            }
+            Ok(Record::Message { .. }) => count += 1,
+            Ok(_) => {}
+            Err(_) => return None,
+        }
+    }
+    None
+}
+
 impl Recording {
     /// Reads `path`. A recording cut short is read up to its last complete
     /// chunk (see [`Recording::cut_short`]); a file with no complete chunk,
@@ -114,6 +143,11 @@ impl Recording {
                     break;
                 }
             }
+        }
+        // The stream checks a chunk's CRC only after it has yielded the
+        // chunk's messages: keep none of a chunk that fails it.
+        if let Some(intact) = messages_in_intact_chunks(&bytes) {
+            messages.truncate(intact);
         }
         // A finished recording ends in its summary, footer and magic; a cut
         // one whose last chunk happens to end cleanly lacks them.
