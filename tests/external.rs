@@ -210,18 +210,7 @@ pub fn lockstep_journal(
             "no kill came: {doc}"
         );
     }
-    let text = std::fs::read_to_string(out.join("episodes.jsonl")).unwrap();
-    let mut eps: Vec<serde_json::Value> = text
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
-    eps.sort_by_key(|e| e["index"].as_u64());
-    for e in &mut eps {
-        for k in ["elapsed_s", "attempts"] {
-            e.as_object_mut().unwrap().remove(k);
-        }
-    }
-    eps
+    common::journal_without_timings(out)
 }
 
 #[test]

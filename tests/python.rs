@@ -165,21 +165,6 @@ fn python_policy_running(script: &std::path::Path) -> String {
         .replace("{dir}/../policies", &policies)
 }
 
-/// A run's journal without its timings.
-fn journal(run: &std::path::Path) -> Vec<serde_json::Value> {
-    let text = std::fs::read_to_string(run.join("episodes.jsonl")).unwrap();
-    let mut eps: Vec<serde_json::Value> = text
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
-    for e in &mut eps {
-        for k in ["elapsed_s", "attempts"] {
-            e.as_object_mut().unwrap().remove(k);
-        }
-    }
-    eps
-}
-
 #[test]
 fn a_python_policy_that_hangs_is_restarted_after_two_timeouts_and_nothing_changes() {
     let dir = temp_dir("py-hang");
@@ -242,7 +227,10 @@ else:
     );
     let rust = output_within(&mut lockstep("rust"), LIMIT);
     assert!(rust.status.success(), "{}", text(&rust.stderr));
-    assert_eq!(journal(&dir.join("hung")), journal(&dir.join("rust")));
+    assert_eq!(
+        common::journal_without_timings(&dir.join("hung")),
+        common::journal_without_timings(&dir.join("rust"))
+    );
     std::fs::remove_dir_all(dir).ok();
 }
 

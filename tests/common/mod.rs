@@ -30,6 +30,23 @@ pub fn run_id(tag: &str) -> String {
     format!("t{tag}{}x{nanos:x}", std::process::id())
 }
 
+/// A run folder's journal, episodes in index order, without what differs
+/// between equal runs (`elapsed_s`, `attempts`).
+pub fn journal_without_timings(run: &Path) -> Vec<serde_json::Value> {
+    let text = std::fs::read_to_string(run.join("episodes.jsonl")).unwrap();
+    let mut eps: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    eps.sort_by_key(|e| e["index"].as_u64());
+    for e in &mut eps {
+        for k in ["elapsed_s", "attempts"] {
+            e.as_object_mut().unwrap().remove(k);
+        }
+    }
+    eps
+}
+
 pub fn temp_dir(tag: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("vantage-test-{}", run_id(tag)));
     std::fs::create_dir_all(&dir).unwrap();

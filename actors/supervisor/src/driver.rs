@@ -776,7 +776,7 @@ impl<'a> Supervise<'a> {
         };
         if answering && self.issued.elapsed() > timeout {
             eprintln!(
-                "cycle: no answer in {:.1} s; replaying the episode from its start",
+                "cycle: no answer in {} s; replaying the episode from its start",
                 timeout.as_secs_f64()
             );
             // What was missing, before the replay's request replaces it.

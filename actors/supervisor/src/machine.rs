@@ -413,6 +413,12 @@ impl EpisodeMachine {
             self.asked.push(dir);
         }
         self.cycle += 1;
+        if self.timeout_at.is_some_and(|(at, _)| self.cycle > at) {
+            // Got further than where the answers stopped: a later timeout
+            // there is no longer "in a row".
+            self.timeouts = 0;
+            self.timeout_at = None;
+        }
         actions.extend(self.issue());
         actions
     }
@@ -466,7 +472,7 @@ impl EpisodeMachine {
         };
         let s = &self.spec;
         vec![Action::GiveUp(format!(
-            "episode {} ({}, seed {}), cycle {}: {owed} came in {} tries in a row: an actor rejects its input, answers wrongly or hangs; the `rejected` lines and the actors' messages above say which",
+            "episode {} ({}, seed {}), cycle {}: {owed} came in {} tries in a row: an actor rejects its input, answers wrongly or hangs (the `rejected` lines and the actors' messages above say which), or the cycle timeout is shorter than a healthy cycle",
             s.index, s.object, s.seed, self.cycle, self.timeouts
         ))]
     }

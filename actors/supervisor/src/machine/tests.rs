@@ -375,6 +375,30 @@ fn the_machine_gives_up_after_its_attempts() {
 }
 
 #[test]
+fn getting_past_the_cycle_that_timed_out_starts_the_count_again() {
+    let mut m = machine(5, false);
+    m.config.max_timeouts = 2;
+    m.config.max_attempts = 50;
+    let r0 = issued(&m.start());
+    m.handle(grasp(&r0, false, Direction::N));
+    issued(&m.handle(direction(&r0, Direction::NE)));
+    // Cycle 1 times out once; the replay gets past it to cycle 2.
+    let r = issued(&m.handle(Event::Timeout));
+    let r1 = issued(&m.handle(grasp(&r, false, Direction::N)));
+    assert_eq!(r1.tag.cycle, 1);
+    m.handle(grasp(&r1, false, Direction::NE));
+    let r2 = issued(&m.handle(direction(&r1, Direction::E)));
+    assert_eq!(r2.tag.cycle, 2);
+    // A corrupt cloud there replays the episode; cycle 1 times out again,
+    // but not in a row: a replay, no give-up.
+    let r = issued(&m.handle(notice(&r2, NoticeReason::CorruptCloud)));
+    let r1 = issued(&m.handle(grasp(&r, false, Direction::N)));
+    assert_eq!(r1.tag.cycle, 1);
+    let again = m.handle(Event::Timeout);
+    assert!(matches!(&again[..], [Action::Issue(_)]), "{again:?}");
+}
+
+#[test]
 fn the_first_answer_to_a_request_counts_and_a_repeat_is_dropped() {
     let mut m = machine(5, false);
     let r0 = issued(&m.start());
