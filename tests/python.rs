@@ -10,6 +10,7 @@ use common::python::{interpreter, package_dir};
 use common::{output_within, temp_dir, LIMIT};
 use std::process::Command;
 use std::time::Duration;
+use vantage_runtime::launcher::external_environment;
 use vantage_runtime::port::{SlicePublisher, TopicOptions};
 use vantage_runtime::{iox, private, RunId};
 use vantage_schemas::{pattern_point, CloudHeader, Point};
@@ -17,11 +18,8 @@ use vantage_schemas::{pattern_point, CloudHeader, Point};
 /// `python ARGS` with the environment an external actor of `run` gets.
 fn python(run: &RunId, args: &[&str]) -> Command {
     let mut cmd = Command::new(interpreter());
-    cmd.args(args)
-        .env("VANTAGE_RUN", run.as_str())
-        .env("VANTAGE_ACTOR", "py-test")
-        .env("VANTAGE_IOX_PREFIX", private::prefix())
-        .env("VANTAGE_IOX_ROOT", private::root());
+    cmd.args(args);
+    external_environment(&mut cmd, run.as_str(), "py-test", "{}");
     cmd
 }
 

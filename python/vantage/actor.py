@@ -182,7 +182,6 @@ class Actor:
         self.run = run or _env("VANTAGE_RUN")
         self.name = name or os.environ.get("VANTAGE_ACTOR") or "python-actor"
         self.params = params if params is not None else self._params_from_env()
-        self.run_number = run_id_number(self.run)
         self._config = _config(_default_prefix(), _default_root())
         self._stop = threading.Event()
         self._inputs = []

@@ -795,14 +795,9 @@ fn parse_actor(
                     })?;
                     let value = match value {
                         // `{dir}` is the descriptor's folder, as in `command`.
-                        ParamValue::Str(text) if text.contains("{dir}") => {
-                            let folder = descriptor_folder(ctx.file).ok_or_else(|| {
-                                ctx.err(
-                                    pv.span(),
-                                    format!("{where_}: parameter `{pname}`: `{{dir}}` stands for the descriptor's folder, and this descriptor is not a file"),
-                                )
-                            })?;
-                            ParamValue::Str(text.replace("{dir}", &folder))
+                        ParamValue::Str(text) => {
+                            let what = format!("{where_}: parameter `{pname}`");
+                            ParamValue::Str(fill_dir(ctx, pv.span(), &what, &text)?)
                         }
                         other => other,
                     };
@@ -868,11 +863,23 @@ fn parse_actor(
     Ok(entry)
 }
 
-/// The absolute folder of a descriptor file (None for a built-in one).
-fn descriptor_folder(file: &Path) -> Option<String> {
-    let dir = file.parent().filter(|_| file.is_file())?;
+/// `text` with `{dir}` made the descriptor file's absolute folder; an
+/// error, naming `what`, for a built-in descriptor, which has none.
+fn fill_dir(
+    ctx: &Ctx,
+    span: std::ops::Range<usize>,
+    what: &str,
+    text: &str,
+) -> Result<String, DescriptorError> {
+    if !text.contains("{dir}") {
+        return Ok(text.to_string());
+    }
+    let Some(dir) = ctx.file.parent().filter(|_| ctx.file.is_file()) else {
+        let why = format!("{what}: `{{dir}}` stands for the descriptor's folder, and this descriptor is not a file");
+        return Err(ctx.err(span, why));
+    };
     let abs = std::path::absolute(dir).unwrap_or_else(|_| dir.to_path_buf());
-    Some(abs.display().to_string())
+    Ok(text.replace("{dir}", &abs.display().to_string()))
 }
 
 /// An external actor's command: a non-empty array of non-empty strings.
@@ -900,16 +907,8 @@ fn command(
             _ => return Err(bad()),
         }
     }
-    if argv.iter().any(|a| a.contains("{dir}")) {
-        let folder = descriptor_folder(ctx.file).ok_or_else(|| {
-            ctx.err(
-                v.span(),
-                format!("{where_}: `{{dir}}` stands for the descriptor's folder, and this descriptor is not a file"),
-            )
-        })?;
-        for arg in &mut argv {
-            *arg = arg.replace("{dir}", &folder);
-        }
+    for arg in &mut argv {
+        *arg = fill_dir(ctx, v.span(), where_, arg)?;
     }
     let Some(program) = argv.first_mut() else {
         return Err(bad());

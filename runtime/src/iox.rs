@@ -299,9 +299,9 @@ pub fn run_is_live(run: &RunId) -> Result<bool, IoxError> {
 }
 
 /// Of `services` (full name, whether a living node has it open), the
-/// orphans: vantage's, of runs other than `keep`, and of runs none of whose
-/// services has a living node.
-fn orphans(services: &[(String, bool)], keep: Option<&RunId>) -> Vec<String> {
+/// indices of the orphans: vantage's, of runs other than `keep`, and of runs
+/// none of whose services has a living node.
+fn orphans(services: &[(String, bool)], keep: Option<&RunId>) -> Vec<usize> {
     let run_of = |name: &str| name.split('/').nth(1).unwrap_or("").to_string();
     let alive_runs: std::collections::BTreeSet<String> = services
         .iter()
@@ -309,15 +309,14 @@ fn orphans(services: &[(String, bool)], keep: Option<&RunId>) -> Vec<String> {
         .map(|(name, _)| run_of(name))
         .collect();
     let ours = |name: &str| keep.is_some_and(|run| run_of(name) == run.as_str());
-    services
-        .iter()
-        .filter(|(name, alive)| {
+    (0..services.len())
+        .filter(|&i| {
+            let (name, alive) = &services[i];
             !alive
                 && !ours(name)
                 && name.starts_with(&format!("{SERVICE_ROOT}/"))
                 && !alive_runs.contains(&run_of(name))
         })
-        .map(|(name, _)| name.clone())
         .collect()
 }
 
@@ -334,7 +333,7 @@ pub fn remove_orphan_services(
     keep: Option<&RunId>,
 ) -> Result<Vec<String>, IoxError> {
     crate::unfinished::remove_unfinished_storage();
-    let mut listed = Vec::new();
+    let (mut names, mut listed) = (Vec::new(), Vec::new());
     ipc::Service::list(config(), |details| {
         let alive = details.dynamic_details.as_ref().is_some_and(|d| {
             d.nodes
@@ -350,25 +349,17 @@ pub fn remove_orphan_services(
             _ => None,
         };
         if let Some(pattern) = pattern {
-            listed.push((*details.static_details.name(), pattern, alive));
+            names.push((details.static_details.name().to_string(), alive));
+            listed.push((*details.static_details.name(), pattern));
         }
         CallbackProgression::Continue
     })
     .map_err(|e| IoxError::new("listing iceoryx2 services", e))?;
-    let names: Vec<(String, bool)> = listed
-        .iter()
-        .map(|(name, _, alive)| (name.to_string(), *alive))
-        .collect();
-    let chosen = orphans(&names, keep);
-    let orphans = listed
-        .into_iter()
-        .filter(|(name, _, _)| chosen.contains(&name.to_string()))
-        .map(|(name, pattern, _)| (name, pattern));
     let mut removed = Vec::new();
-    for (name, pattern) in orphans {
+    for (name, pattern) in orphans(&names, keep).into_iter().map(|i| &listed[i]) {
         // SAFETY (iceoryx2's contract for force removal): no living node uses
         // the service; we checked that its node list holds no alive node.
-        let result = unsafe { node.force_remove_service(&name, pattern) };
+        let result = unsafe { node.force_remove_service(name, *pattern) };
         if let Ok(true) = result {
             removed.push(name.to_string());
         }
@@ -399,10 +390,8 @@ mod tests {
         let me = RunId::new("me").unwrap();
         assert_eq!(
             orphans(&services, Some(&me)),
-            vec![
-                "vantage/b/request".to_string(),
-                "vantage/b/frame".to_string()
-            ]
+            vec![2, 3],
+            "run b's request and frame"
         );
     }
 }

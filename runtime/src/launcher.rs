@@ -849,12 +849,6 @@ impl Drop for Launcher {
     }
 }
 
-/// An external actor's process: its command line with `{run}` and `{name}`
-/// filled in, and what a built-in actor gets as arguments in its
-/// environment: `VANTAGE_RUN`, `VANTAGE_ACTOR`, `VANTAGE_PARAMS` (JSON), the
-/// services' name prefix `VANTAGE_SERVICE_PREFIX` (`vantage/RUN/`), and this
-/// user's iceoryx2 prefix and root (`VANTAGE_IOX_PREFIX`, `VANTAGE_IOX_ROOT`),
-/// so that it opens the same shared memory.
 /// The interpreter `{python}` stands for in an external command:
 /// `$VANTAGE_PYTHON`, else `python3` from PATH.
 pub fn python_interpreter() -> String {
@@ -864,6 +858,30 @@ pub fn python_interpreter() -> String {
     }
 }
 
+/// What a built-in actor gets as arguments, given to an external one in its
+/// environment: `VANTAGE_RUN`, `VANTAGE_ACTOR`, `VANTAGE_PARAMS` (JSON), the
+/// services' name prefix `VANTAGE_SERVICE_PREFIX` (`vantage/RUN/`), and this
+/// user's iceoryx2 prefix and root (`VANTAGE_IOX_PREFIX`, `VANTAGE_IOX_ROOT`),
+/// so that it opens the same shared memory.
+pub fn external_environment<'a>(
+    cmd: &'a mut Command,
+    run: &str,
+    name: &str,
+    params_json: &str,
+) -> &'a mut Command {
+    cmd.env("VANTAGE_RUN", run)
+        .env("VANTAGE_ACTOR", name)
+        .env("VANTAGE_PARAMS", params_json)
+        .env(
+            "VANTAGE_SERVICE_PREFIX",
+            format!("{}/{run}/", crate::iox::SERVICE_ROOT),
+        )
+        .env("VANTAGE_IOX_PREFIX", crate::private::prefix())
+        .env("VANTAGE_IOX_ROOT", crate::private::root())
+}
+
+/// An external actor's process: its command line with `{run}`, `{name}` and
+/// `{python}` filled in, and its [`external_environment`].
 fn external_command(argv: &[String], run: &str, entry: &crate::descriptor::ActorEntry) -> Command {
     let python = python_interpreter();
     let fill = |s: &String| {
@@ -872,16 +890,8 @@ fn external_command(argv: &[String], run: &str, entry: &crate::descriptor::Actor
             .replace("{python}", &python)
     };
     let mut cmd = Command::new(fill(&argv[0]));
-    cmd.args(argv[1..].iter().map(fill))
-        .env("VANTAGE_RUN", run)
-        .env("VANTAGE_ACTOR", &entry.name)
-        .env("VANTAGE_PARAMS", entry.params.to_json())
-        .env(
-            "VANTAGE_SERVICE_PREFIX",
-            format!("{}/{run}/", crate::iox::SERVICE_ROOT),
-        )
-        .env("VANTAGE_IOX_PREFIX", crate::private::prefix())
-        .env("VANTAGE_IOX_ROOT", crate::private::root());
+    cmd.args(argv[1..].iter().map(fill));
+    external_environment(&mut cmd, run, &entry.name, &entry.params.to_json());
     cmd
 }
 

@@ -19,6 +19,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 use vantage_runtime::latency::LatencyRecorder;
+use vantage_runtime::launcher::external_environment;
 use vantage_runtime::port::{Publisher, SlicePublisher, Subscriber, TopicOptions};
 use vantage_runtime::{iox, RunId};
 use vantage_schemas::{
@@ -69,11 +70,8 @@ struct Peer {
 
 impl Peer {
     fn start(mut cmd: Command, what: &str, run: &RunId) -> anyhow::Result<Peer> {
-        cmd.env("VANTAGE_RUN", run.as_str())
-            .env("VANTAGE_ACTOR", "bench-peer")
-            .env("VANTAGE_PARAMS", r#"{"method":"policy"}"#)
-            .env("VANTAGE_IOX_PREFIX", vantage_runtime::private::prefix())
-            .env("VANTAGE_IOX_ROOT", vantage_runtime::private::root())
+        let params = r#"{"method":"policy"}"#;
+        external_environment(&mut cmd, run.as_str(), "bench-peer", params)
             .stdin(Stdio::null())
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit());

@@ -38,6 +38,10 @@ pub const MAX_ATTEMPTS: u32 = 50;
 /// make replays, not timeouts: a restarted actor answers).
 pub const MAX_TIMEOUTS: u32 = 3;
 
+/// Cycle timeouts in a row after which the parts that owe the answer are
+/// restarted (one try is left for the restarted parts).
+const RESTART_AFTER_TIMEOUTS: u32 = MAX_TIMEOUTS - 1;
+
 /// The least time an executed grasp gets before it is taken for lost:
 /// driven in real time, pre-grasp, approach, close, lift and hold take
 /// about 10 s.
@@ -796,7 +800,7 @@ impl<'a> Supervise<'a> {
         let Some((machine, _)) = self.current.as_ref() else {
             return;
         };
-        if machine.timeouts_in_a_row() != 2 {
+        if machine.timeouts_in_a_row() != RESTART_AFTER_TIMEOUTS {
             return;
         }
         let parts: &[ActorKind] = match owed {

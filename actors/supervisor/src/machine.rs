@@ -56,8 +56,9 @@ pub struct MachineConfig {
     pub driven: bool,
     /// Attempts at one episode before giving up.
     pub max_attempts: u32,
-    /// Cycle timeouts in a row at the same cycle before giving up: an actor that rejects its input every time, answers
-    /// wrongly or hangs must not make the run retry for its every attempt.
+    /// Cycle timeouts in a row at the same cycle before giving up: an actor
+    /// that rejects its input every time, answers wrongly or hangs must not
+    /// make the run retry for its every attempt.
     pub max_timeouts: u32,
     /// Execute the grasp an episode found (found and held are recorded apart).
     pub execute: bool,
@@ -433,7 +434,6 @@ impl EpisodeMachine {
         }
     }
 
-    /// The episode again from its start, under a new attempt.
     /// The answer the current request waits for.
     pub fn owed(&self) -> Owed {
         match (&self.phase, &self.grasp) {
@@ -477,6 +477,7 @@ impl EpisodeMachine {
         ))]
     }
 
+    /// The episode again from its start, under a new attempt.
     fn replay(&mut self) -> Vec<Action> {
         if matches!(self.phase, Phase::Execute(_)) {
             // An execution in flight starts again once the replay has found
