@@ -36,6 +36,8 @@ enum Command {
     Eval(cmd::eval::Args),
     /// Generate labelled training data (docs/method.md section 8).
     GenData(cmd::gen_data::Args),
+    /// Put the shards of one eval (folders) or gen-data (files) back together: the unsharded result.
+    Merge(cmd::merge::Args),
     /// Fit the policy to labelled data (docs/method.md section 9).
     Train(cmd::train::Args),
     /// List the built-in objects.
@@ -72,6 +74,7 @@ fn main() -> ExitCode {
         Command::Bench { what } => bench::run(what),
         Command::Eval(args) => cmd::eval::run(args),
         Command::GenData(args) => cmd::gen_data::run(args),
+        Command::Merge(args) => cmd::merge::run(args),
         Command::Train(args) => cmd::train::run(args),
         Command::Objects(args) => cmd::objects::run(args),
         Command::Render(args) => cmd::render::run(args),

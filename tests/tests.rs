@@ -15,5 +15,6 @@ mod python;
 mod recording;
 mod replay;
 mod run_folder;
+mod shards;
 mod supervision;
 mod world_cli;

@@ -11,6 +11,7 @@ pub mod physics;
 pub mod python;
 pub mod render;
 pub mod replay;
+pub mod shards;
 
 use crate::cmd::run::ClockArg;
 use clap::Subcommand;
@@ -117,6 +118,23 @@ pub enum Bench {
         #[arg(long)]
         python_dir: Option<PathBuf>,
     },
+    /// Sharded eval and gen-data: N one-thread shards side by side against one alone.
+    Shards {
+        #[arg(long)]
+        json: bool,
+        /// Shards run side by side (default: one per core).
+        #[arg(long)]
+        shards: Option<usize>,
+        /// Eval trials per test object (policy, random, heuristic; no execution).
+        #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u64).range(1..=100_000))]
+        trials: u64,
+        /// Gen-data samples per training object.
+        #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..=100_000))]
+        samples: u64,
+        /// Rounds of both workloads.
+        #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u64).range(1..=100))]
+        rounds: u64,
+    },
     /// Physics speed of the full world against real time.
     Physics {
         #[arg(long)]
@@ -199,6 +217,19 @@ pub fn run(what: Bench) -> anyhow::Result<()> {
             replays,
         } => replay::run(episodes as usize, replays as usize, json),
         Bench::Motion { json, walks, steps } => motion::run(json, walks as usize, steps as usize),
+        Bench::Shards {
+            json,
+            shards: n,
+            trials,
+            samples,
+            rounds,
+        } => shards::run(
+            json,
+            crate::cmd::common::threads(n),
+            trials as usize,
+            samples as usize,
+            rounds as usize,
+        ),
     }
 }
 

@@ -3,6 +3,7 @@
 
 use indicatif::ProgressBar;
 use nalgebra::Point3;
+use vantage_experiments::shard::Shard;
 use vantage_physics::{MotionConfig, World};
 use vantage_scene::camera::{Scene, Table};
 use vantage_scene::objects::{self, ObjectModel, PoseSampler, Split};
@@ -88,4 +89,17 @@ pub fn cycle_timeout(seconds: f64) -> anyhow::Result<std::time::Duration> {
         );
     }
     Ok(std::time::Duration::from_secs_f64(seconds))
+}
+
+/// The shard to run: `--shard I/N`, else the one a Kubernetes Indexed Job
+/// or a Slurm array assigned through the environment, else the whole run.
+pub fn shard(arg: Option<&str>) -> anyhow::Result<Option<Shard>> {
+    if let Some(text) = arg {
+        return Ok(Some(Shard::parse(text, "--shard")?));
+    }
+    let shard = Shard::from_env(|name| std::env::var(name).ok())?;
+    if let Some(s) = shard {
+        eprintln!("shard {s}, from the scheduler's environment");
+    }
+    Ok(shard)
 }

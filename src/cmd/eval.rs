@@ -1,12 +1,13 @@
 //! `vantage eval`: the paper's protocol (docs/method.md section 10) in process.
 
-use crate::cmd::common::{objects_or, progress_bar, threads};
+use crate::cmd::common::{objects_or, progress_bar, shard, threads};
 use clap::ValueEnum;
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::time::Instant;
+use vantage_experiments::shard::{fingerprint, ShardInfo};
 use vantage_experiments::{
     evaluate, Episode, EpisodeConfig, EvalOptions, EvalReport, EvalSetup, MethodSet, Observers,
     MAX_REDRAWS,
@@ -75,6 +76,11 @@ pub struct Args {
     /// The oracle's breadth-first search depth.
     #[arg(long, default_value_t = 3)]
     oracle_depth: usize,
+    /// Run shard I of N (0-based): the trials k with k % N == I. Default:
+    /// JOB_COMPLETION_INDEX/JOB_COMPLETIONS or SLURM_ARRAY_TASK_ID/COUNT,
+    /// else every trial. `vantage merge` puts the shards' folders together.
+    #[arg(long, value_name = "I/N")]
+    shard: Option<String>,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -95,13 +101,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         &config.haf,
     )?;
     let threads = threads(args.threads);
+    let shard = shard(args.shard.as_deref())?;
     let started = Instant::now();
-    let bar = progress_bar(objects.len() * args.trials, "trials");
+    let jobs = objects.len() * args.trials;
+    let bar = progress_bar(shard.map_or(jobs, |s| s.jobs_of(jobs)), "trials");
     let opts = EvalOptions {
         trials: args.trials,
         seed: args.seed,
         threads,
         execute: args.execute,
+        shard,
     };
     // The folder is opened before the first trial, and every finished
     // trial's episodes go to episodes.jsonl as they come.
@@ -137,7 +146,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let names: Vec<String> = objects.iter().map(|o| o.name.clone()).collect();
     let elapsed = started.elapsed().as_secs_f64();
-    let report = EvalReport::new(&names, &methods, &evaluation, setup, elapsed);
+    let mut report = EvalReport::new(&names, &methods, &evaluation, setup, elapsed);
+    if let Some(s) = shard {
+        report.shard = Some(ShardInfo {
+            index: s.index,
+            count: s.count,
+            objects: names.clone(),
+            methods: methods.clone(),
+            policy: policy_identity(args.policy.as_deref())?,
+        });
+        eprintln!("shard {s}: these figures are over this shard's trials only");
+    }
     print_table(&report);
     eprintln!(
         "{} episodes in {elapsed:.1} s on {threads} threads",
@@ -152,6 +171,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// What a merge compares to tell that every shard used the same policy.
+fn policy_identity(path: Option<&Path>) -> anyhow::Result<String> {
+    match path {
+        None => Ok("shipped".to_string()),
+        Some(p) => {
+            let bytes =
+                std::fs::read(p).map_err(|e| anyhow::anyhow!("--policy {}: {e}", p.display()))?;
+            Ok(fingerprint(&bytes))
+        }
+    }
+}
+
 /// Success within 1..=max moves as percentages.
 fn percentages(success_at: &[f64]) -> String {
     let cells: Vec<String> = success_at
@@ -161,7 +192,7 @@ fn percentages(success_at: &[f64]) -> String {
     cells.join(" ")
 }
 
-fn print_table(report: &EvalReport) {
+pub fn print_table(report: &EvalReport) {
     let setup = report.setup;
     eprintln!(
         "{:<18} {:<10} {:>5}  success after 1..{} moves (cumulative)  mean moves",
@@ -248,7 +279,7 @@ fn print_execution(report: &EvalReport) {
 }
 
 /// Creates the results folder and its episodes.jsonl, before any trial runs.
-fn open_episodes(dir: &Path) -> anyhow::Result<BufWriter<File>> {
+pub fn open_episodes(dir: &Path) -> anyhow::Result<BufWriter<File>> {
     if dir.join("run.json").exists() {
         // Its episodes.jsonl is a run's journal: overwriting it loses the run.
         anyhow::bail!(
@@ -264,7 +295,7 @@ fn open_episodes(dir: &Path) -> anyhow::Result<BufWriter<File>> {
 
 /// results.json, results.csv and the two figures (episodes.jsonl is
 /// written as the trials finish).
-fn write_folder(dir: &Path, report: &EvalReport) -> anyhow::Result<()> {
+pub fn write_folder(dir: &Path, report: &EvalReport) -> anyhow::Result<()> {
     let write = |name: &str, bytes: &[u8]| {
         let path = dir.join(name);
         std::fs::write(&path, bytes).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))

@@ -1,12 +1,12 @@
 //! `vantage gen-data`: labelled training data by the automated labelling
 //! (docs/method.md section 8).
 
-use crate::cmd::common::{objects_or, progress_bar, threads};
+use crate::cmd::common::{objects_or, progress_bar, shard, threads};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
 use vantage_episode::Policy;
-use vantage_experiments::dataset::{Header, Writer};
+use vantage_experiments::dataset::{Header, HeaderShard, Writer};
 use vantage_experiments::generate::{generate, Jobs};
 use vantage_experiments::labelling::LabelConfig;
 use vantage_experiments::EpisodeConfig;
@@ -39,6 +39,11 @@ pub struct Args {
     /// With --walk-policy: the share of random moves in a walk.
     #[arg(long, default_value_t = 0.2)]
     epsilon: f64,
+    /// Label shard I of N (0-based): the samples k with k % N == I. Default:
+    /// JOB_COMPLETION_INDEX/JOB_COMPLETIONS or SLURM_ARRAY_TASK_ID/COUNT,
+    /// else every sample. `vantage merge` puts the shards' files together.
+    #[arg(long, value_name = "I/N")]
+    shard: Option<String>,
 }
 
 /// The paper's set: 200 samples of the square prism and 50 of the bowl.
@@ -73,6 +78,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .iter()
         .map(|o| args.per_object.unwrap_or_else(|| paper_count(&o.name)))
         .collect();
+    let shard = shard(args.shard.as_deref())?;
     let shown = |p: &PathBuf| p.display().to_string();
     let header = Header {
         seed: args.seed,
@@ -82,10 +88,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         voxel_size_m: config.fusion.voxel_size_m,
         walk_policy: args.walk_policy.as_ref().map(shown),
         epsilon: args.walk_policy.as_ref().map(|_| args.epsilon),
+        shard: shard.map(|s| HeaderShard {
+            index: s.index,
+            count: s.count,
+            per_object: counts.clone(),
+        }),
     };
     let writer = Writer::create(&args.out, &header)?;
     let threads = threads(args.threads);
     let total: usize = counts.iter().sum();
+    let total = shard.map_or(total, |s| s.jobs_of(total));
     let bar = progress_bar(total, "samples");
     let started = Instant::now();
     let jobs = Jobs {
@@ -93,6 +105,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         counts: &counts,
         seed: args.seed,
         threads,
+        shard,
     };
     let labels = generate(jobs, &config, &lc, writer, &|| bar.inc(1));
     bar.finish_and_clear();

@@ -7,6 +7,7 @@ pub mod eval;
 pub mod export;
 pub mod gen_data;
 pub mod launch;
+pub mod merge;
 pub mod objects;
 pub mod render;
 pub mod replay;

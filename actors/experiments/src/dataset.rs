@@ -39,6 +39,22 @@ pub struct Header {
     /// With `walk_policy`: the probability of a random move instead of the policy's, per move.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub epsilon: Option<f64>,
+    /// A shard's file: which slice of the samples it holds (absent for a
+    /// whole run, or a merged one).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shard: Option<HeaderShard>,
+}
+
+/// The shard section of a dataset's header.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct HeaderShard {
+    /// This shard, 0 to `count - 1`.
+    pub index: usize,
+    /// How many shards the samples are split into.
+    pub count: usize,
+    /// The whole run's samples per object, in the objects' order (the
+    /// job order derives from it).
+    pub per_object: Vec<usize>,
 }
 
 /// One labelled sample: its record; the points travel beside it.

@@ -4,9 +4,10 @@
 
 use crate::execution::execute as execute_grasp;
 use crate::methods::MethodSet;
+use crate::shard::Shard;
 use crate::ExperimentError;
 use crate::{explore, search, Episode, EpisodeConfig, Trial};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
@@ -116,13 +117,15 @@ pub struct EvalOptions {
     pub threads: usize,
     /// Execute every good grasp in physics (approach, close, lift, hold).
     pub execute: bool,
+    /// Run only this shard's trials (see [`crate::shard`]); None runs all.
+    pub shard: Option<Shard>,
 }
 
 pub use vantage_episode::trial_seed;
 
 /// A trial that could not be run as drawn (its object never came to rest,
 /// no rest was reachable, ...) and was drawn again with the next seed.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Replacement {
     /// The object.
     pub object: String,
@@ -169,9 +172,13 @@ pub fn evaluate(
     config: &EpisodeConfig,
     observers: &Observers<'_>,
 ) -> Result<Evaluation, ExperimentError> {
-    // One job per (object, trial): settle once, run every method on the same scene.
+    // One job per (object, trial): settle once, run every method on the
+    // same scene. A shard keeps its slice of the unsharded job order.
     let jobs: Vec<(usize, usize)> = (0..objects.len())
         .flat_map(|o| (0..opts.trials).map(move |t| (o, t)))
+        .enumerate()
+        .filter(|(k, _)| opts.shard.is_none_or(|s| s.owns(*k)))
+        .map(|(_, job)| job)
         .collect();
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
@@ -344,6 +351,7 @@ mod tests {
             seed: 7,
             threads,
             execute: false,
+            shard: None,
         };
         let observers = Observers {
             progress: &|_| {},

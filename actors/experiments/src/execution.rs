@@ -4,7 +4,7 @@
 //! attempt moved the object.
 
 use crate::{Ending, EpisodeConfig, ExperimentError, Explorer, Trial};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use vantage_episode::execution::object_moved;
 use vantage_perception::grasp::{plan, same_contacts, HoldModel, PlannedGrasp};
 use vantage_perception::Grasp;
@@ -12,7 +12,7 @@ use vantage_perception::P3;
 use vantage_physics::Failure;
 
 /// One executed grasp.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Attempt {
     /// Why it did not hold; absent when it held.
     #[serde(skip_serializing_if = "Option::is_none")]

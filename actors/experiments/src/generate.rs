@@ -3,6 +3,7 @@
 
 use crate::dataset::{Sample, Writer};
 use crate::labelling::{label_sample, LabelConfig};
+use crate::shard::Shard;
 use crate::{EpisodeConfig, ExperimentError};
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -33,6 +34,8 @@ pub struct Jobs<'a> {
     pub seed: u64,
     /// Worker threads (the file does not depend on it).
     pub threads: usize,
+    /// Label only this shard's samples (see [`crate::shard`]); None labels all.
+    pub shard: Option<Shard>,
 }
 
 /// Labels `counts[o]` samples of each of `objects` on `threads` threads and
@@ -52,11 +55,16 @@ pub fn generate(
         counts,
         seed,
         threads,
+        shard,
     } = work;
+    // A shard keeps its slice of the unsharded job order.
     let jobs: Vec<(usize, usize)> = counts
         .iter()
         .enumerate()
         .flat_map(|(o, &n)| (0..n).map(move |s| (o, s)))
+        .enumerate()
+        .filter(|(k, _)| shard.is_none_or(|s| s.owns(*k)))
+        .map(|(_, job)| job)
         .collect();
     let pending = Mutex::new((0usize, BTreeMap::<usize, Sample>::new(), writer));
     let next = AtomicUsize::new(0);

@@ -17,8 +17,10 @@ pub mod execution;
 pub mod generate;
 pub mod labelling;
 pub mod learn;
+pub mod merge;
 pub mod methods;
 pub mod report;
+pub mod shard;
 
 pub use error::{DatasetError, ExperimentError};
 pub use eval::{
@@ -27,7 +29,7 @@ pub use eval::{
 pub use methods::{Method, MethodSet, Observation};
 pub use report::{EvalReport, EvalSetup, MethodReport};
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 pub use vantage_episode::EpisodeConfig;
 use vantage_episode::{depth_view, end_after, initial_sphere, scene_at, settle_trial, Stream};
 use vantage_perception::{encode, synthesize, Fusion, FusionOutput, Grasp, GraspError};
@@ -207,8 +209,8 @@ impl Look {
     }
 }
 
-/// One episode's record.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// One episode's record (a line of episodes.jsonl; read back by `merge`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Episode {
     /// Name of the method that chose the moves: `policy`, `random`, `heuristic`,
     /// `infogain` or `oracle`.
@@ -239,7 +241,7 @@ pub struct Episode {
     pub execution: Option<String>,
     /// With grasp execution on: every grasp tried, in order; after the first,
     /// each is re-planned from the current view.
-    #[serde(skip_serializing_if = "Vec::is_empty")]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub attempts: Vec<execution::Attempt>,
     /// The good grasp the episode ended with (pose, contacts, width).
     #[serde(skip)]

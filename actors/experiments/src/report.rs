@@ -4,8 +4,9 @@
 //! results.json and results.csv, and draws its figures from it.
 
 use crate::eval::{summarize, Evaluation, Replacement, Summary};
+use crate::shard::ShardInfo;
 use crate::Episode;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt::Write;
 
@@ -19,7 +20,7 @@ pub struct MethodReport {
 }
 
 /// How the evaluation was run.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct EvalSetup {
     /// Trials per object.
     pub trials: usize,
@@ -55,6 +56,10 @@ pub struct EvalReport {
     /// How it was run.
     #[serde(flatten)]
     pub setup: EvalSetup,
+    /// A shard's report: which slice of the trials it holds, and what its
+    /// merge must agree on (absent for a whole run, or a merged one).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shard: Option<ShardInfo>,
     /// The methods in the order they were asked for.
     #[serde(skip)]
     pub method_order: Vec<String>,
@@ -108,6 +113,7 @@ impl EvalReport {
             replaced: evaluation.replaced.clone(),
             given_up: evaluation.given_up.clone(),
             setup,
+            shard: None,
             method_order: methods.to_vec(),
             object_order: objects.to_vec(),
         }
