@@ -107,32 +107,7 @@ fn eval_on_two_objects_and_five_trials_has_the_contract_fields() {
 fn a_trial_that_cannot_be_set_up_is_recorded_and_redrawn_and_the_rest_is_kept() {
     let dir = common::temp_dir("redraw");
     // 200 mm wide in every rest: no pose the 80 mm gripper could grasp.
-    let s = 0.1;
-    let mut obj = String::new();
-    for x in [-s, s] {
-        for y in [-s, s] {
-            for z in [0.0, 2.0 * s] {
-                obj.push_str(&format!("v {x} {y} {z}\n"));
-            }
-        }
-    }
-    for f in [
-        [1, 2, 4],
-        [1, 4, 3],
-        [5, 7, 8],
-        [5, 8, 6],
-        [1, 5, 6],
-        [1, 6, 2],
-        [3, 4, 8],
-        [3, 8, 7],
-        [1, 3, 7],
-        [1, 7, 5],
-        [2, 6, 8],
-        [2, 8, 4],
-    ] {
-        obj.push_str(&format!("f {} {} {}\n", f[0], f[1], f[2]));
-    }
-    let mesh = common::write(&dir, "bigbox.obj", &obj);
+    let mesh = common::big_box(&dir);
     let out = dir.join("results");
     let run = common::output_within(
         Command::new(common::EXE)

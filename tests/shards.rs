@@ -2,40 +2,8 @@
 //! scheduler's environment) and put back together by `vantage merge`.
 
 use crate::common;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
-
-/// A 200 mm box: no rest the 80 mm gripper could grasp, so each of its
-/// trials is redrawn and given up, which a merge must place as the whole
-/// run does.
-fn big_box(dir: &Path) -> PathBuf {
-    let s = 0.1;
-    let mut obj = String::new();
-    for x in [-s, s] {
-        for y in [-s, s] {
-            for z in [0.0, 2.0 * s] {
-                obj.push_str(&format!("v {x} {y} {z}\n"));
-            }
-        }
-    }
-    for f in [
-        [1, 2, 4],
-        [1, 4, 3],
-        [5, 7, 8],
-        [5, 8, 6],
-        [1, 5, 6],
-        [1, 6, 2],
-        [3, 4, 8],
-        [3, 8, 7],
-        [1, 3, 7],
-        [1, 7, 5],
-        [2, 6, 8],
-        [2, 8, 4],
-    ] {
-        obj.push_str(&format!("f {} {} {}\n", f[0], f[1], f[2]));
-    }
-    common::write(dir, "bigbox.obj", &obj)
-}
 
 fn run(args: &[&str], env: &[(&str, &str)]) -> Output {
     let mut cmd = Command::new(common::EXE);
@@ -81,7 +49,7 @@ fn figures(dir: &Path) -> serde_json::Value {
 #[test]
 fn three_eval_shards_merge_into_the_unsharded_evaluation() {
     let dir = common::temp_dir("shard-eval");
-    let objects = format!("drill,{},glass", big_box(&dir).display());
+    let objects = format!("drill,{},glass", common::big_box(&dir).display());
     let at = |name: &str| dir.join(name).display().to_string();
     let eval = |out: &str, extra: &[&str], env: &[(&str, &str)]| {
         let mut args = vec![
@@ -165,6 +133,23 @@ fn three_eval_shards_merge_into_the_unsharded_evaluation() {
         says.contains("`max_steps` is 4") && says.contains("other"),
         "{says}"
     );
+    // A shard of a mesh scaled otherwise is another object.
+    let scaled = format!("drill,{}@1.5,glass", common::big_box(&dir).display());
+    let mut args = vec!["eval", "--objects", &scaled, "--trials", "4"];
+    let other_mesh = at("scaled");
+    args.extend(["--methods", "policy,random", "--execute", "--seed", "5"]);
+    args.extend(["--shard", "2/3", "--out", &other_mesh]);
+    ok(&run(&args, &[]));
+    let says = failed(&run(&["merge", &at("s0"), &at("s1"), &other_mesh], &[]));
+    assert!(says.contains("`objects' identities`"), "{says}");
+    // An episode edited after its results.json was written.
+    let edited = journal("s2").replacen("\"hard\":true", "\"hard\":false", 1);
+    std::fs::write(dir.join("s2").join("episodes.jsonl"), &edited).unwrap();
+    let says = failed(&run(&["merge", &at("s0"), &at("s1"), &at("s2")], &[]));
+    assert!(
+        says.contains("its figures are not the ones its episodes.jsonl gives"),
+        "{says}"
+    );
     // A shard cut short (killed before its last trial) is refused.
     let cut = journal("s1");
     let kept: Vec<&str> = cut.lines().collect();
@@ -228,6 +213,21 @@ fn three_gen_data_shards_merge_into_the_unsharded_file_byte_for_byte() {
         &[],
     ));
     assert!(says.contains("that is one of the shards"), "{says}");
+    // Also by a hard link's name, and the shard is left as it was.
+    std::fs::hard_link(dir.join("s1.ds"), dir.join("link.ds")).unwrap();
+    let says = failed(&run(
+        &[
+            "merge",
+            &at("s0.ds"),
+            &at("s1.ds"),
+            &at("s2.ds"),
+            "--out",
+            &at("link.ds"),
+        ],
+        &[],
+    ));
+    assert!(says.contains("that is one of the shards"), "{says}");
+    assert!(bytes("link.ds").len() < bytes("whole.ds").len());
     std::fs::remove_dir_all(dir).ok();
 }
 

@@ -7,7 +7,7 @@ use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::time::Instant;
-use vantage_experiments::shard::{fingerprint, ShardInfo};
+use vantage_experiments::shard::{fingerprint, object_identity, ShardInfo};
 use vantage_experiments::{
     evaluate, Episode, EpisodeConfig, EvalOptions, EvalReport, EvalSetup, MethodSet, Observers,
     MAX_REDRAWS,
@@ -153,7 +153,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             count: s.count,
             objects: names.clone(),
             methods: methods.clone(),
-            policy: policy_identity(args.policy.as_deref())?,
+            object_identities: objects.iter().map(object_identity).collect(),
+            policy: policy_identity(&methods, args.policy.as_deref())?,
         });
         eprintln!("shard {s}: these figures are over this shard's trials only");
     }
@@ -171,10 +172,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// What a merge compares to tell that every shard used the same policy.
-fn policy_identity(path: Option<&Path>) -> anyhow::Result<String> {
+/// What a merge compares to tell that every shard used the same policy:
+/// the bytes of the file (the shipped one's without `--policy`), or
+/// `unused` when no method is the policy.
+fn policy_identity(methods: &[String], path: Option<&Path>) -> anyhow::Result<String> {
+    if !methods.iter().any(|m| m == "policy") {
+        return Ok("unused".to_string());
+    }
     match path {
-        None => Ok("shipped".to_string()),
+        None => Ok(fingerprint(vantage_episode::policy::SHIPPED.as_bytes())),
         Some(p) => {
             let bytes =
                 std::fs::read(p).map_err(|e| anyhow::anyhow!("--policy {}: {e}", p.display()))?;

@@ -9,6 +9,7 @@ use vantage_episode::Policy;
 use vantage_experiments::dataset::{Header, HeaderShard, Writer};
 use vantage_experiments::generate::{generate, Jobs};
 use vantage_experiments::labelling::LabelConfig;
+use vantage_experiments::shard::{fingerprint, object_identity};
 use vantage_experiments::EpisodeConfig;
 use vantage_scene::objects::Split;
 use vantage_schemas::Direction;
@@ -79,6 +80,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .map(|o| args.per_object.unwrap_or_else(|| paper_count(&o.name)))
         .collect();
     let shard = shard(args.shard.as_deref())?;
+    let walk_policy_bytes = match &args.walk_policy {
+        Some(p) => Some(
+            std::fs::read(p).map_err(|e| anyhow::anyhow!("--walk-policy {}: {e}", p.display()))?,
+        ),
+        None => None,
+    };
     let shown = |p: &PathBuf| p.display().to_string();
     let header = Header {
         seed: args.seed,
@@ -92,6 +99,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             index: s.index,
             count: s.count,
             per_object: counts.clone(),
+            object_identities: objects.iter().map(object_identity).collect(),
+            walk_policy: walk_policy_bytes.as_deref().map(fingerprint),
         }),
     };
     let writer = Writer::create(&args.out, &header)?;

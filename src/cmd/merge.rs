@@ -23,6 +23,9 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
+    if let Some(missing) = args.shards.iter().find(|p| !p.exists()) {
+        anyhow::bail!("{}: no such file or folder", missing.display());
+    }
     let folders = args.shards.iter().filter(|p| p.is_dir()).count();
     if let Some(out) = &args.out {
         refuse_overwrite(out, &args.shards)?;
@@ -36,10 +39,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
 }
 
-/// A merge never writes over one of its own shards.
+/// A merge never writes over one of its own shards (by any name: the
+/// same file or folder, a symbolic or a hard link).
 fn refuse_overwrite(out: &Path, shards: &[PathBuf]) -> anyhow::Result<()> {
-    let same = |a: &Path, b: &Path| match (a.canonicalize(), b.canonicalize()) {
-        (Ok(a), Ok(b)) => a == b,
+    use std::os::unix::fs::MetadataExt;
+    let same = |a: &Path, b: &Path| match (std::fs::metadata(a), std::fs::metadata(b)) {
+        (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
         _ => false,
     };
     if let Some(s) = shards.iter().find(|s| same(out, s)) {
@@ -89,6 +94,10 @@ fn merge_data(args: &Args) -> anyhow::Result<()> {
     let Some(out) = &args.out else {
         anyhow::bail!("merging gen-data shards: give --out FILE for the merged dataset");
     };
+    if let Some(parent) = out.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent)
+            .map_err(|e| anyhow::anyhow!("--out {}: {e}", out.display()))?;
+    }
     let samples = merge_datasets(&args.shards, out)?;
     eprintln!(
         "{samples} samples from {} shards, written to {}",

@@ -53,6 +53,38 @@ pub fn temp_dir(tag: &str) -> PathBuf {
     dir
 }
 
+/// `bigbox.obj` in `dir`: a 200 mm cube standing on its face, wider in
+/// every rest than the 80 mm gripper opens, so each of its trials is
+/// redrawn and finally given up.
+pub fn big_box(dir: &Path) -> PathBuf {
+    let s = 0.1;
+    let mut obj = String::new();
+    for x in [-s, s] {
+        for y in [-s, s] {
+            for z in [0.0, 2.0 * s] {
+                obj.push_str(&format!("v {x} {y} {z}\n"));
+            }
+        }
+    }
+    for f in [
+        [1, 2, 4],
+        [1, 4, 3],
+        [5, 7, 8],
+        [5, 8, 6],
+        [1, 5, 6],
+        [1, 6, 2],
+        [3, 4, 8],
+        [3, 8, 7],
+        [1, 3, 7],
+        [1, 7, 5],
+        [2, 6, 8],
+        [2, 8, 4],
+    ] {
+        obj.push_str(&format!("f {} {} {}\n", f[0], f[1], f[2]));
+    }
+    write(dir, "bigbox.obj", &obj)
+}
+
 pub fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     let path = dir.join(name);
     std::fs::write(&path, text).unwrap();

@@ -55,6 +55,11 @@ pub struct HeaderShard {
     /// The whole run's samples per object, in the objects' order (the
     /// job order derives from it).
     pub per_object: Vec<usize>,
+    /// Each object's identity (`shard::object_identity`), in that order.
+    pub object_identities: Vec<String>,
+    /// The walk policy file's `shard::fingerprint` (its path may differ
+    /// between the machines that ran the shards).
+    pub walk_policy: Option<String>,
 }
 
 /// One labelled sample: its record; the points travel beside it.

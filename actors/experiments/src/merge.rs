@@ -3,14 +3,15 @@
 //! unsharded run's job order, so that the merge is that run's result: the
 //! same results.json figures, the same dataset bytes.
 
-use crate::dataset::{self, Header, Sample, Writer};
+use crate::dataset::{self, Header, HeaderShard, Sample, Writer};
 use crate::eval::{Evaluation, Replacement};
-use crate::report::EvalSetup;
+use crate::report::{EvalReport, EvalSetup};
 use crate::shard::{Shard, ShardInfo};
 use crate::{DatasetError, Episode};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use vantage_episode::{trial_seed, Stream};
 
 /// Why shards could not be merged, naming the folder or file and the field.
 #[derive(Debug, thiserror::Error)]
@@ -48,7 +49,7 @@ pub enum MergeError {
         /// The shard that disagrees.
         path: String,
         /// The setting.
-        field: &'static str,
+        field: String,
         /// Its value there.
         theirs: String,
         /// The first shard.
@@ -107,6 +108,9 @@ pub struct EvalShard {
     pub dir: String,
     report: ShardReport,
     info: ShardInfo,
+    /// results.json's `methods` and `hard_case_rate`, to check against
+    /// the figures its episodes give.
+    figures: [serde_json::Value; 2],
     episodes: Vec<Episode>,
 }
 
@@ -136,12 +140,14 @@ fn read_text(path: &Path) -> Result<String, MergeError> {
 pub fn read_eval_shard(dir: &Path) -> Result<EvalShard, MergeError> {
     let shown = dir.display().to_string();
     let results = dir.join("results.json");
-    let report: ShardReport =
-        serde_json::from_str(&read_text(&results)?).map_err(|e| MergeError::Json {
-            path: results.display().to_string(),
-            line: None,
-            message: e.to_string(),
-        })?;
+    let json = |e: serde_json::Error| MergeError::Json {
+        path: results.display().to_string(),
+        line: None,
+        message: e.to_string(),
+    };
+    let raw: serde_json::Value = serde_json::from_str(&read_text(&results)?).map_err(json)?;
+    let figures = [raw["methods"].clone(), raw["hard_case_rate"].clone()];
+    let report: ShardReport = serde_json::from_value(raw).map_err(json)?;
     let info = report.shard.clone().ok_or(MergeError::NotAShard {
         path: shown.clone(),
     })?;
@@ -159,6 +165,7 @@ pub fn read_eval_shard(dir: &Path) -> Result<EvalShard, MergeError> {
         dir: shown,
         report,
         info,
+        figures,
         episodes,
     })
 }
@@ -199,62 +206,74 @@ fn complete<T>(
 
 fn disagree(
     path: &str,
-    field: &'static str,
+    field: &str,
     theirs: impl std::fmt::Debug,
     first: &str,
     ours: impl std::fmt::Debug,
 ) -> MergeError {
     MergeError::Disagree {
         path: path.to_string(),
-        field,
+        field: field.to_string(),
         theirs: format!("{theirs:?}"),
         first: first.to_string(),
         ours: format!("{ours:?}"),
     }
 }
 
-/// Every setting the shards of one evaluation must share.
+/// Every setting the shards of one evaluation must share, shown.
+fn eval_settings(s: &EvalShard) -> [(&'static str, String); 9] {
+    let (setup, info) = (&s.report.setup, &s.info);
+    [
+        ("trials", format!("{:?}", setup.trials)),
+        ("max_steps", format!("{:?}", setup.max_steps)),
+        ("seed", format!("{:?}", setup.seed)),
+        ("execute", format!("{:?}", setup.execute)),
+        ("oracle_depth", format!("{:?}", setup.oracle_depth)),
+        ("objects", format!("{:?}", info.objects)),
+        (
+            "objects' identities",
+            format!("{:?}", info.object_identities),
+        ),
+        ("methods", format!("{:?}", info.methods)),
+        ("policy", format!("{:?}", info.policy)),
+    ]
+}
+
+/// The first setting in which shard `b` differs from shard `a`.
 fn check_same_eval(a: &EvalShard, b: &EvalShard) -> Result<(), MergeError> {
-    let (sa, sb) = (&a.report.setup, &b.report.setup);
-    let d = |field, theirs: &dyn std::fmt::Debug, ours: &dyn std::fmt::Debug| {
-        disagree(&b.dir, field, theirs, &a.dir, ours)
-    };
-    if sa.trials != sb.trials {
-        return Err(d("trials", &sb.trials, &sa.trials));
-    }
-    if sa.max_steps != sb.max_steps {
-        return Err(d("max_steps", &sb.max_steps, &sa.max_steps));
-    }
-    if sa.seed != sb.seed {
-        return Err(d("seed", &sb.seed, &sa.seed));
-    }
-    if sa.execute != sb.execute {
-        return Err(d("execute", &sb.execute, &sa.execute));
-    }
-    if sa.oracle_depth != sb.oracle_depth {
-        return Err(d("oracle_depth", &sb.oracle_depth, &sa.oracle_depth));
-    }
-    let (ia, ib) = (&a.info, &b.info);
-    if ia.objects != ib.objects {
-        return Err(d("objects", &ib.objects, &ia.objects));
-    }
-    if ia.methods != ib.methods {
-        return Err(d("methods", &ib.methods, &ia.methods));
-    }
-    if ia.policy != ib.policy {
-        return Err(d("policy", &ib.policy, &ia.policy));
+    for ((field, ours), (_, theirs)) in eval_settings(a).into_iter().zip(eval_settings(b)) {
+        if ours != theirs {
+            return Err(MergeError::Disagree {
+                path: b.dir.clone(),
+                field: field.to_string(),
+                theirs,
+                first: a.dir.clone(),
+                ours,
+            });
+        }
     }
     Ok(())
 }
 
+/// The seed job `(o, t)`'s episodes carry: the trial's own, or the last
+/// redraw's after `redraws` draws were replaced (as `eval::run_job` draws).
+fn episode_seed(seed: u64, o: usize, t: usize, redraws: usize) -> u64 {
+    let first = trial_seed(seed, o, t);
+    match redraws {
+        0 => first,
+        r => Stream::redraw(first, r),
+    }
+}
+
 /// One shard's jobs with their episodes, replacements and given-up
-/// trials, checked against the job order.
+/// trials, checked against the job order and the trials' seeds.
 fn jobs_of_shard(s: &EvalShard, jobs: usize) -> Result<Vec<(usize, Evaluation)>, MergeError> {
-    let shard =
-        Shard::new(s.info.index, s.info.count, &s.dir).map_err(|e| MergeError::Contents {
-            path: s.dir.clone(),
+    let shard = Shard::new(s.info.index, s.info.count, "its shard section").map_err(|e| {
+        MergeError::Contents {
+            path: format!("{}/results.json", s.dir),
             what: e.to_string(),
-        })?;
+        }
+    })?;
     let (objects, methods) = (&s.info.objects, &s.info.methods);
     let trials = s.report.setup.trials;
     let contents = |what: String| MergeError::Contents {
@@ -264,49 +283,30 @@ fn jobs_of_shard(s: &EvalShard, jobs: usize) -> Result<Vec<(usize, Evaluation)>,
     let mut episodes = s.episodes.iter().enumerate();
     let mut out = Vec::new();
     for k in (0..jobs).filter(|&k| shard.owns(k)) {
-        let (object, trial) = (&objects[k / trials], k % trials);
-        let job = |o: &String, t: usize| o == object && t == trial;
-        let given_up: Vec<(String, usize)> = s
-            .report
-            .given_up
-            .iter()
-            .filter(|(o, t)| job(o, *t))
-            .cloned()
-            .collect();
-        let replaced = s
-            .report
-            .replaced
-            .iter()
-            .filter(|r| job(&r.object, r.trial))
-            .cloned()
-            .collect();
-        let mut mine = Vec::new();
-        if given_up.is_empty() {
+        let (o, trial) = (k / trials, k % trials);
+        let object = &objects[o];
+        let mut job = job_records(s, object, trial);
+        if job.given_up.is_empty() {
+            let seed = episode_seed(s.report.setup.seed, o, trial, job.replaced.len());
             for method in methods {
                 let Some((i, e)) = episodes.next() else {
                     return Err(contents(format!(
                         "ends before `{object}` trial {trial}: the shard did not finish"
                     )));
                 };
-                if &e.object != object || &e.method != method {
+                if &e.object != object || &e.method != method || e.seed != seed {
                     return Err(contents(format!(
-                        "line {}: `{}` by `{}`, where the job order has `{object}` by `{method}` (trial {trial})",
+                        "line {}: `{}` by `{}` with seed {}, where the job order has `{object}` trial {trial} by `{method}` with seed {seed}",
                         i + 1,
                         e.object,
-                        e.method
+                        e.method,
+                        e.seed
                     )));
                 }
-                mine.push(e.clone());
+                job.episodes.push(e.clone());
             }
         }
-        out.push((
-            k,
-            Evaluation {
-                episodes: mine,
-                replaced,
-                given_up,
-            },
-        ));
+        out.push((k, job));
     }
     if let Some((i, _)) = episodes.next() {
         return Err(contents(format!(
@@ -315,6 +315,58 @@ fn jobs_of_shard(s: &EvalShard, jobs: usize) -> Result<Vec<(usize, Evaluation)>,
         )));
     }
     Ok(out)
+}
+
+/// A job's replacements and given-up record from its shard's results.json
+/// (its episodes still to be added).
+fn job_records(s: &EvalShard, object: &str, trial: usize) -> Evaluation {
+    let given_up = s
+        .report
+        .given_up
+        .iter()
+        .filter(|(o, t)| o == object && *t == trial)
+        .cloned()
+        .collect();
+    let replaced = s
+        .report
+        .replaced
+        .iter()
+        .filter(|r| r.object == object && r.trial == trial)
+        .cloned()
+        .collect();
+    Evaluation {
+        episodes: Vec::new(),
+        replaced,
+        given_up,
+    }
+}
+
+/// Checks that a shard's results.json has the figures its own episodes
+/// give: a results.json left from an earlier attempt, or edited, is refused.
+fn check_figures(s: &EvalShard, jobs: &[(usize, Evaluation)]) -> Result<(), MergeError> {
+    let mut evaluation = Evaluation {
+        episodes: Vec::new(),
+        replaced: Vec::new(),
+        given_up: Vec::new(),
+    };
+    for (_, job) in jobs {
+        evaluation.episodes.extend(job.episodes.iter().cloned());
+    }
+    let report = EvalReport::new(
+        &s.info.objects,
+        &s.info.methods,
+        &evaluation,
+        s.report.setup,
+        0.0,
+    )
+    .to_json();
+    if [report["methods"].clone(), report["hard_case_rate"].clone()] != s.figures {
+        return Err(MergeError::Contents {
+            path: format!("{}/results.json", s.dir),
+            what: "its figures are not the ones its episodes.jsonl gives (left from another attempt, or edited): run the shard again".to_string(),
+        });
+    }
+    Ok(())
 }
 
 /// Merges every shard of one evaluation into the unsharded evaluation.
@@ -335,7 +387,9 @@ pub fn merge_eval(shards: &[EvalShard]) -> Result<MergedEval, MergeError> {
     let jobs = first.info.objects.len() * first.report.setup.trials;
     let mut by_job = BTreeMap::new();
     for s in &ordered {
-        by_job.extend(jobs_of_shard(s, jobs)?);
+        let mine = jobs_of_shard(s, jobs)?;
+        check_figures(s, &mine)?;
+        by_job.extend(mine);
     }
     let mut evaluation = Evaluation {
         episodes: Vec::new(),
@@ -367,42 +421,79 @@ struct DatasetShard {
     path: String,
     header: Header,
     shard: Shard,
-    per_object: Vec<usize>,
+    info: HeaderShard,
     samples: Vec<Sample>,
 }
 
 fn read_dataset_shard(path: &Path) -> Result<DatasetShard, MergeError> {
     let shown = path.display().to_string();
     let (header, samples) = dataset::read(path)?;
-    let Some(s) = header.shard.clone() else {
+    let Some(info) = header.shard.clone() else {
         return Err(MergeError::NotAShard { path: shown });
     };
-    let shard = Shard::new(s.index, s.count, &shown).map_err(|e| MergeError::Contents {
+    let contents = |what: String| MergeError::Contents {
         path: shown.clone(),
-        what: e.to_string(),
-    })?;
-    let jobs: usize = s.per_object.iter().sum();
+        what,
+    };
+    let shard = Shard::new(info.index, info.count, "its header's shard")
+        .map_err(|e| contents(e.to_string()))?;
+    let jobs: usize = info.per_object.iter().sum();
     if samples.len() != shard.jobs_of(jobs) {
-        return Err(MergeError::Contents {
-            path: shown,
-            what: format!(
-                "{} samples, where shard {shard} of {jobs} jobs has {}: the shard did not finish",
-                samples.len(),
-                shard.jobs_of(jobs)
-            ),
-        });
+        return Err(contents(format!(
+            "{} samples, where shard {shard} of {jobs} jobs has {}: the shard did not finish",
+            samples.len(),
+            shard.jobs_of(jobs)
+        )));
     }
     Ok(DatasetShard {
         path: shown,
         header,
         shard,
-        per_object: s.per_object,
+        info,
         samples,
     })
 }
 
+/// The header the whole run writes: without the shard section. The walk
+/// policy's path is the first shard's (the shards compare its contents).
+fn whole(header: &Header) -> Header {
+    Header {
+        shard: None,
+        ..header.clone()
+    }
+}
+
+/// Every setting the shards of one labelling run must share, shown: the
+/// header's fields but the walk policy's path, and the shard section's
+/// samples per object, objects' identities and walk policy contents.
+fn dataset_settings(s: &DatasetShard) -> Vec<(String, String)> {
+    let header = Header {
+        walk_policy: None,
+        ..whole(&s.header)
+    };
+    let mut settings: Vec<(String, String)> = match serde_json::to_value(&header) {
+        Ok(serde_json::Value::Object(map)) => {
+            map.into_iter().map(|(k, v)| (k, v.to_string())).collect()
+        }
+        _ => Vec::new(),
+    };
+    let info = &s.info;
+    settings.push((
+        "samples per object".into(),
+        format!("{:?}", info.per_object),
+    ));
+    settings.push((
+        "objects' identities".into(),
+        format!("{:?}", info.object_identities),
+    ));
+    settings.push(("walk policy".into(), format!("{:?}", info.walk_policy)));
+    settings
+}
+
 /// Merges every shard of one labelling run into `out`, the file the
 /// unsharded run writes, byte for byte. Returns the number of samples.
+/// The file is written beside `out` and renamed into place when whole, so
+/// a failed merge leaves no partial file and never writes into an input.
 pub fn merge_datasets(paths: &[PathBuf], out: &Path) -> Result<usize, MergeError> {
     let shards = paths
         .iter()
@@ -410,39 +501,56 @@ pub fn merge_datasets(paths: &[PathBuf], out: &Path) -> Result<usize, MergeError
         .collect::<Result<Vec<_>, _>>()?;
     let ordered = complete(&shards, |s| (s.shard, s.path.as_str()))?;
     let first = ordered[0];
-    let whole = |h: &Header| Header {
-        shard: None,
-        ..h.clone()
-    };
     for s in &ordered[1..] {
-        if s.per_object != first.per_object {
-            return Err(disagree(
-                &s.path,
-                "samples per object",
-                &s.per_object,
-                &first.path,
-                &first.per_object,
-            ));
-        }
-        if whole(&s.header) != whole(&first.header) {
-            return Err(disagree(
-                &s.path,
-                "header",
-                whole(&s.header),
-                &first.path,
-                whole(&first.header),
-            ));
+        let pairs = dataset_settings(first).into_iter().zip(dataset_settings(s));
+        for ((field, ours), (_, theirs)) in pairs {
+            if ours != theirs {
+                return Err(MergeError::Disagree {
+                    path: s.path.clone(),
+                    field,
+                    theirs,
+                    first: first.path.clone(),
+                    ours,
+                });
+            }
         }
     }
-    // Job k is shard k % N's (k / N)-th sample, of the object whose block holds k.
+    let partial = out.with_file_name(format!(
+        ".{}.partial-{}",
+        out.file_name()
+            .map(|n| n.to_string_lossy())
+            .unwrap_or_default(),
+        std::process::id()
+    ));
+    let written = write_in_job_order(&ordered, first, &partial);
+    let io = |source| MergeError::Io {
+        path: out.display().to_string(),
+        source,
+    };
+    match written {
+        Ok(n) => std::fs::rename(&partial, out).map(|()| n).map_err(io),
+        Err(e) => {
+            let _ = std::fs::remove_file(&partial);
+            Err(e)
+        }
+    }
+}
+
+/// Job k is shard k % N's (k / N)-th sample, of the object whose block holds k.
+fn write_in_job_order(
+    ordered: &[&DatasetShard],
+    first: &DatasetShard,
+    path: &Path,
+) -> Result<usize, MergeError> {
     let owners: Vec<&String> = first
+        .info
         .per_object
         .iter()
         .zip(&first.header.objects)
         .flat_map(|(&n, name)| std::iter::repeat_n(name, n))
         .collect();
     let count = first.shard.count;
-    let mut writer = Writer::create(out, &whole(&first.header))?;
+    let mut writer = Writer::create(path, &whole(&first.header))?;
     for (k, object) in owners.iter().enumerate() {
         let s = ordered[k % count];
         let sample = &s.samples[k / count];

@@ -6,6 +6,7 @@
 
 use serde::{Deserialize, Serialize};
 use std::fmt;
+use vantage_scene::objects::ObjectModel;
 
 /// One slice of a run's jobs: `index` of `count`, 0-based.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -28,8 +29,22 @@ pub struct ShardInfo {
     pub objects: Vec<String>,
     /// The methods, in the order asked for.
     pub methods: Vec<String>,
-    /// The policy file's [`fingerprint`], or `shipped`.
+    /// Each object's [`object_identity`], in the same order: a mesh file
+    /// changed or scaled otherwise between shards is another object.
+    pub object_identities: Vec<String>,
+    /// The [`fingerprint`] of the policy method `policy` used (the shipped
+    /// one's bytes when no file was given), or `unused`.
     pub policy: String,
+}
+
+/// What makes an object the same object for a merge: its name, surface,
+/// rests and mass, as a [`fingerprint`].
+pub fn object_identity(object: &ObjectModel) -> String {
+    let text = format!(
+        "{}|{:?}|{:?}|{}",
+        object.name, object.mesh, object.rests, object.mass_kg
+    );
+    fingerprint(text.as_bytes())
 }
 
 /// A file's identity for a merge's check that every shard used the same
@@ -65,6 +80,24 @@ pub enum ShardError {
         index: usize,
         /// The count given.
         count: usize,
+    },
+    /// A scheduler's variable that is not a whole number.
+    #[error("{source_name} = `{text}`: not a whole number")]
+    Number {
+        /// The variable.
+        source_name: String,
+        /// Its value.
+        text: String,
+    },
+    /// A Slurm task id that is not one of the array's (MIN + k * STEP).
+    #[error("SLURM_ARRAY_TASK_ID = {id} is not a task of an array from SLURM_ARRAY_TASK_MIN = {min} in steps of SLURM_ARRAY_TASK_STEP = {step}")]
+    SlurmTask {
+        /// The task id.
+        id: usize,
+        /// The array's first id.
+        min: usize,
+        /// The array's step.
+        step: usize,
     },
     /// Only one of a scheduler's pair of variables is set.
     #[error("{set} is set but {missing} is not: set both, or pass --shard I/N")]
@@ -121,7 +154,7 @@ impl Shard {
             Some(text) => text
                 .trim()
                 .parse::<usize>()
-                .map_err(|_| ShardError::Syntax {
+                .map_err(|_| ShardError::Number {
                     source_name: name.to_string(),
                     text,
                 }),
@@ -130,13 +163,8 @@ impl Shard {
             number("SLURM_ARRAY_TASK_MIN", 0)?,
             number("SLURM_ARRAY_TASK_STEP", 1)?,
         );
-        let out_of_range = || ShardError::Range {
-            source_name: "SLURM_ARRAY_TASK_ID".to_string(),
-            index: id,
-            count,
-        };
         if id < min || step == 0 || (id - min) % step != 0 {
-            return Err(out_of_range());
+            return Err(ShardError::SlurmTask { id, min, step });
         }
         Shard::new((id - min) / step, count, "SLURM_ARRAY_TASK_ID").map(Some)
     }
@@ -167,7 +195,7 @@ fn pair(
     let number = |name: &str, text: String| {
         text.trim()
             .parse::<usize>()
-            .map_err(|_| ShardError::Syntax {
+            .map_err(|_| ShardError::Number {
                 source_name: name.to_string(),
                 text,
             })
@@ -243,13 +271,20 @@ mod tests {
         let half = env(&[("JOB_COMPLETION_INDEX", "0")]);
         let e = Shard::from_env(half).unwrap_err().to_string();
         assert!(e.contains("JOB_COMPLETIONS is not"), "{e}");
+        let negative = env(&[("JOB_COMPLETION_INDEX", "-1"), ("JOB_COMPLETIONS", "2")]);
+        let e = Shard::from_env(negative).unwrap_err().to_string();
+        assert!(
+            e.contains("JOB_COMPLETION_INDEX = `-1`: not a whole number"),
+            "{e}"
+        );
         let off_step = env(&[
             ("SLURM_ARRAY_TASK_ID", "4"),
             ("SLURM_ARRAY_TASK_COUNT", "3"),
             ("SLURM_ARRAY_TASK_MIN", "1"),
             ("SLURM_ARRAY_TASK_STEP", "2"),
         ]);
-        assert!(Shard::from_env(off_step).is_err());
+        let e = Shard::from_env(off_step).unwrap_err().to_string();
+        assert!(e.contains("is not a task of an array"), "{e}");
         let beyond = env(&[("JOB_COMPLETION_INDEX", "5"), ("JOB_COMPLETIONS", "5")]);
         assert!(Shard::from_env(beyond).is_err());
     }
