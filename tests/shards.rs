@@ -200,33 +200,17 @@ fn three_gen_data_shards_merge_into_the_unsharded_file_byte_for_byte() {
         "the merge differs from the whole run"
     );
     assert!(bytes("s0.ds").len() < bytes("whole.ds").len());
-    // The merge never writes over a shard.
-    let says = failed(&run(
-        &[
-            "merge",
-            &at("s0.ds"),
-            &at("s1.ds"),
-            &at("s2.ds"),
-            "--out",
-            &at("s0.ds"),
-        ],
-        &[],
-    ));
-    assert!(says.contains("that is one of the shards"), "{says}");
-    // Also by a hard link's name, and the shard is left as it was.
+    // The merge never writes over a shard: by its name, nor by a hard
+    // link's, and the shard is left as it was.
     std::fs::hard_link(dir.join("s1.ds"), dir.join("link.ds")).unwrap();
-    let says = failed(&run(
-        &[
-            "merge",
-            &at("s0.ds"),
-            &at("s1.ds"),
-            &at("s2.ds"),
-            "--out",
-            &at("link.ds"),
-        ],
-        &[],
-    ));
-    assert!(says.contains("that is one of the shards"), "{says}");
+    for target in ["s0.ds", "link.ds"] {
+        let (a, b, c, out) = (at("s0.ds"), at("s1.ds"), at("s2.ds"), at(target));
+        let says = failed(&run(&["merge", &a, &b, &c, "--out", &out], &[]));
+        assert!(
+            says.contains("that is one of the shards"),
+            "{target}: {says}"
+        );
+    }
     assert!(bytes("link.ds").len() < bytes("whole.ds").len());
     std::fs::remove_dir_all(dir).ok();
 }
