@@ -85,21 +85,16 @@ fn measure(
     rounds: usize,
 ) -> anyhow::Result<ShardBench> {
     std::fs::create_dir_all(dir)?;
-    let eval_args = |out: &Path| {
-        let trials = trials.to_string();
-        let out = out.display().to_string();
-        ["eval", "--trials", &trials, "--out", &out]
-            .map(String::from)
-            .to_vec()
+    // `COMMAND FLAG N --out OUT`.
+    let cli = |command: &str, flag: &str, n: usize, out: &Path| {
+        let words = [command, flag, &n.to_string(), "--out"].map(String::from);
+        let mut args = words.to_vec();
+        args.push(out.display().to_string());
+        args
     };
+    let eval_args = |out: &Path| cli("eval", "--trials", trials, out);
     // gen-data's default objects are the training set: two of them.
-    let data_args = |out: &Path| {
-        let n = samples.to_string();
-        let out = out.display().to_string();
-        ["gen-data", "--per-object", &n, "--out", &out]
-            .map(String::from)
-            .to_vec()
-    };
+    let data_args = |out: &Path| cli("gen-data", "--per-object", samples, out);
     let same_figures = |a: &Path, b: &Path| Ok(figures(a)? == figures(b)?);
     let same_bytes = |a: &Path, b: &Path| Ok(std::fs::read(a)? == std::fs::read(b)?);
     let eval = Workload {

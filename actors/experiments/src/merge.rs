@@ -91,6 +91,7 @@ pub enum MergeError {
 /// What a shard's results.json holds that a merge needs.
 #[derive(Debug, Clone, Deserialize)]
 struct ShardReport {
+    /// Taken out into [`EvalShard::info`] once read.
     shard: Option<ShardInfo>,
     elapsed_s: f64,
     #[serde(default)]
@@ -147,8 +148,8 @@ pub fn read_eval_shard(dir: &Path) -> Result<EvalShard, MergeError> {
     };
     let raw: serde_json::Value = serde_json::from_str(&read_text(&results)?).map_err(json)?;
     let figures = [raw["methods"].clone(), raw["hard_case_rate"].clone()];
-    let report: ShardReport = serde_json::from_value(raw).map_err(json)?;
-    let info = report.shard.clone().ok_or(MergeError::NotAShard {
+    let mut report: ShardReport = serde_json::from_value(raw).map_err(json)?;
+    let info = report.shard.take().ok_or(MergeError::NotAShard {
         path: shown.clone(),
     })?;
     let journal = dir.join("episodes.jsonl");
@@ -182,7 +183,13 @@ fn complete<T>(
     for s in shards {
         let (shard, path) = shard_of(s);
         if shard.count != s0.count {
-            return Err(disagree(path, "shard count", shard.count, p0, s0.count));
+            return Err(MergeError::Disagree {
+                path: path.to_string(),
+                field: "shard count".to_string(),
+                theirs: shard.count.to_string(),
+                first: p0.to_string(),
+                ours: s0.count.to_string(),
+            });
         }
         if let Some(before) = by_index.insert(shard.index, s) {
             return Err(MergeError::Duplicate {
@@ -202,22 +209,6 @@ fn complete<T>(
         });
     }
     Ok(by_index.into_values().collect())
-}
-
-fn disagree(
-    path: &str,
-    field: &str,
-    theirs: impl std::fmt::Debug,
-    first: &str,
-    ours: impl std::fmt::Debug,
-) -> MergeError {
-    MergeError::Disagree {
-        path: path.to_string(),
-        field: field.to_string(),
-        theirs: format!("{theirs:?}"),
-        first: first.to_string(),
-        ours: format!("{ours:?}"),
-    }
 }
 
 /// Every setting the shards of one evaluation must share, shown.
