@@ -137,6 +137,27 @@ class ArmState(ctypes.Structure):
         return "vantage.ArmState.v1"
 
 
+class Probe(ctypes.Structure):
+    """`vantage.Probe.v1`: 136 bytes, align 8 (docs/schemas.md)."""
+
+    _fields_ = [
+        ("tag", Tag),
+        ("stage", ctypes.c_uint32),
+        ("_pad", ctypes.c_uint32),
+    ]
+    # What Rust measured: size, alignment, (field, offset, size).
+    _layout_ = (136, 8, (
+        ("tag", 0, 128),
+        ("stage", 128, 4),
+        ("_pad", 132, 4),
+    ))
+
+    @staticmethod
+    def type_name() -> str:
+        """The cross-language type name iceoryx2 matches."""
+        return "vantage.Probe.v1"
+
+
 class Text(ctypes.Structure):
     """`vantage.Text.v1`: 128 bytes, align 4 (docs/schemas.md)."""
 
@@ -519,4 +540,4 @@ class GraspReport(ctypes.Structure):
         return "vantage.GraspReport.v2"
 
 
-MESSAGES = (Tag, CycleRequest, CameraState, FrameHeader, FusedHeader, GraspReport, StateMsg, DirectionReport, Notice, ArmState, GraspPlan, Text, ExecutionReport, Point, Pose, CloudHeader, CloudReceipt,)
+MESSAGES = (Tag, CycleRequest, CameraState, FrameHeader, FusedHeader, GraspReport, StateMsg, DirectionReport, Notice, ArmState, Probe, GraspPlan, Text, ExecutionReport, Point, Pose, CloudHeader, CloudReceipt,)

@@ -453,3 +453,41 @@ impl Validate for ArmState {
         finite("q", &self.q)
     }
 }
+
+/// Supervisor to the actor of one stage, and back: a probe its event loop
+/// answers between messages, stamping its stage. The heartbeat comes from a
+/// thread of its own, so only a handled message shows that the loop runs.
+/// The supervisor probes a restarted stateless actor at once: its answer,
+/// not the loop's next need of it, ends the recovery.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("vantage.Probe.v1")]
+#[repr(C)]
+pub struct Probe {
+    /// The run; the answerer adds its stage's stamp.
+    pub tag: Tag,
+    /// The `Stage` whose actor is to answer.
+    pub stage: u32,
+    /// Explicit padding to a multiple of 8 bytes; senders write 0.
+    pub _pad: u32,
+}
+
+impl Probe {
+    /// The probe for the actor that stamps `stage`.
+    pub fn to(run: u64, stage: crate::Stage) -> Self {
+        Probe {
+            tag: Tag {
+                run,
+                ..Tag::default()
+            },
+            stage: stage as u32,
+            _pad: 0,
+        }
+    }
+}
+
+impl Validate for Probe {
+    fn validate(&self) -> Result<(), ValidationError> {
+        let last = (crate::Stage::ALL.len() - 1) as f64;
+        in_range("stage", self.stage as f64, 0.0, last)
+    }
+}

@@ -164,6 +164,11 @@ pub fn messages() -> Vec<MessageLayout> {
             tag: Tag => "The tag of the request being served",
             q: [f64; 6] => "Joint angles, radians",
         }),
+        layout!(Probe {
+            tag: Tag => "The run; zeros otherwise, and the answering actor adds its stage's stamp",
+            stage: u32 => "The `Stage` whose actor is to answer (validated); the others ignore it",
+            _pad: u32 => "Explicit padding to a multiple of 8 bytes; senders write 0",
+        }),
         layout!(GraspPlan {
             gripper_pose: Pose => "Gripper frame into world (x closing axis, z approach)",
             contacts_m: [[f64; 3]; 2] => "The two contacts, world frame, metres",

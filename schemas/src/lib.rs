@@ -27,7 +27,7 @@ pub use cloud::{Cloud, CloudMessage};
 pub use command::{Direction, GraspFailure};
 pub use cycle::{
     ArmState, CameraState, CycleRequest, DirectionReport, FrameHeader, FusedHeader, GraspReport,
-    Notice, NoticeReason, RequestKind, StateMsg, Tag, NOT_RECORDED,
+    Notice, NoticeReason, Probe, RequestKind, StateMsg, Tag, NOT_RECORDED,
 };
 pub use execution::{ExecutionFailure, ExecutionReport, GraspPlan, Text, MAX_PLANS, TEXT_BYTES};
 pub use geometry::{CloudHeader, Point, Pose, STATE_LEN};

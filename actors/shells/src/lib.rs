@@ -28,6 +28,7 @@ pub use error::ShellError;
 use shell::{serve, spec};
 use vantage_runtime::descriptor::{ActorSpec, Params};
 use vantage_runtime::RunId;
+use vantage_schemas::Stage;
 
 /// Every kind of actor this crate has a shell for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -104,6 +105,19 @@ impl ActorKind {
     /// cloud); the other kinds are pure functions of their input messages.
     pub fn stateful(self) -> bool {
         matches!(self, ActorKind::Motion | ActorKind::Fusion)
+    }
+
+    /// The stage this kind stamps when it answers: the one its probes name.
+    pub fn stage(self) -> Option<Stage> {
+        Some(match self.role() {
+            ActorKind::Motion => Stage::Motion,
+            ActorKind::Sensor => Stage::Capture,
+            ActorKind::Fusion => Stage::Fusion,
+            ActorKind::Grasp => Stage::Grasp,
+            ActorKind::Encoder => Stage::Encoder,
+            ActorKind::Policy => Stage::Policy,
+            _ => return None,
+        })
     }
 
     /// The closed-loop part this kind plays: replay's motion plays motion's.

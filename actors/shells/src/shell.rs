@@ -7,7 +7,7 @@
 //! An actor is a type implementing [`Actor`]: its spec, its construction
 //! from parameters, and its handling of one checked message.
 
-use crate::{ActorKind, ShellError};
+use crate::{topics, ActorKind, ShellError};
 use std::convert::Infallible;
 use std::fmt;
 use std::sync::OnceLock;
@@ -21,8 +21,8 @@ use vantage_runtime::port::{
 use vantage_runtime::RunId;
 use vantage_schemas::{
     ArmState, CameraState, Cloud, CloudHeader, CloudMessage, CycleRequest, DirectionReport,
-    ExecutionReport, FrameHeader, FusedHeader, GraspReport, Point, StateMsg, Tag, Validate,
-    ValidationError, ZeroCopySend,
+    ExecutionReport, FrameHeader, FusedHeader, GraspReport, Point, Probe, Stage, StateMsg, Tag,
+    Validate, ValidationError, ZeroCopySend,
 };
 
 /// One actor kind: what it is, how it is built, what it does with a message.
@@ -94,13 +94,24 @@ pub fn serve<A: Actor>(run: &RunId, name: &str, params: &Params) -> Result<(), S
     let node = iox::node(name)?;
     let ports = Ports { node: &node, run };
     let (inbox, mut actor) = A::open(&ports, params)?;
+    // Open before the ready line: the supervisor probes a restarted actor
+    // as soon as it is ready.
+    let prober = A::KIND
+        .stage()
+        .map(|s| Prober::open(&ports, s))
+        .transpose()?;
     vantage_runtime::announce_ready();
-    let inputs = inbox.wakeables();
+    let mut inputs = inbox.wakeables();
+    let probe_input = inputs.len();
+    if let Some(p) = &prober {
+        inputs.push(&p.probes);
+    }
     let period = actor.tick_period();
     let outcome = event_loop::run(&inputs, period, |wake| {
-        match wake {
-            Wake::Tick => survive(Label::None, actor.tick())?,
-            Wake::Input(_) => handle_waiting(&inbox, &mut actor)?,
+        match (wake, &prober) {
+            (Wake::Tick, _) => survive(Label::None, actor.tick())?,
+            (Wake::Input(i), Some(p)) if i == probe_input => p.answer()?,
+            (Wake::Input(_), _) => handle_waiting(&inbox, &mut actor)?,
         }
         Ok::<Flow, ShellError>(Flow::Continue)
     });
@@ -114,6 +125,38 @@ pub fn serve<A: Actor>(run: &RunId, name: &str, params: &Params) -> Result<(), S
         Err(LoopError::Handler(e)) => Err(e),
         Err(LoopError::Port(e)) => Err(e.into()),
         Err(LoopError::Wait(e)) => Err(e.into()),
+    }
+}
+
+/// The probe ports of an actor with a stage: probes for its stage are
+/// answered, stamped, from the event loop that handles its messages.
+struct Prober {
+    probes: Subscriber<Probe>,
+    answers: Publisher<Probe>,
+    stage: Stage,
+}
+
+impl Prober {
+    fn open(ports: &Ports<'_>, stage: Stage) -> Result<Self, ShellError> {
+        Ok(Prober {
+            probes: ports.subscriber(topics::PROBE, topics::probe_topic())?,
+            answers: ports.publisher(topics::PROBED, topics::probe_topic())?,
+            stage,
+        })
+    }
+
+    fn answer(&self) -> Result<(), ShellError> {
+        while let Some(mut probe) = self.probes.receive()? {
+            if let Err(e) = probe.validate() {
+                say(format_args!("probe: {e}"));
+                continue;
+            }
+            if probe.stage == self.stage as u32 {
+                probe.tag.stamp(self.stage);
+                self.answers.send(probe)?;
+            }
+        }
+        Ok(())
     }
 }
 

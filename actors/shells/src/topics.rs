@@ -30,6 +30,10 @@ pub const NOTICE: &str = "notice";
 pub const EXECUTED: &str = "executed";
 /// Motion to supervisor: the arm's joint angles during driven moves.
 pub const ARM: &str = "arm";
+/// Supervisor to every shell: a probe for the actor of one stage.
+pub const PROBE: &str = "probe";
+/// Every shell to supervisor: a probe, answered.
+pub const PROBED: &str = "probed";
 
 /// Largest fused payload: object points and their viewpoints, table, unexplored.
 pub const FUSED_CAPACITY: usize = 400_000;
@@ -51,5 +55,16 @@ pub fn cloud_topic() -> TopicOptions {
         history: 0,
         max_subscribers: 6,
         max_publishers: 6,
+    }
+}
+
+/// Queue sizes of the probe topics: every shell is an end of both, and a
+/// restarted process's ports join before its dead predecessor's are cleaned.
+pub fn probe_topic() -> TopicOptions {
+    TopicOptions {
+        subscriber_buffer: 4,
+        history: 0,
+        max_subscribers: 16,
+        max_publishers: 16,
     }
 }

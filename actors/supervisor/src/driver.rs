@@ -26,9 +26,9 @@ use vantage_runtime::{iox, RunId};
 use vantage_scene::objects::{self, Split};
 use vantage_schemas::{
     monotonic_ns, ArmState, CycleRequest, DirectionReport, ExecutionReport, GraspReport, Notice,
-    RequestKind, Stage, Tag, Validate,
+    Probe, RequestKind, Stage, Tag, Validate,
 };
-use vantage_shells::topics::{self, small_topic};
+use vantage_shells::topics::{self, probe_topic, small_topic};
 use vantage_shells::ActorKind;
 
 /// Attempts at one episode before the run gives up on it.
@@ -467,6 +467,7 @@ const GRASPS: usize = 0;
 const DIRECTIONS: usize = 1;
 const EXECUTED: usize = 2;
 const ARM: usize = 3;
+const PROBED: usize = 5;
 
 /// The supervisor's ports.
 struct Ports {
@@ -476,6 +477,8 @@ struct Ports {
     notices: Subscriber<Notice>,
     executed: Subscriber<ExecutionReport>,
     arm: Subscriber<ArmState>,
+    probes: Publisher<Probe>,
+    probed: Subscriber<Probe>,
 }
 
 impl Ports {
@@ -487,6 +490,8 @@ impl Ports {
             notices: Subscriber::new(node, run, topics::NOTICE, small_topic())?,
             executed: Subscriber::new(node, run, topics::EXECUTED, small_topic())?,
             arm: Subscriber::new(node, run, topics::ARM, small_topic())?,
+            probes: Publisher::new(node, run, topics::PROBE, probe_topic())?,
+            probed: Subscriber::new(node, run, topics::PROBED, probe_topic())?,
         })
     }
 }
@@ -654,13 +659,14 @@ impl<'a> Supervise<'a> {
         if !self.next_episode(ports)? {
             return Ok(self.acc);
         }
-        // In the order of the GRASPS, DIRECTIONS, EXECUTED, ARM and NOTICES indices.
-        let inputs: [&dyn Wakeable; 5] = [
+        // In the order of the GRASPS, DIRECTIONS, EXECUTED, ARM, NOTICES and PROBED indices.
+        let inputs: [&dyn Wakeable; 6] = [
             &ports.grasps,
             &ports.directions,
             &ports.executed,
             &ports.arm,
             &ports.notices,
+            &ports.probed,
         ];
         let exit = event_loop::run(&inputs, Some(TICK), |wake| self.on_wake(wake, ports));
         match exit {
@@ -706,6 +712,14 @@ impl<'a> Supervise<'a> {
                 }
                 if let Some(a) = last {
                     self.feed(Event::Arm(a), ports)?;
+                }
+            }
+            Wake::Input(PROBED) => {
+                while let Some(p) = ports.probed.receive()? {
+                    let ours = p.tag.run == self.machine_config.run;
+                    if let Some(p) = checked("probe", p.tag, p).filter(|_| ours) {
+                        self.record_recoveries(&p.tag, "a probe");
+                    }
                 }
             }
             Wake::Input(_) => {
@@ -764,6 +778,15 @@ impl<'a> Supervise<'a> {
                         self.acc.latency.record("restart", ns);
                     }
                     let stateful = self.stateful.contains(&actor);
+                    // A stateless actor is whole once its loop runs: probe it
+                    // now rather than wait for the loop to need it. A stateful
+                    // one recovers by the replay its answers then show.
+                    match self.recoveries.awaited(&actor) {
+                        Some(stage) if !stateful => ports
+                            .probes
+                            .send(Probe::to(self.machine_config.run, stage))?,
+                        _ => {}
+                    }
                     self.feed(Event::Restarted { actor, stateful }, ports)?;
                 }
                 LauncherEvent::GaveUp { actor, reason } => {
@@ -832,21 +855,25 @@ impl<'a> Supervise<'a> {
             Event::Execution(r) => Some(r.tag),
             _ => None,
         };
-        for (actor, ns) in tag
-            .map(|t| self.recoveries.answered(&t))
-            .unwrap_or_default()
-        {
-            eprintln!(
-                "`{actor}` answered {:.0} ms after its fault",
-                ns as f64 / 1e6
-            );
-            self.acc.latency.record("recovery", ns);
+        if let Some(tag) = tag {
+            self.record_recoveries(&tag, "the loop");
         }
         let Some((machine, _)) = self.current.as_mut() else {
             return Ok(());
         };
         let actions = machine.handle(event);
         self.perform(actions, ports)
+    }
+
+    /// Ends the recoveries `tag`'s stamps complete; `whom` the answer was to.
+    fn record_recoveries(&mut self, tag: &Tag, whom: &str) {
+        for (actor, ns) in self.recoveries.answered(tag) {
+            eprintln!(
+                "`{actor}` answered {whom} {:.0} ms after its fault",
+                ns as f64 / 1e6
+            );
+            self.acc.latency.record("recovery", ns);
+        }
     }
 
     fn perform(&mut self, actions: Vec<Action>, ports: &Ports) -> Result<(), SupervisorError> {

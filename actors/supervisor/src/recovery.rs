@@ -1,23 +1,13 @@
 //! Recovery times: from an actor's death (or the fault that caused it) to
 //! the restarted actor's first answer, read from the stage stamps that the
 //! loop's messages carry (every actor stamps its stage with the shared
-//! CLOCK_MONOTONIC), so the time is the restarted process's own.
+//! CLOCK_MONOTONIC), so the time is the restarted process's own. The
+//! answer may be to a probe (`vantage_schemas::Probe`): the supervisor
+//! probes a restarted stateless actor as soon as it is ready, since the loop
+//! may not need it again until a move of seconds has ended.
 
 use vantage_schemas::{Stage, Tag};
 use vantage_shells::ActorKind;
-
-/// The stage an actor kind stamps when it answers.
-fn stage_of(kind: ActorKind) -> Option<Stage> {
-    Some(match kind.role() {
-        ActorKind::Motion => Stage::Motion,
-        ActorKind::Sensor => Stage::Capture,
-        ActorKind::Fusion => Stage::Fusion,
-        ActorKind::Grasp => Stage::Grasp,
-        ActorKind::Encoder => Stage::Encoder,
-        ActorKind::Policy => Stage::Policy,
-        _ => return None,
-    })
-}
 
 /// Dead actors whose first answer after their restart is awaited.
 #[derive(Debug, Default)]
@@ -28,11 +18,19 @@ pub struct Recoveries {
 impl Recoveries {
     /// `actor` of `kind` died; its fault was at `since_ns` (CLOCK_MONOTONIC).
     pub fn died(&mut self, actor: &str, kind: Option<ActorKind>, since_ns: u64) {
-        let Some(stage) = kind.and_then(stage_of) else {
+        let Some(stage) = kind.and_then(ActorKind::stage) else {
             return;
         };
         self.waiting.retain(|(a, _, _)| a != actor);
         self.waiting.push((actor.to_string(), stage, since_ns));
+    }
+
+    /// The stage `actor` stamps, while its answer is awaited.
+    pub fn awaited(&self, actor: &str) -> Option<Stage> {
+        self.waiting
+            .iter()
+            .find(|(a, _, _)| a == actor)
+            .map(|w| w.1)
     }
 
     /// Nanoseconds from `actor`'s fault to `now_ns`, when its answer is awaited.
