@@ -489,6 +489,52 @@ fn a_frozen_actor_is_named_killed_and_restarted_and_outcomes_do_not_change() {
 }
 
 #[test]
+fn kills_during_realtime_moves_recover_without_waiting_for_the_move() {
+    let dir = common::temp_dir("probe");
+    let run = |victim: &str| {
+        let out = vantage(&[
+            "run",
+            "--clock",
+            "realtime",
+            "--episodes",
+            "4",
+            "--no-execute",
+            "--chaos",
+            &format!("kill={victim},every=400ms"),
+            "--json",
+            "--out",
+            dir.join(victim).to_str().unwrap(),
+        ]);
+        let doc = ok(&out);
+        let log = String::from_utf8_lossy(&out.stderr).into_owned();
+        assert_eq!(
+            (doc["episodes"].as_u64(), doc["lost"].as_u64()),
+            (Some(4), Some(0)),
+            "{log}"
+        );
+        assert!(doc["kills"].as_u64().unwrap() >= 3, "{doc}");
+        nothing_left(doc["run"].as_str().unwrap());
+        (doc, log)
+    };
+    // A stateless actor is probed once it is ready again: its answer ends
+    // the recovery, not the loop's next need of it after a move of seconds.
+    let (doc, log) = run("policy");
+    assert!(log.contains("`policy` answered a probe"), "{log}");
+    let kills = doc["kills"].as_u64().unwrap();
+    let recoveries = doc["latency_ms"]["recovery"]["count"].as_u64().unwrap();
+    assert!(
+        recoveries + 1 >= kills,
+        "{recoveries} recoveries of {kills} kills"
+    );
+    // Fusion's death replays the episode: the driven move under way stops
+    // for the replay's requests rather than run to its end first.
+    let (_, log) = run("fusion");
+    assert!(log.contains("by its observer (superseded)"), "{log}");
+    assert!(log.contains("`fusion` answered the loop"), "{log}");
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
 fn a_motion_killed_during_realtime_moves_resumes_them_from_the_arms_state() {
     let dir = common::temp_dir("resume");
     let out = vantage(&[

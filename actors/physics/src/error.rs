@@ -41,6 +41,10 @@ pub enum PhysicsError {
         /// Its last angular speed.
         angular_rad_s: f64,
     },
+    /// The world's observer stopped it (the request it served was
+    /// superseded): what it was doing has no result.
+    #[error("stopped by its observer (superseded)")]
+    Halted,
     /// Serialising or restoring a snapshot failed.
     #[error("{what} a snapshot: {source}")]
     Snapshot {

@@ -148,6 +148,11 @@ pub enum MoveError {
         /// Which part would hit what, and where.
         reason: String,
     },
+    /// The observer stopped the move (its request was superseded).
+    Halted {
+        /// Simulated seconds the move ran.
+        after_s: f64,
+    },
 }
 
 impl std::fmt::Display for MoveError {
@@ -161,6 +166,12 @@ impl std::fmt::Display for MoveError {
                 error_deg
             ),
             MoveError::Collides { reason } => write!(f, "no clear route: {reason}"),
+            MoveError::Halted { after_s } => {
+                write!(
+                    f,
+                    "stopped after {after_s:.2} s by its observer (superseded)"
+                )
+            }
         }
     }
 }
@@ -260,8 +271,9 @@ struct Snapshot {
 /// down, well clear of the table and the object.
 pub const HOME: [f64; 6] = [0.0, 1.2, -2.4, 0.0, 1.2, 0.0];
 
-/// What a world tells the arm's joint angles to (see [`World::set_observer`]).
-pub type JointObserver = Box<dyn FnMut(&[f64; 6])>;
+/// What a world tells the arm's joint angles to (see [`World::set_observer`]);
+/// it answers whether the move under way may go on.
+pub type JointObserver = Box<dyn FnMut(&[f64; 6]) -> bool>;
 
 /// Physics steps between two reports of the joint angles: 20 ms at 240 Hz.
 pub const OBSERVE_STEPS: u64 = 5;
@@ -282,6 +294,8 @@ pub struct World {
     /// Told the arm's joint angles every `OBSERVE_STEPS` steps (as a real
     /// arm's driver publishes its joint states).
     observer: Option<JointObserver>,
+    /// The observer asked the move under way to stop.
+    halted: bool,
     steps: u64,
     /// The fixed table.
     pub table: Table,
@@ -458,6 +472,7 @@ impl World {
             design,
             compliant: false,
             observer: None,
+            halted: false,
             steps: 0,
             table,
             h: Handles {
@@ -642,8 +657,13 @@ impl World {
         }
     }
 
-    /// One physics step; in realtime mode it first waits for its wall-clock slot.
+    /// One physics step; in realtime mode it first waits for its wall-clock
+    /// slot. Once the observer has halted the world, none: what is under way
+    /// runs out at once, its result to be dropped.
     pub fn step(&mut self, pace: &mut Pacer) {
+        if self.halted {
+            return;
+        }
         pace.wait(self.config.clock, self.config.dt_s);
         self.physics.step();
         self.time_s += self.config.dt_s;
@@ -656,13 +676,24 @@ impl World {
     /// Tells the observer the joint angles now.
     pub fn observe(&mut self) {
         if let Some(mut tell) = self.observer.take() {
-            tell(&self.joints());
+            self.halted |= !tell(&self.joints());
             self.observer = Some(tell);
         }
     }
 
+    /// Whether the observer has halted the world (see [`World::step`]).
+    pub fn halted(&self) -> bool {
+        self.halted
+    }
+
+    /// Steps again after a halt: the observer's next request begins.
+    pub fn clear_halt(&mut self) {
+        self.halted = false;
+    }
+
     /// Sets (or with None removes) the observer of the arm's joint angles,
-    /// told every `OBSERVE_STEPS` physics steps.
+    /// told every `OBSERVE_STEPS` physics steps; once it answers false, the
+    /// world is halted until [`World::clear_halt`].
     pub fn set_observer(&mut self, observer: Option<JointObserver>) {
         self.observer = observer;
     }
@@ -736,6 +767,12 @@ impl World {
             self.set_arm_targets(&lead, &velocity);
             self.step(&mut pace);
             steps += 1;
+            if self.halted {
+                // The arm keeps its momentum into the next request, which
+                // places it (a replay) or resumes from its reported state.
+                let after_s = self.time_s - t0;
+                return Err(MoveError::Halted { after_s });
+            }
             let now = self.joints();
             let done = s >= duration;
             if done && span(&now, &goal) < 1e-3 {
@@ -996,6 +1033,9 @@ impl World {
         let outcome = self.grasp_and_lift(gripper, width_m);
         // Free-space moves again (a compliant arm lags its path by centimetres).
         self.compliant = false;
+        if self.halted {
+            return Err(PhysicsError::Halted);
+        }
         outcome
     }
 
@@ -1034,9 +1074,10 @@ impl World {
                 let min_s = self.config.lift_m / self.config.lift_speed_m_s;
                 let scale = self.config.grasp_accel_scale;
                 // A load the compliant joints sag under keeps them creeping
-                // toward the target: half a second past the profile is
-                // enough, the hold's judgement says how high it got.
-                let _ = self.drive_path_within(&path, 0.5, min_s, scale);
+                // toward the target; the hold that follows keeps the same
+                // target, so a tenth of a second past the profile is
+                // enough: the hold's judgement says how high it got.
+                let _ = self.drive_path_within(&path, 0.1, min_s, scale);
             }
             Err(e) => {
                 return Ok(outcome(
@@ -1055,11 +1096,12 @@ impl World {
         Ok(outcome(failure, rise, reason))
     }
 
-    /// Lets go after a grasp: the fingers open fully and the world steps for
-    /// half a second, so what they held falls back to the table.
+    /// Lets go after a grasp: the fingers open fully (at most half a second).
+    /// What they held falls back to the table while the arm moves on; the
+    /// caller's settle waits for it to rest.
     pub fn release(&mut self) {
         self.set_finger_opening(FINGER_TRAVEL_M);
-        self.run((0.5 / self.config.dt_s).round() as u64);
+        self.wait_fingers(FINGER_TRAVEL_M, 0.5);
     }
 
     /// Opens the fingers to the pre-shape, then moves to the pre-grasp pose
@@ -1146,22 +1188,37 @@ impl World {
         Ok(())
     }
 
-    /// The moves to the pre-grasp pose: one joint move when its path is
-    /// clear of table and object; else over the top (up to the transit
-    /// height, across, down), since a straight line from the camera's view
-    /// can pass through the object.
+    /// The moves to the pre-grasp pose: the first clear of table and object
+    /// of one joint move, one through the point above the pre-grasp pose at
+    /// the transit height (the hand comes down onto it), and one up to that
+    /// height, across and down; else the same three as straight lines, since
+    /// a straight line from the camera's view can pass through the object.
+    /// The arm stops at a route's corners: a path timed through a sharp
+    /// corner would ask the joints for more than their acceleration limits.
     fn transit_legs(&self, pre_flange: &Isometry3<f64>) -> Vec<(&'static str, Leg)> {
-        if let Ok(q) = self.solve_ik(pre_flange) {
-            if self.path_clear(&[q]).is_ok() {
-                return vec![("pre-grasp", Leg::Joints(q))];
-            }
-        }
         let transit = self.table.top_z_m as f64 + self.config.transit_height_m;
         let high = |p: &Isometry3<f64>| {
             let mut p = *p;
             p.translation.z = p.translation.z.max(transit);
             p
         };
+        if let Ok(pre) = self.solve_ik(pre_flange) {
+            let above = self.solve_ik_from(&high(pre_flange), &pre).ok();
+            let up = self.solve_ik(&high(&self.flange_pose())).ok();
+            let routes = [
+                Some(vec![pre]),
+                above.map(|a| vec![a, pre]),
+                above.zip(up).map(|(a, u)| vec![u, a, pre]),
+            ];
+            for route in routes.into_iter().flatten() {
+                if self.path_clear(&route).is_ok() {
+                    return route
+                        .into_iter()
+                        .map(|q| ("pre-grasp", Leg::Joints(q)))
+                        .collect();
+                }
+            }
+        }
         vec![
             ("pre-grasp", Leg::Line(high(&self.flange_pose()))),
             ("pre-grasp", Leg::Line(high(pre_flange))),

@@ -17,6 +17,49 @@ fn sphere() -> Viewsphere {
 }
 
 #[test]
+fn an_observer_that_says_stop_halts_a_driven_move_and_the_next_one_runs() {
+    let vs = sphere();
+    let mut w = world();
+    let start = View {
+        theta_rad: 0.0,
+        phi_rad: 0.6,
+    };
+    w.move_camera(&vs.camera_pose(&start), true).unwrap();
+    let told = std::rc::Rc::new(std::cell::Cell::new(0));
+    let seen = std::rc::Rc::clone(&told);
+    // Told every 20 ms of simulated time: stop at the fourth report.
+    w.set_observer(Some(Box::new(move |_| {
+        seen.set(seen.get() + 1);
+        seen.get() < 4
+    })));
+    let goal = View {
+        theta_rad: 0.35,
+        phi_rad: 0.6,
+    };
+    let from = vs.direction_to(&Point3::from(w.camera_pose().translation.vector));
+    let arc = vs.arc(&from, &goal, 2.0);
+    let t0 = w.time_s();
+    match w.move_camera_along(&arc) {
+        Err(vantage_physics::MoveError::Halted { after_s }) => {
+            assert!((after_s - (w.time_s() - t0)).abs() < 1e-9);
+            assert!(after_s < 0.1, "stopped at once, not at the end: {after_s}");
+        }
+        other => panic!("not halted: {other:?}"),
+    }
+    assert_eq!(told.get(), 4);
+    // Halted, the world does not step; cleared, the next move runs to its end.
+    let t = w.time_s();
+    assert!(w.halted());
+    w.run(10);
+    assert_eq!(w.time_s(), t);
+    w.clear_halt();
+    w.set_observer(Some(Box::new(|_| true)));
+    let from = vs.direction_to(&Point3::from(w.camera_pose().translation.vector));
+    let r = w.move_camera_along(&vs.arc(&from, &goal, 2.0)).unwrap();
+    assert!(r.error_m <= 0.005, "{r:?}");
+}
+
+#[test]
 fn forward_kinematics_matches_rapier() {
     let mut w = world();
     let mut rng = Rng::new(2);

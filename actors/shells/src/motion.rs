@@ -16,7 +16,7 @@ use vantage_runtime::port::{Publisher, Subscriber};
 use vantage_scene::viewsphere::{View, Viewsphere};
 use vantage_schemas::{
     ArmState, CameraState, CycleRequest, Direction, ExecutionFailure, ExecutionReport, RequestKind,
-    Stage, Tag, Text,
+    Stage, Tag, Text, Validate,
 };
 
 /// Spacing of the waypoints of a camera move along the viewsphere arc, degrees.
@@ -54,19 +54,52 @@ struct ArmFeed {
     tag: Tag,
     /// A viewsphere step is being driven (only such a move is resumed).
     stepping: bool,
+    /// A driven step or a grasp is under way: a later request stops it.
+    watching: bool,
+    /// A second subscriber to the requests, read during a driven step: a
+    /// request of a later attempt or episode (a replay after fusion's
+    /// death) makes the move under way worthless, so it stops and the
+    /// event loop serves that request at once instead of seconds later.
+    watch: Subscriber<CycleRequest>,
+    /// A later request was seen since the served one began.
+    later: bool,
 }
 
 impl ArmFeed {
-    fn send(&self, q: &[f64; 6]) {
-        if !self.stepping {
-            return;
+    /// Publishes the joint angles of a step; says whether what is under
+    /// way may go on.
+    fn send(&mut self, q: &[f64; 6]) -> bool {
+        if self.stepping {
+            let state = ArmState {
+                tag: self.tag,
+                q: *q,
+            };
+            if let Err(e) = self.publisher.send(state) {
+                say(format_args!("arm state not sent: {e}"));
+            }
         }
-        let state = ArmState {
-            tag: self.tag,
-            q: *q,
-        };
-        if let Err(e) = self.publisher.send(state) {
-            say(format_args!("arm state not sent: {e}"));
+        if self.watching {
+            self.later |= self.superseded();
+        }
+        !self.later
+    }
+
+    /// Whether a request later than the one served has arrived.
+    fn superseded(&mut self) -> bool {
+        let t = self.tag;
+        let mut later = false;
+        loop {
+            match self.watch.receive() {
+                Ok(Some(r)) if r.validate().is_ok() && r.tag.run == t.run => {
+                    later |= (r.tag.episode, r.tag.attempt) > (t.episode, t.attempt);
+                }
+                Ok(Some(_)) => {}
+                Ok(None) => return later,
+                Err(e) => {
+                    say(format_args!("requests not watched: {e}"));
+                    return later;
+                }
+            }
         }
     }
 }
@@ -106,6 +139,9 @@ impl Actor for Motion {
                 publisher: ports.publisher(topics::ARM, topics::small_topic())?,
                 tag: Tag::default(),
                 stepping: false,
+                watching: false,
+                watch: ports.subscriber(topics::REQUEST, topics::small_topic())?,
+                later: false,
             })),
             config: EpisodeConfig::new(),
             check_reach: params.boolean("check_reach")?,
@@ -118,7 +154,14 @@ impl Actor for Motion {
         {
             let mut feed = self.arm.borrow_mut();
             feed.tag = req.tag;
-            feed.stepping = req.kind()? == RequestKind::Step && req.driven == 1;
+            let kind = req.kind()?;
+            feed.stepping = kind == RequestKind::Step && req.driven == 1;
+            feed.watching = feed.stepping || kind == RequestKind::Execute;
+            // Requests queued behind this one may already be later.
+            feed.later = feed.superseded();
+        }
+        if let Some(ep) = self.episode.as_mut() {
+            ep.world.clear_halt();
         }
         if req.kind()? == RequestKind::Execute {
             let report = self.execute(&req)?;
@@ -208,7 +251,7 @@ impl Motion {
         };
         let feed = Rc::clone(&self.arm);
         ep.world
-            .set_observer(Some(Box::new(move |q| feed.borrow().send(q))));
+            .set_observer(Some(Box::new(move |q| feed.borrow_mut().send(q))));
         if req.driven == 1 {
             // Settled as fast as the machine steps (as in lockstep, so the
             // object rests where the evaluator's does); from here on
