@@ -491,19 +491,21 @@ fn a_frozen_actor_is_named_killed_and_restarted_and_outcomes_do_not_change() {
 #[test]
 fn kills_during_realtime_moves_recover_without_waiting_for_the_move() {
     let dir = common::temp_dir("probe");
-    let run = |victim: &str| {
+    let run = |victim: &str, flag: &str| {
+        let out_dir = dir.join(victim);
+        std::fs::remove_dir_all(&out_dir).ok();
         let out = vantage(&[
             "run",
             "--clock",
             "realtime",
             "--episodes",
             "4",
-            "--no-execute",
+            flag,
             "--chaos",
             &format!("kill={victim},every=400ms"),
             "--json",
             "--out",
-            dir.join(victim).to_str().unwrap(),
+            out_dir.to_str().unwrap(),
         ]);
         let doc = ok(&out);
         let log = String::from_utf8_lossy(&out.stderr).into_owned();
@@ -518,7 +520,7 @@ fn kills_during_realtime_moves_recover_without_waiting_for_the_move() {
     };
     // A stateless actor is probed once it is ready again: its answer ends
     // the recovery, not the loop's next need of it after a move of seconds.
-    let (doc, log) = run("policy");
+    let (doc, log) = run("policy", "--no-execute");
     assert!(log.contains("`policy` answered a probe"), "{log}");
     let kills = doc["kills"].as_u64().unwrap();
     let recoveries = doc["latency_ms"]["recovery"]["count"].as_u64().unwrap();
@@ -528,9 +530,25 @@ fn kills_during_realtime_moves_recover_without_waiting_for_the_move() {
     );
     // Fusion's death replays the episode: the driven move under way stops
     // for the replay's requests rather than run to its end first.
-    let (_, log) = run("fusion");
-    assert!(log.contains("by its observer (superseded)"), "{log}");
+    let (_, log) = run("fusion", "--no-execute");
+    assert!(log.contains("the move stopped after"), "{log}");
+    assert!(log.contains("for a later attempt"), "{log}");
     assert!(log.contains("`fusion` answered the loop"), "{log}");
+    // While a grasp executes fusion's cloud is not needed (a look after a
+    // failed grasp starts it afresh): its death replays nothing, it is
+    // probed, and the grasp goes on.
+    let (doc, log) = run("fusion", "--seed=2");
+    assert!(log.contains("`fusion` answered a probe"), "{log}");
+    assert!(!log.contains("cut off"), "{log}");
+    let executed = journal(&dir.join("fusion"))
+        .iter()
+        .filter(|e| {
+            e["execution"]["attempts"]
+                .as_array()
+                .is_some_and(|a| !a.is_empty())
+        })
+        .count();
+    assert_eq!(doc["executed"].as_u64(), Some(executed as u64), "{doc}");
     std::fs::remove_dir_all(dir).ok();
 }
 

@@ -10,7 +10,7 @@ use std::cell::RefCell;
 use std::rc::Rc;
 use vantage_episode::execution::{object_moved, GRASP_ATTEMPTS};
 use vantage_episode::{initial_sphere, settle_trial, EpisodeConfig, Stream};
-use vantage_physics::{Failure, PhysicsError, PlannedMove, World};
+use vantage_physics::{Failure, MoveError, PhysicsError, PlannedMove, World};
 use vantage_runtime::descriptor::{ParamKind, ParamSpec, ParamValue, Params};
 use vantage_runtime::port::{Publisher, Subscriber};
 use vantage_scene::viewsphere::{View, Viewsphere};
@@ -63,6 +63,8 @@ struct ArmFeed {
     watch: Subscriber<CycleRequest>,
     /// A later request was seen since the served one began.
     later: bool,
+    /// The latest (run, episode, attempt) the watch has read.
+    latest: Option<(u64, u32, u32)>,
 }
 
 impl ArmFeed {
@@ -84,24 +86,40 @@ impl ArmFeed {
         !self.later
     }
 
-    /// Whether a request later than the one served has arrived.
+    /// Whether a request later than the one served has arrived, now or
+    /// before (the watch may have read it while an older request ran).
     fn superseded(&mut self) -> bool {
-        let t = self.tag;
-        let mut later = false;
         loop {
             match self.watch.receive() {
-                Ok(Some(r)) if r.validate().is_ok() && r.tag.run == t.run => {
-                    later |= (r.tag.episode, r.tag.attempt) > (t.episode, t.attempt);
+                Ok(Some(r)) if r.validate().is_ok() => {
+                    let seen = (r.tag.run, r.tag.episode, r.tag.attempt);
+                    let same_run = self.latest.is_some_and(|l| l.0 == seen.0);
+                    if !same_run || self.latest.is_some_and(|l| seen > l) {
+                        self.latest = Some(seen);
+                    }
                 }
                 Ok(Some(_)) => {}
-                Ok(None) => return later,
+                Ok(None) => break,
                 Err(e) => {
                     say(format_args!("requests not watched: {e}"));
-                    return later;
+                    break;
                 }
             }
         }
+        let t = self.tag;
+        self.latest
+            .is_some_and(|l| l.0 == t.run && (l.1, l.2) > (t.episode, t.attempt))
     }
+}
+
+/// Says that the `what` request `t` asked for stopped after `ran_s` for a
+/// later attempt; it has no answer.
+fn say_superseded(t: &Tag, what: &str, ran_s: f64) -> Result<(), ShellError> {
+    say(format_args!(
+        "episode {} cycle {} (attempt {}): the {what} stopped after {ran_s:.2} s, for a later attempt (the episode's replay)",
+        t.episode, t.cycle, t.attempt
+    ));
+    Ok(())
 }
 
 /// What one request did to the view.
@@ -142,6 +160,7 @@ impl Actor for Motion {
                 watching: false,
                 watch: ports.subscriber(topics::REQUEST, topics::small_topic())?,
                 later: false,
+                latest: None,
             })),
             config: EpisodeConfig::new(),
             check_reach: params.boolean("check_reach")?,
@@ -157,18 +176,39 @@ impl Actor for Motion {
             let kind = req.kind()?;
             feed.stepping = kind == RequestKind::Step && req.driven == 1;
             feed.watching = feed.stepping || kind == RequestKind::Execute;
-            // Requests queued behind this one may already be later.
+            // Requests queued behind this one may already be later: then
+            // the supervisor has given up on it (a replay), and so does motion.
             feed.later = feed.superseded();
+            if feed.later {
+                let t = req.tag;
+                say(format_args!(
+                    "episode {} cycle {} (attempt {}): not served, a later attempt was asked for",
+                    t.episode, t.cycle, t.attempt
+                ));
+                return Ok(());
+            }
         }
-        if let Some(ep) = self.episode.as_mut() {
+        let started_s = self.episode.as_mut().map(|ep| {
             ep.world.clear_halt();
-        }
+            ep.world.time_s()
+        });
+        let ran_s = |ep: &Option<Episode>| {
+            ep.as_ref().map_or(0.0, |e| e.world.time_s()) - started_s.unwrap_or(0.0)
+        };
         if req.kind()? == RequestKind::Execute {
-            let report = self.execute(&req)?;
-            return Ok(self.executed.send(report)?);
+            return match self.execute(&req) {
+                Err(ShellError::Physics(PhysicsError::Halted)) => {
+                    say_superseded(&req.tag, "grasp", ran_s(&self.episode))
+                }
+                report => Ok(self.executed.send(report?)?),
+            };
         }
-        let state = self.serve(&req)?;
-        Ok(self.camera.send(state)?)
+        match self.serve(&req) {
+            Err(ShellError::Move(MoveError::Halted { .. })) => {
+                say_superseded(&req.tag, "move", ran_s(&self.episode))
+            }
+            state => Ok(self.camera.send(state?)?),
+        }
     }
 }
 

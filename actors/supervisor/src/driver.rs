@@ -508,6 +508,12 @@ struct Accum {
     kills: usize,
 }
 
+/// Whether a grasp was executed: an execution cut off by faults before its
+/// first grasp (realtime) records none.
+fn executed(e: &RunEpisode) -> bool {
+    e.execution.as_ref().is_some_and(|x| !x.attempts.is_empty())
+}
+
 fn held(e: &RunEpisode) -> bool {
     e.execution.as_ref().is_some_and(|x| x.held)
 }
@@ -532,10 +538,10 @@ impl Accum {
             hard: count(&|e| e.hard),
             hard_succeeded: count(&|e| e.hard && e.success_after.is_some()),
             failed: count(&|e| e.failure.is_some()),
-            executed: count(&|e| e.execution.is_some()),
+            executed: count(&executed),
             held: count(&held),
-            held_rate: rate(count(&held), count(&|e| e.execution.is_some())),
-            hard_executed: count(&|e| e.hard && e.execution.is_some()),
+            held_rate: rate(count(&held), count(&executed)),
+            hard_executed: count(&|e| e.hard && executed(e)),
             hard_held: count(&|e| e.hard && held(e)),
             lost: p.wanted().count().saturating_sub(self.episodes.len()),
             restarts,
@@ -589,6 +595,8 @@ struct Supervise<'a> {
     fault_ns: Option<u64>,
     /// Each actor's kind, by name.
     kinds: BTreeMap<String, ActorKind>,
+    /// When chaos signalled each actor not yet seen dead, CLOCK_MONOTONIC ns.
+    faults: BTreeMap<String, u64>,
     /// Dead actors whose first answer is awaited.
     recoveries: Recoveries,
     acc: Accum,
@@ -646,6 +654,7 @@ impl<'a> Supervise<'a> {
                 .filter_map(|a| Some((a.name.clone(), part_of(a)?)))
                 .collect(),
             recoveries: Recoveries::default(),
+            faults: BTreeMap::new(),
             acc: Accum {
                 episodes: p.recorded.done.values().cloned().collect(),
                 ..Default::default()
@@ -752,7 +761,9 @@ impl<'a> Supervise<'a> {
                 // includes the heartbeat's detection (the recorder's is no
                 // fault of the loop's).
                 if self.kinds.get(&target) != Some(&ActorKind::Recorder) {
-                    self.fault_ns.get_or_insert_with(monotonic_ns);
+                    let now = monotonic_ns();
+                    self.fault_ns.get_or_insert(now);
+                    self.faults.insert(target.clone(), now);
                 }
                 eprintln!("chaos: {name} to `{target}` (pid {pid})");
             }
@@ -766,8 +777,11 @@ impl<'a> Supervise<'a> {
                 LauncherEvent::Died { actor, .. } | LauncherEvent::Restarted { actor, .. }
                     if recorder(&actor) => {}
                 LauncherEvent::Died { actor, .. } => {
-                    let died = *self.died_ns.get_or_insert_with(monotonic_ns);
-                    let since = self.fault_ns.unwrap_or(died);
+                    let now = monotonic_ns();
+                    self.died_ns.get_or_insert(now);
+                    // Each actor's recovery from its own fault: another's
+                    // earlier death may still await the loop's answer.
+                    let since = self.faults.remove(&actor).unwrap_or(now);
                     let kind = self.kinds.get(&actor).copied();
                     self.recoveries.died(&actor, kind, since);
                     self.feed(Event::Died { actor }, ports)?;
@@ -777,10 +791,15 @@ impl<'a> Supervise<'a> {
                     if let Some(ns) = self.recoveries.since(&actor, monotonic_ns()) {
                         self.acc.latency.record("restart", ns);
                     }
-                    let stateful = self.stateful.contains(&actor);
-                    // A stateless actor is whole once its loop runs: probe it
-                    // now rather than wait for the loop to need it. A stateful
-                    // one recovers by the replay its answers then show.
+                    // Fusion's cloud is not needed while a grasp executes: a
+                    // look after a failed grasp starts fusion afresh.
+                    let executing = self.current.as_ref().is_some_and(|(m, _)| m.in_execution());
+                    let fusion = self.kinds.get(&actor) == Some(&ActorKind::Fusion);
+                    let stateful = self.stateful.contains(&actor) && !(fusion && executing);
+                    // An actor with no state to rebuild is whole once its loop
+                    // runs: probe it now rather than wait for the loop to need
+                    // it. A stateful one recovers by the replay its answers
+                    // then show.
                     match self.recoveries.awaited(&actor) {
                         Some(stage) if !stateful => ports
                             .probes

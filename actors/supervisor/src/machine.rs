@@ -233,6 +233,11 @@ impl EpisodeMachine {
         }
     }
 
+    /// Whether a grasp found is being executed (or looked at again).
+    pub fn in_execution(&self) -> bool {
+        matches!(self.phase, Phase::Execute(_))
+    }
+
     /// The episode being run.
     pub fn spec(&self) -> &EpisodeSpec {
         &self.spec
@@ -524,8 +529,10 @@ impl EpisodeMachine {
         self.grasp = None;
         self.direction = None;
         // A Start is driven in every attempt of a realtime run: it sets the
-        // world's clock (its first view is placed either way).
-        let driven = self.config.driven && (c == 0 || c >= self.asked.len());
+        // world's clock (its first view is placed either way). A move is
+        // driven until its view has been answered: a replay places the
+        // cycles already answered, and drives the one a fault cut short.
+        let driven = self.config.driven && (c == 0 || c >= self.qualities.len());
         // The move a fault interrupted goes on from where the arm was.
         let resume = self
             .arm

@@ -307,3 +307,33 @@ fn a_replay_s_move_the_recording_lacks_ends_the_episode_naming_the_direction() {
         "not replayed: the recording will not change"
     );
 }
+
+#[test]
+fn a_replay_during_a_grasp_places_the_moves_already_answered() {
+    let mut m = executing(5);
+    m.config.driven = true;
+    let r0 = issued(&m.start());
+    let r1 = step(&mut m, &r0, Direction::N);
+    assert_eq!(r1.driven, 1);
+    let plans = [plan_at(0.0, true)];
+    executes(&m.handle(planned(&r1, true, &plans)), &plans[0], 1);
+    // Motion dies mid-grasp: the replay places cycle 1, whose view was
+    // answered, instead of driving its move again.
+    let p0 = issued(&restart(&mut m, "motion", true));
+    assert_eq!((p0.tag.cycle, p0.tag.attempt), (0, 2));
+    let p1 = issued(&m.handle(grasp(&p0, false, Direction::N)));
+    assert_eq!((p1.tag.cycle, p1.driven, p1.resume), (1, 0, 0));
+    executes(&m.handle(planned(&p1, true, &plans)), &plans[0], 1);
+}
+
+#[test]
+fn a_stateless_restart_during_a_grasp_sends_the_same_execute_again() {
+    let mut m = executing(5);
+    let r0 = issued(&m.start());
+    let plans = [plan_at(0.0, true)];
+    let x1 = executes(&m.handle(planned(&r0, true, &plans)), &plans[0], 1);
+    // Fusion plays no part in a grasp: the driver passes its restart here
+    // as stateless, and the grasp's request goes out again unchanged.
+    let again = issued(&restart(&mut m, "fusion", false));
+    assert_eq!(again, x1);
+}
