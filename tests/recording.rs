@@ -209,6 +209,13 @@ fn a_killed_recorder_leaves_a_readable_file_and_the_run_goes_on_unchanged() {
         replayed >= 3,
         "the two files replayed {replayed} of 5 episodes"
     );
+    // Read as one, the folder replays what either file holds whole; the
+    // episode the kill split is in neither whole.
+    let rp = killed.join("replay-of-folder");
+    let (folder, rp) = (killed.to_str().unwrap(), rp.to_str().unwrap());
+    let doc = ok(&vantage(&["replay", folder, "--json", "--out", rp]));
+    assert_eq!(doc["replay"]["compared"].as_u64(), Some(replayed), "{doc}");
+    assert_eq!(doc["replay"]["same"], doc["replay"]["compared"], "{doc}");
     // Its successor wrote the rest into the next free name, finished.
     let next = Recording::read(&killed.join("recording.1.mcap")).unwrap();
     assert_eq!(next.cut_short, None);

@@ -121,6 +121,110 @@ fn a_replay_gives_the_recorded_outcomes_and_a_raised_threshold_changes_only_what
 }
 
 #[test]
+fn a_resumed_runs_recordings_replay_as_one_and_another_runs_file_is_refused() {
+    let dir = common::temp_dir("replay-resumed");
+    let run = dir.join("run");
+    // Killed once its journal has two episodes, then resumed: the first
+    // recording is cut, the rest of the run goes into recording.1.mcap.
+    let args = [
+        "run",
+        "--clock",
+        "lockstep",
+        "--episodes",
+        "20",
+        "--seed",
+        "4",
+    ];
+    let mut first = common::Reaped(
+        std::process::Command::new(common::EXE)
+            .args(args)
+            .arg("--out")
+            .arg(&run)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(120);
+    let lines =
+        || std::fs::read_to_string(run.join("episodes.jsonl")).map_or(0, |t| t.lines().count());
+    while lines() < 2 {
+        assert!(
+            std::time::Instant::now() < deadline,
+            "the run never got going"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    first.0.kill().unwrap();
+    first.0.wait().unwrap();
+    assert!(
+        lines() < 20,
+        "the run ended before it was killed: nothing to resume"
+    );
+    ok(&vantage(&[
+        "run",
+        "--resume",
+        run.to_str().unwrap(),
+        "--json",
+    ]));
+    assert!(run.join("recording.1.mcap").exists());
+    // The folder replays every episode either file holds whole, each as
+    // the journal has it: all but, at most, the last one the cut file holds
+    // (the kill may have come before its last records were written; the
+    // resumed run did not make it again).
+    let doc = replay(&run, &dir.join("all"), &[]);
+    let r = &doc["replay"];
+    let cut: Vec<u64> = serde_json::from_value(r["not_recorded"].clone()).unwrap();
+    assert!(cut.len() <= 1, "{doc}");
+    assert_eq!(
+        r["compared"].as_u64().unwrap() + cut.len() as u64,
+        20,
+        "{doc}"
+    );
+    assert_eq!(r["same"], r["compared"], "{doc}");
+    let recorded: Vec<Value> = journal(&run)
+        .into_iter()
+        .filter(|e| !cut.contains(&e["index"].as_u64().unwrap()))
+        .collect();
+    same_outcomes(&recorded, &journal(&dir.join("all")));
+    // Either file alone holds only its part.
+    let part = replay(&run.join("recording.mcap"), &dir.join("part"), &[]);
+    let first = part["replay"]["compared"].as_u64().unwrap();
+    assert!(
+        first > 0 && first < r["compared"].as_u64().unwrap(),
+        "{part}"
+    );
+    // A recording of another run in the folder is refused by its name.
+    let other = dir.join("other");
+    lockstep(&other, &[]);
+    let stray = run.join("recording.2.mcap");
+    std::fs::copy(other.join("recording.mcap"), &stray).unwrap();
+    let out = vantage(&[
+        "replay",
+        run.to_str().unwrap(),
+        "--out",
+        dir.join("mixed").to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("recording.2.mcap") && stderr.contains("another run"),
+        "{stderr}"
+    );
+    assert!(
+        !dir.join("mixed").exists(),
+        "a refused replay leaves no folder"
+    );
+    // A folder without recordings says so.
+    let empty = dir.join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let out = vantage(&["replay", empty.to_str().unwrap()]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("holds no recording"), "{stderr}");
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
 fn what_cannot_be_replayed_is_refused_by_name() {
     let dir = common::temp_dir("replay-bad");
     let junk = dir.join("junk.mcap");

@@ -8,7 +8,7 @@ use vantage_supervisor::ReplayOptions;
 /// `vantage replay`'s arguments.
 #[derive(clap::Args)]
 pub struct Args {
-    /// The recording of a `vantage run` (its folder's recording.mcap).
+    /// The recording of a `vantage run` (its folder's recording.mcap), or the run's folder: every recording in it (recording.mcap, recording.1.mcap, ...: a resumed run's, a restarted recorder's) read as one, each episode from the last file that holds it whole.
     recording: PathBuf,
     /// Replay through a changed parameter, e.g. `grasp.quality_threshold_deg=140` or `policy.policy_file=other.json` (repeatable).
     #[arg(long = "set", value_name = "ACTOR.PARAM=VALUE")]
@@ -50,7 +50,7 @@ fn print_comparison(c: &Comparison) {
         c.compared, c.same, c.changed, c.left_recording
     );
     if let Some(why) = &c.cut_short {
-        eprintln!("the recording reads only up to a point ({why}): the episode there, and any after it, are not replayed");
+        eprintln!("a recording reads only up to a point ({why}): the episode there is not replayed from it, nor any after it that no other file holds");
     }
     if !c.not_recorded.is_empty() {
         eprintln!(

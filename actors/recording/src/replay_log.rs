@@ -2,7 +2,9 @@
 //! file's metadata), and per episode its views, the grasps sent for
 //! execution, what they did, and the planner's verdict at each cycle. Of an
 //! episode the supervisor tried more than once (after a fault), the last
-//! attempt is the one its outcome came from, and the one kept.
+//! attempt is the one its outcome came from, and the one kept. A run folder
+//! may hold several recordings (a resumed run's, a restarted recorder's):
+//! read together, each episode comes from the last file that holds it whole.
 
 use crate::channels::{CAMERAS, CYCLES, EXECUTES, EXECUTIONS};
 use crate::error::ReadError;
@@ -155,6 +157,107 @@ impl ReplayLog {
             cut_short: rec.cut_short,
         })
     }
+}
+
+/// The recordings a run folder holds, in the order they were written:
+/// recording.mcap, then recording.1.mcap, recording.2.mcap, ...
+/// (`crate::next_free` names them so).
+pub fn recordings_in(dir: &Path) -> Result<Vec<PathBuf>, ReadError> {
+    let entries = std::fs::read_dir(dir).map_err(|e| ReadError::NotReplayable {
+        path: dir.to_path_buf(),
+        reason: format!("the folder cannot be listed: {e}"),
+    })?;
+    let mut found: Vec<(u64, PathBuf)> = Vec::new();
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        let Some(name) = name.to_str() else { continue };
+        let number = match name {
+            "recording.mcap" => Some(0),
+            _ => name
+                .strip_prefix("recording.")
+                .and_then(|n| n.strip_suffix(".mcap"))
+                .and_then(|n| n.parse::<u64>().ok())
+                .filter(|&n| n > 0),
+        };
+        if let Some(n) = number {
+            found.push((n, entry.path()));
+        }
+    }
+    found.sort();
+    Ok(found.into_iter().map(|(_, p)| p).collect())
+}
+
+impl ReplayLog {
+    /// Reads a recording, or every recording of a run folder as one
+    /// (see [`ReplayLog::merge`]).
+    pub fn read_any(path: &Path) -> Result<Self, ReadError> {
+        if !path.is_dir() {
+            return Self::read(path);
+        }
+        let files = recordings_in(path)?;
+        if files.is_empty() {
+            return Err(ReadError::NotReplayable {
+                path: path.to_path_buf(),
+                reason: "the folder holds no recording (recording.mcap, recording.1.mcap, ...)"
+                    .into(),
+            });
+        }
+        let logs = files
+            .iter()
+            .map(|f| Self::read(f))
+            .collect::<Result<Vec<_>, _>>()?;
+        Self::merge(path, logs)
+    }
+
+    /// Recordings of one run, in the order written, as one: each episode
+    /// from the last file that holds it whole, else (not replayable) from
+    /// the last that holds part of it. Files of another run are refused.
+    pub fn merge(path: &Path, logs: Vec<ReplayLog>) -> Result<Self, ReadError> {
+        let mut logs = logs.into_iter();
+        let Some(mut merged) = logs.next() else {
+            return Err(ReadError::NotReplayable {
+                path: path.to_path_buf(),
+                reason: "no recording to read".into(),
+            });
+        };
+        let plan = parsed_plan(&merged)?;
+        let mut cut = Vec::new();
+        let mut note_cut = |log: &ReplayLog| {
+            if let Some(why) = &log.cut_short {
+                cut.push(format!("{}: {why}", log.path.display()));
+            }
+        };
+        note_cut(&merged);
+        for log in logs {
+            if parsed_plan(&log)? != plan || log.descriptor != merged.descriptor {
+                return Err(ReadError::NotReplayable {
+                    path: log.path.clone(),
+                    reason: format!(
+                        "it records another run than {} (its plan or its descriptor differs)",
+                        merged.path.display()
+                    ),
+                });
+            }
+            note_cut(&log);
+            for (e, ep) in log.episodes {
+                let whole_before = merged.episodes.get(&e).is_some_and(|p| p.complete);
+                if ep.complete || !whole_before {
+                    merged.episodes.insert(e, ep);
+                }
+            }
+        }
+        merged.path = path.to_path_buf();
+        merged.cut_short = (!cut.is_empty()).then(|| cut.join("; "));
+        Ok(merged)
+    }
+}
+
+/// A recording's plan as JSON, to compare two files' plans by content.
+fn parsed_plan(log: &ReplayLog) -> Result<serde_json::Value, ReadError> {
+    serde_json::from_str(&log.plan).map_err(|e| ReadError::NotReplayable {
+        path: log.path.clone(),
+        reason: format!("its plan does not read: {e}"),
+    })
 }
 
 impl EpisodeLog {

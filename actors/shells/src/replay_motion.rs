@@ -42,7 +42,7 @@ impl Actor for ReplayMotion {
             ParamKind::Path,
             ParamValue::Str(String::new()),
             None,
-            "the recording (MCAP) whose views and executions answer the requests",
+            "the recording (MCAP) whose views and executions answer the requests, or a run folder: all its recordings as one",
         );
         (
             "motion for `vantage replay`: answers requests from a recording, without physics",
@@ -57,7 +57,7 @@ impl Actor for ReplayMotion {
         }
         let small = topics::small_topic();
         let motion = ReplayMotion {
-            log: ReplayLog::read(&path)?,
+            log: ReplayLog::read_any(&path)?,
             camera: ports.publisher(topics::CAMERA, small)?,
             executed: ports.publisher(topics::EXECUTED, small)?,
             notices: ports.publisher(topics::NOTICE, small)?,

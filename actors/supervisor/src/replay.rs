@@ -24,7 +24,8 @@ use vantage_shells::ActorKind;
 /// What `vantage replay` was asked.
 #[derive(Debug, Clone)]
 pub struct ReplayOptions {
-    /// The recording (MCAP) of a `vantage run`.
+    /// The recording (MCAP) of a `vantage run`, or its folder: every
+    /// recording in it read as one (a resumed run's, a restarted recorder's).
     pub recording: PathBuf,
     /// `ACTOR.PARAM=VALUE` changes to the recorded dataflow.
     pub sets: Vec<String>,
@@ -83,7 +84,7 @@ pub struct ReplayReport {
 
 /// Replays a recording.
 pub fn replay(opts: &ReplayOptions) -> Result<ReplayReport, SupervisorError> {
-    let log = ReplayLog::read(&opts.recording)?;
+    let log = ReplayLog::read_any(&opts.recording)?;
     let recorded: Plan = serde_json::from_str(&log.plan).map_err(|e| {
         vantage_recording::ReadError::NotReplayable {
             path: opts.recording.clone(),
@@ -182,7 +183,10 @@ fn check_folder(out: &Path, file: &Path, text: &str) -> Result<(), SupervisorErr
 
 /// replay-N beside the recording: the first that does not exist.
 fn default_out(recording: &Path) -> PathBuf {
-    let dir = recording.parent().unwrap_or(Path::new("."));
+    let dir = match recording.is_dir() {
+        true => recording,
+        false => recording.parent().unwrap_or(Path::new(".")),
+    };
     (1..)
         .map(|n| dir.join(format!("replay-{n}")))
         .find(|d| !d.exists())
