@@ -6,8 +6,7 @@ use crate::common;
 
 use serde_json::Value;
 use std::path::Path;
-use std::process::{Command, Output, Stdio};
-use std::time::{Duration, Instant};
+use std::process::{Command, Output};
 
 use common::vantage;
 
@@ -215,25 +214,8 @@ fn a_killed_supervisor_resumes_without_repeating_episodes() {
         "8",
         "--seed",
         "5",
-        "--out",
-        out_dir.to_str().unwrap(),
     ];
-    let mut child = common::Reaped(
-        Command::new(common::EXE)
-            .args(args)
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap(),
-    );
-    let deadline = Instant::now() + Duration::from_secs(120);
-    while journal(&out_dir).len() < 3 {
-        assert!(Instant::now() < deadline, "no progress");
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    child.0.kill().unwrap();
-    child.0.wait().unwrap();
-    let before = journal(&out_dir).len();
+    let before = common::run_killed_after(&args, &out_dir, 3);
     assert!(before < 8, "finished before the kill; nothing to resume");
     let out = vantage(&["run", "--json", "--resume", out_dir.to_str().unwrap()]);
     let doc = ok(&out);

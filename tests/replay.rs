@@ -135,30 +135,9 @@ fn a_resumed_runs_recordings_replay_as_one_and_another_runs_file_is_refused() {
         "--seed",
         "4",
     ];
-    let mut first = common::Reaped(
-        std::process::Command::new(common::EXE)
-            .args(args)
-            .arg("--out")
-            .arg(&run)
-            .stdout(std::process::Stdio::null())
-            .stderr(std::process::Stdio::null())
-            .spawn()
-            .unwrap(),
-    );
-    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(120);
-    let lines =
-        || std::fs::read_to_string(run.join("episodes.jsonl")).map_or(0, |t| t.lines().count());
-    while lines() < 2 {
-        assert!(
-            std::time::Instant::now() < deadline,
-            "the run never got going"
-        );
-        std::thread::sleep(std::time::Duration::from_millis(5));
-    }
-    first.0.kill().unwrap();
-    first.0.wait().unwrap();
+    let done = common::run_killed_after(&args, &run, 2);
     assert!(
-        lines() < 20,
+        done < 20,
         "the run ended before it was killed: nothing to resume"
     );
     ok(&vantage(&[

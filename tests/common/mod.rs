@@ -47,6 +47,35 @@ pub fn journal_without_timings(run: &Path) -> Vec<serde_json::Value> {
     eps
 }
 
+/// Starts `vantage ARGS --out OUT`, SIGKILLs it once its journal holds
+/// `episodes` lines, and returns how many it holds then (a run that got
+/// further than asked leaves less to resume: the caller checks).
+pub fn run_killed_after(args: &[&str], out: &Path, episodes: usize) -> usize {
+    let lines =
+        || std::fs::read_to_string(out.join("episodes.jsonl")).map_or(0, |t| t.lines().count());
+    let mut child = Reaped(
+        Command::new(EXE)
+            .args(args)
+            .arg("--out")
+            .arg(out)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("start vantage run"),
+    );
+    let deadline = Instant::now() + Duration::from_secs(120);
+    while lines() < episodes {
+        assert!(
+            Instant::now() < deadline,
+            "the run never got to {episodes} episodes"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child.0.kill().unwrap();
+    child.0.wait().unwrap();
+    lines()
+}
+
 pub fn temp_dir(tag: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("vantage-test-{}", run_id(tag)));
     std::fs::create_dir_all(&dir).unwrap();
