@@ -16,7 +16,5 @@ mod writer;
 
 pub use error::{ReadError, RecordError};
 pub use reader::{CloudKind, RecordedMessage, Recording};
-pub use replay_log::{
-    recordings_in, EpisodeLog, EpisodeOutline, ReplayLog, Verdict, DESCRIPTOR_KEY, PLAN_KEY,
-};
+pub use replay_log::{EpisodeLog, EpisodeOutline, ReplayLog, Verdict, DESCRIPTOR_KEY, PLAN_KEY};
 pub use writer::{next_free, RecordOptions, Recorder};

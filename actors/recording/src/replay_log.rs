@@ -162,7 +162,7 @@ impl ReplayLog {
 /// The recordings a run folder holds, in the order they were written:
 /// recording.mcap, then recording.1.mcap, recording.2.mcap, ...
 /// (`crate::next_free` names them so).
-pub fn recordings_in(dir: &Path) -> Result<Vec<PathBuf>, ReadError> {
+fn recordings_in(dir: &Path) -> Result<Vec<PathBuf>, ReadError> {
     let entries = std::fs::read_dir(dir).map_err(|e| ReadError::NotReplayable {
         path: dir.to_path_buf(),
         reason: format!("the folder cannot be listed: {e}"),
@@ -189,7 +189,7 @@ pub fn recordings_in(dir: &Path) -> Result<Vec<PathBuf>, ReadError> {
 
 impl ReplayLog {
     /// Reads a recording, or every recording of a run folder as one
-    /// (see [`ReplayLog::merge`]).
+    /// (each episode from the last file that holds it whole).
     pub fn read_any(path: &Path) -> Result<Self, ReadError> {
         if !path.is_dir() {
             return Self::read(path);
@@ -212,7 +212,7 @@ impl ReplayLog {
     /// Recordings of one run, in the order written, as one: each episode
     /// from the last file that holds it whole, else (not replayable) from
     /// the last that holds part of it. Files of another run are refused.
-    pub fn merge(path: &Path, logs: Vec<ReplayLog>) -> Result<Self, ReadError> {
+    fn merge(path: &Path, logs: Vec<ReplayLog>) -> Result<Self, ReadError> {
         let mut logs = logs.into_iter();
         let Some(mut merged) = logs.next() else {
             return Err(ReadError::NotReplayable {

@@ -56,13 +56,11 @@ struct ArmFeed {
     stepping: bool,
     /// A driven step or a grasp is under way: a later request stops it.
     watching: bool,
-    /// A second subscriber to the requests, read during a driven step: a
-    /// request of a later attempt or episode (a replay after fusion's
-    /// death) makes the move under way worthless, so it stops and the
-    /// event loop serves that request at once instead of seconds later.
+    /// A second subscriber to the requests, read during a driven step or a
+    /// grasp: a request of a later attempt or episode (a replay after
+    /// fusion's death) makes what is under way worthless, so it stops and
+    /// the event loop serves that request at once instead of seconds later.
     watch: Subscriber<CycleRequest>,
-    /// A later request was seen since the served one began.
-    later: bool,
     /// The latest (run, episode, attempt) the watch has read.
     latest: Option<(u64, u32, u32)>,
 }
@@ -80,10 +78,7 @@ impl ArmFeed {
                 say(format_args!("arm state not sent: {e}"));
             }
         }
-        if self.watching {
-            self.later |= self.superseded();
-        }
-        !self.later
+        !(self.watching && self.superseded())
     }
 
     /// Whether a request later than the one served has arrived, now or
@@ -159,7 +154,6 @@ impl Actor for Motion {
                 stepping: false,
                 watching: false,
                 watch: ports.subscriber(topics::REQUEST, topics::small_topic())?,
-                later: false,
                 latest: None,
             })),
             config: EpisodeConfig::new(),
@@ -178,8 +172,7 @@ impl Actor for Motion {
             feed.watching = feed.stepping || kind == RequestKind::Execute;
             // Requests queued behind this one may already be later: then
             // the supervisor has given up on it (a replay), and so does motion.
-            feed.later = feed.superseded();
-            if feed.later {
+            if feed.superseded() {
                 let t = req.tag;
                 say(format_args!(
                     "episode {} cycle {} (attempt {}): not served, a later attempt was asked for",
