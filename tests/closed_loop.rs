@@ -28,13 +28,16 @@ fn journal(dir: &Path) -> Vec<Value> {
 }
 
 /// What must not change between runs of the same trials (execution is the
-/// grasp's record: held, and each attempt's failure, reason and margin).
-const OUTCOME: [&str; 6] = [
+/// grasp's record: held, and each attempt's failure, reason and margin;
+/// executed_after the moves made when a hard episode that explored on for
+/// a hold executed its grasp).
+const OUTCOME: [&str; 7] = [
     "success_after",
     "qualities",
     "made",
     "asked",
     "hard",
+    "executed_after",
     "execution",
 ];
 
@@ -43,7 +46,7 @@ fn same_outcomes(a: &[Value], b: &[Value]) {
 }
 
 fn same_outcomes_but_execution(a: &[Value], b: &[Value]) {
-    compare(a, b, &OUTCOME[..5]);
+    compare(a, b, &OUTCOME[..6]);
 }
 
 fn compare(a: &[Value], b: &[Value], fields: &[&str]) {
@@ -140,6 +143,12 @@ fn lockstep_equals_eval_and_survives_kills_and_corruption() {
         assert_eq!(r["object"], e["object"]);
     }
     same_outcomes_but_execution(&plain, &by_eval);
+    // Both explored on past a grasp expected to slip, in the same episodes.
+    let explored_on = plain
+        .iter()
+        .filter(|r| r["executed_after"].as_u64() > r["success_after"].as_u64())
+        .count();
+    assert!(explored_on >= 1, "no episode explored on for a hold");
     // eval executes hard trials only (the protocol counts no others); the
     // run executes every grasp found. Where both executed, the same grasps
     // were tried with the same results.

@@ -233,7 +233,8 @@ else:
 }
 
 #[test]
-fn a_python_policy_that_answers_out_of_range_is_refused_and_the_run_ends_saying_why() {
+fn a_python_policy_that_answers_out_of_range_is_refused_and_the_run_ends_saying_why_in_its_summary()
+{
     let dir = temp_dir("py-bad");
     let script = common::write(
         &dir,
@@ -268,6 +269,7 @@ actor.run_loop()
                 "--episodes",
                 "2",
                 "--no-record",
+                "--json",
             ])
             .args(["--cycle-timeout", "2", "--launch"])
             .arg(&desc)
@@ -285,6 +287,19 @@ actor.run_loop()
         err.contains("no direction (encoder, policy) came in 3 tries in a row"),
         "{err}"
     );
+    // What it finished (nothing) is reported and written all the same,
+    // with why it stopped.
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).expect("--json summary");
+    let written: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("run/summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(doc, written);
+    assert_eq!(
+        (doc["episodes"].as_u64(), doc["lost"].as_u64()),
+        (Some(0), Some(2))
+    );
+    let stopped = doc["stopped"].as_str().unwrap_or_default();
+    assert!(stopped.contains("3 tries in a row"), "{doc}");
     assert!(
         started.elapsed() < Duration::from_secs(60),
         "{:?}",

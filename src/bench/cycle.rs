@@ -29,6 +29,7 @@ pub fn run(
         resume: None,
         cycle_timeout: Duration::from_secs(20),
         execute,
+        explore_for_hold: true,
         record: record.then_some(RecordPlan { raw_stride: 0 }),
         only: None,
     };

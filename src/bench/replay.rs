@@ -57,6 +57,7 @@ fn measure(dir: &Path, episodes: usize, replays: usize) -> anyhow::Result<Replay
         resume: None,
         cycle_timeout: Duration::from_secs(20),
         execute: true,
+        explore_for_hold: true,
         record: Some(RecordPlan { raw_stride: 0 }),
         only: None,
     };

@@ -73,6 +73,11 @@ pub struct Args {
     /// Execute every good grasp in physics and report the share that held.
     #[arg(long)]
     execute: bool,
+    /// With --execute: execute at the search's first good view, as the
+    /// paper's protocol ends (by default a hard episode explores on until
+    /// the planner expects a grasp to hold, within the same moves).
+    #[arg(long, requires = "execute")]
+    execute_at_found: bool,
     /// The oracle's breadth-first search depth.
     #[arg(long, default_value_t = 3)]
     oracle_depth: usize,
@@ -110,6 +115,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         seed: args.seed,
         threads,
         execute: args.execute,
+        explore_for_hold: !args.execute_at_found,
         shard,
     };
     // The folder is opened before the first trial, and every finished
@@ -142,6 +148,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         seed: args.seed,
         threads,
         execute: args.execute,
+        explore_for_hold: args.execute && !args.execute_at_found,
         oracle_depth: args.oracle_depth,
     };
     let names: Vec<String> = objects.iter().map(|o| o.name.clone()).collect();

@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 use vantage_supervisor::driver::RunReport;
 use vantage_supervisor::plan::{Clock, RecordPlan};
-use vantage_supervisor::{PlanSource, RunOptions};
+use vantage_supervisor::{PlanSource, RunOptions, SupervisorError};
 
 /// The clock, as the command line names it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -58,6 +58,9 @@ pub struct Args {
     /// Do not execute the grasp an episode finds (by default the arm executes it: found and held are recorded apart).
     #[arg(long, conflicts_with = "resume")]
     no_execute: bool,
+    /// Execute at the search's first good view, as the paper's protocol ends (by default a hard episode explores on, within the same moves, until the planner expects a grasp to hold).
+    #[arg(long, conflicts_with_all = ["resume", "no_execute"])]
+    execute_at_found: bool,
     /// Do not record the run (by default it records its fused clouds, poses, grasps, moves and latencies into the run folder's recording.mcap, for Foxglove or Rerun: docs/visualise.md).
     #[arg(long, conflicts_with_all = ["resume", "record_raw"])]
     no_record: bool,
@@ -81,18 +84,27 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         resume: args.resume,
         cycle_timeout,
         execute: !args.no_execute,
+        explore_for_hold: !args.execute_at_found,
         record: (!args.no_record).then_some(RecordPlan {
             raw_stride: args.record_raw.unwrap_or(0) as usize,
         }),
         only: None,
     };
-    let report = vantage_supervisor::run(&opts)?;
+    let (report, stopped) = match vantage_supervisor::run(&opts) {
+        Ok(report) => (report, None),
+        // A run that stopped early still reports and writes what it finished.
+        Err(SupervisorError::Unfinished { report, cause }) => (*report, Some(*cause)),
+        Err(e) => return Err(e.into()),
+    };
     print_report(&report);
     write_report(&report)?;
     if args.json {
         println!("{}", serde_json::to_string(&report.summary)?);
     }
-    Ok(())
+    match stopped {
+        Some(cause) => Err(cause.into()),
+        None => Ok(()),
+    }
 }
 
 pub fn print_report(report: &RunReport) {

@@ -6,7 +6,7 @@ use crate::execution::execute as execute_grasp;
 use crate::methods::MethodSet;
 use crate::shard::Shard;
 use crate::ExperimentError;
-use crate::{explore, search, Episode, EpisodeConfig, Trial};
+use crate::{explore_for, search, Episode, EpisodeConfig, Trial};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -74,7 +74,7 @@ pub fn summarize(episodes: &[&Episode], max_steps: usize, executing: bool) -> Su
         .map(|k| {
             let within = hard
                 .iter()
-                .filter(|e| e.success_after.is_some_and(|s| s <= k));
+                .filter(|e| e.executed_after.or(e.success_after).is_some_and(|s| s <= k));
             within.filter(|e| e.held == Some(true)).count() as f64 / n.max(1) as f64
         })
         .collect();
@@ -117,6 +117,10 @@ pub struct EvalOptions {
     pub threads: usize,
     /// Execute every good grasp in physics (approach, close, lift, hold).
     pub execute: bool,
+    /// With execution: a hard episode explores on past its good grasp until
+    /// the planner expects a grasp to hold (false: the grasp is executed at
+    /// the search's first good view).
+    pub explore_for_hold: bool,
     /// Run only this shard's trials (see [`crate::shard`]); None runs all.
     pub shard: Option<Shard>,
 }
@@ -249,7 +253,7 @@ fn run_job(
             0 => first,
             a => Stream::redraw(first, a),
         };
-        match run_trial(object, seed, methods, opts.execute, config) {
+        match run_trial(object, seed, methods, &opts, config) {
             Ok(episodes) => {
                 return TrialRun {
                     episodes,
@@ -298,9 +302,11 @@ fn run_trial(
     object: &ObjectModel,
     seed: u64,
     methods: &MethodSet,
-    execute: bool,
+    opts: &EvalOptions,
     config: &EpisodeConfig,
 ) -> Result<Vec<Episode>, ExperimentError> {
+    let execute = opts.execute;
+    let for_hold = execute && opts.explore_for_hold;
     let mut trial = Trial::new(object, seed, config)?;
     let settled = if execute {
         Some(trial.world.snapshot()?)
@@ -310,7 +316,7 @@ fn run_trial(
     let mut out = Vec::new();
     for name in &methods.names {
         let (mut e, ending) = match methods.make(name) {
-            Some(mut m) => explore(&mut trial, m.as_mut(), config)?,
+            Some(mut m) => explore_for(&mut trial, m.as_mut(), config, for_hold)?,
             None => search(&mut trial, methods.oracle_depth, config)?,
         };
         e.object = object.name.clone();
@@ -351,6 +357,7 @@ mod tests {
             seed: 7,
             threads,
             execute: false,
+            explore_for_hold: false,
             shard: None,
         };
         let observers = Observers {

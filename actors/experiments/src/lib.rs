@@ -30,8 +30,11 @@ pub use methods::{Method, MethodSet, Observation};
 pub use report::{EvalReport, EvalSetup, MethodReport};
 
 use serde::{Deserialize, Serialize};
+use vantage_episode::execution::explore_on;
 pub use vantage_episode::EpisodeConfig;
-use vantage_episode::{depth_view, end_after, initial_sphere, scene_at, settle_trial, Stream};
+use vantage_episode::{
+    depth_view, end_after, initial_sphere, scene_at, settle_trial, EpisodeEnd, Stream,
+};
 use vantage_perception::{encode, synthesize, Fusion, FusionOutput, Grasp, GraspError};
 use vantage_physics::World;
 use vantage_scene::camera::{Renderer, Scene};
@@ -243,6 +246,11 @@ pub struct Episode {
     /// each is re-planned from the current view.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub attempts: Vec<execution::Attempt>,
+    /// With grasp execution on: the moves made when the grasp was executed
+    /// (at or after `success_after`: the episode explores on until the
+    /// planner expects a grasp to hold, or the step limit).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub executed_after: Option<usize>,
     /// The good grasp the episode ended with (pose, contacts, width).
     #[serde(skip)]
     pub grasp: Option<Grasp>,
@@ -264,6 +272,7 @@ impl Episode {
             held: None,
             execution: None,
             attempts: Vec::new(),
+            executed_after: None,
             grasp: None,
         }
     }
@@ -293,21 +302,53 @@ pub fn explore(
     method: &mut dyn Method,
     config: &EpisodeConfig,
 ) -> Result<(Episode, Option<Ending>), ExperimentError> {
+    explore_for(trial, method, config, false)
+}
+
+/// [`explore`]; with `for_hold`, a hard episode that found a good grasp
+/// explores on, the method choosing as before, until the planner expects
+/// one of its grasps to hold or moves run out
+/// ([`vantage_episode::execution::explore_on`]), and ends at its last good
+/// view. The search's verdict (`success_after`) stays the first good view's.
+pub fn explore_for(
+    trial: &mut Trial,
+    method: &mut dyn Method,
+    config: &EpisodeConfig,
+    for_hold: bool,
+) -> Result<(Episode, Option<Ending>), ExperimentError> {
     let mut ex = Explorer::new(&mut Stream::InitialView.rng(trial.seed), config);
     let mut episode = Episode::new(method.name(), trial, ex.start);
+    let mut found: Option<EpisodeEnd> = None;
+    let mut last_good: Option<FusionOutput> = None;
     for step in 0..=config.max_steps {
         let look = trial.look(&mut ex, config)?;
         episode.qualities.push(look.quality());
-        if let Some(end) = end_after(step, look.good(), config.max_steps) {
-            // Good from the first view is an easy case, not counted in the protocol.
-            episode.hard = end.hard();
-            episode.success_after = end.success_after();
-            episode.grasp = look.grasp.as_ref().ok().cloned();
-            let ending = episode.grasp.is_some().then_some(Ending {
-                explorer: ex,
-                fused: look.fused,
-            });
-            return Ok((episode, ending));
+        let verdict = found.or_else(|| end_after(step, look.good(), config.max_steps));
+        if let Some(end) = verdict {
+            let mut margin = None;
+            if let Ok(g) = &look.grasp {
+                episode.grasp = Some(g.clone());
+                margin = for_hold.then(|| best_margin(&look.fused, config)).flatten();
+                last_good = Some(look.fused.clone());
+            }
+            if found.is_none() {
+                // Good from the first view is an easy case, not counted in the protocol.
+                episode.hard = end.hard();
+                episode.success_after = end.success_after();
+            }
+            found = Some(end).filter(|e| e.success_after().is_some());
+            let on =
+                for_hold && found.is_some_and(|f| explore_on(f, step, config.max_steps, margin));
+            if !on {
+                if for_hold && episode.hard && found.is_some() {
+                    episode.executed_after = Some(step);
+                }
+                let ending = last_good.map(|fused| Ending {
+                    explorer: ex,
+                    fused,
+                });
+                return Ok((episode, ending));
+            }
         }
         let state = ex.state(&look.fused, config);
         let asked = method.choose(&Observation {
@@ -328,6 +369,13 @@ pub fn explore(
         episode.made.push(outcome.direction().name().to_string());
     }
     Ok((episode, None))
+}
+
+/// The best grip margin among `fused`'s planned grasps (the grasp actor's
+/// plans carry the same), None when no grasp has a clear approach.
+fn best_margin(fused: &FusionOutput, config: &EpisodeConfig) -> Option<f64> {
+    let plans = vantage_perception::grasp::plan(fused, &config.grasp, &config.grasp.hold).ok()?;
+    plans.first().map(|p| p.margin() as f64)
 }
 
 /// The oracle (docs/method.md section 9): breadth-first search over every

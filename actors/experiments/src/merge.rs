@@ -212,13 +212,14 @@ fn complete<T>(
 }
 
 /// Every setting the shards of one evaluation must share, shown.
-fn eval_settings(s: &EvalShard) -> [(&'static str, String); 9] {
+fn eval_settings(s: &EvalShard) -> [(&'static str, String); 10] {
     let (setup, info) = (&s.report.setup, &s.info);
     [
         ("trials", format!("{:?}", setup.trials)),
         ("max_steps", format!("{:?}", setup.max_steps)),
         ("seed", format!("{:?}", setup.seed)),
         ("execute", format!("{:?}", setup.execute)),
+        ("explore_for_hold", format!("{:?}", setup.explore_for_hold)),
         ("oracle_depth", format!("{:?}", setup.oracle_depth)),
         ("objects", format!("{:?}", info.objects)),
         (

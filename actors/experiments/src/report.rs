@@ -32,6 +32,11 @@ pub struct EvalSetup {
     pub threads: usize,
     /// Whether good grasps were executed in physics.
     pub execute: bool,
+    /// With execution: whether hard episodes explored on past their good
+    /// grasp until the planner expected a grasp to hold (false in results
+    /// from before this rule, which executed at the first good view).
+    #[serde(default)]
+    pub explore_for_hold: bool,
     /// The oracle's search depth.
     pub oracle_depth: usize,
 }

@@ -74,6 +74,9 @@ pub struct RunOptions {
     pub cycle_timeout: Duration,
     /// Execute each episode's found grasp with the arm.
     pub execute: bool,
+    /// With execution: a hard episode explores on past its good grasp until
+    /// the planner expects a grasp to hold (`vantage_episode::execution::explore_on`).
+    pub explore_for_hold: bool,
     /// Record the run (None: no recording).
     pub record: Option<RecordPlan>,
     /// Run only these episodes of the plan (None: all). A replay runs the
@@ -91,6 +94,15 @@ pub struct RunReport {
     pub trace: ChromeTrace,
     /// The run folder.
     pub out: PathBuf,
+}
+
+impl std::fmt::Debug for RunReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RunReport")
+            .field("summary", &self.summary)
+            .field("out", &self.out)
+            .finish_non_exhaustive()
+    }
 }
 
 impl RunReport {
@@ -162,13 +174,24 @@ pub fn run(opts: &RunOptions) -> Result<RunReport, SupervisorError> {
     // The node outlives its ports (they are dropped first, in reverse order).
     let node = iox::node("supervisor")?;
     let result = Ports::open(&node, &run).and_then(|ports| {
-        Supervise::new(&mut launcher, &run, &p, opts.cycle_timeout)?.run_all(&ports)
+        Ok(Supervise::new(&mut launcher, &run, &p, opts.cycle_timeout)?.run_all(&ports))
     });
     let restarts: BTreeMap<String, u32> = launcher.restarts().into_iter().collect();
     launcher.shutdown();
-    let mut acc = result?;
+    let (mut acc, ended) = result?;
     acc.episodes.sort_by_key(|e| e.index);
-    Ok(acc.report(&p, &run, restarts, started.elapsed().as_secs_f64()))
+    let mut report = acc.report(&p, &run, restarts, started.elapsed().as_secs_f64());
+    match ended {
+        Ok(()) => Ok(report),
+        // What was finished is reported (and, by the caller, written) too.
+        Err(cause) => {
+            report.summary.stopped = Some(cause.to_string());
+            Err(SupervisorError::Unfinished {
+                report: Box::new(report),
+                cause: Box::new(cause),
+            })
+        }
+    }
 }
 
 /// The closed-loop part an actor plays: its kind's (replay's motion plays
@@ -358,6 +381,7 @@ fn new_plan(
         method: policy_method(&desc),
         descriptor_digest: digest(&opts.launch.text()?),
         execute: opts.execute,
+        explore_for_hold: opts.execute && opts.explore_for_hold,
         record: opts.record,
     };
     let out = match &opts.out {
@@ -560,6 +584,7 @@ impl Accum {
             method: p.method.clone(),
             out: p.out.display().to_string(),
             elapsed_s,
+            stopped: None,
         };
         RunReport {
             summary,
@@ -634,6 +659,7 @@ impl<'a> Supervise<'a> {
                 max_attempts: MAX_ATTEMPTS,
                 max_timeouts: MAX_TIMEOUTS,
                 execute: p.plan.execute,
+                explore_for_hold: p.plan.explore_for_hold,
             },
             stateful,
             journal: Journal::open(&p.out, &p.recorded)?,
@@ -664,9 +690,13 @@ impl<'a> Supervise<'a> {
     }
 
     /// Runs the episodes still to do, sleeping on the ports between events.
-    fn run_all(mut self, ports: &Ports) -> Result<Accum, SupervisorError> {
-        if !self.next_episode(ports)? {
-            return Ok(self.acc);
+    /// Runs every planned episode; what was finished comes back also when
+    /// the run stopped early, beside why.
+    fn run_all(mut self, ports: &Ports) -> (Accum, Result<(), SupervisorError>) {
+        match self.next_episode(ports) {
+            Ok(true) => {}
+            Ok(false) => return (self.acc, Ok(())),
+            Err(e) => return (self.acc, Err(e)),
         }
         // In the order of the GRASPS, DIRECTIONS, EXECUTED, ARM, NOTICES and PROBED indices.
         let inputs: [&dyn Wakeable; 6] = [
@@ -678,13 +708,14 @@ impl<'a> Supervise<'a> {
             &ports.probed,
         ];
         let exit = event_loop::run(&inputs, Some(TICK), |wake| self.on_wake(wake, ports));
-        match exit {
-            Ok(Exit::Stopped) => Ok(self.acc),
+        let ended = match exit {
+            Ok(Exit::Stopped) => Ok(()),
             Ok(Exit::Signalled) => Err(SupervisorError::Interrupted),
             Err(event_loop::LoopError::Handler(e)) => Err(e),
             Err(event_loop::LoopError::Port(e)) => Err(e.into()),
             Err(event_loop::LoopError::Wait(e)) => Err(SupervisorError::Wait(e)),
-        }
+        };
+        (self.acc, ended)
     }
 
     fn on_wake(&mut self, wake: Wake, ports: &Ports) -> Result<Flow, SupervisorError> {
@@ -1010,11 +1041,15 @@ fn print_episode(e: &RunEpisode) {
             (false, None) => format!(", not executed: {}", x.stopped.as_deref().unwrap_or("")),
         };
     }
+    // "found after 2, executed after 3": explored on for a grasp expected to hold.
+    let moves = match (e.success_after, e.executed_after) {
+        (Some(found), Some(at)) if at > found => format!("{found}, executed after {at},"),
+        _ => e.made.len().to_string(),
+    };
     eprintln!(
-        "episode {:>3} {:<18} {verdict:<9} moves {} quality {:>5.1}{notes}",
+        "episode {:>3} {:<18} {verdict:<9} moves {moves} quality {:>5.1}{notes}",
         e.index,
         e.object,
-        e.made.len(),
         e.qualities.last().copied().unwrap_or(0.0),
     );
 }

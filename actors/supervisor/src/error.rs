@@ -168,9 +168,26 @@ pub enum SupervisorError {
     /// SIGINT or SIGTERM.
     #[error("interrupted: the finished episodes are in the journal; continue with --resume")]
     Interrupted,
+    /// The run stopped before its end (`cause`); `report` holds what it
+    /// finished, its summary saying why it stopped, for the caller to write.
+    #[error("{cause}")]
+    Unfinished {
+        /// The finished part of the run.
+        report: Box<crate::driver::RunReport>,
+        /// Why it stopped.
+        cause: Box<SupervisorError>,
+    },
 }
 
 impl SupervisorError {
+    /// Why the run stopped: the cause of an unfinished run's error, else itself.
+    pub fn cause(&self) -> &SupervisorError {
+        match self {
+            SupervisorError::Unfinished { cause, .. } => cause,
+            e => e,
+        }
+    }
+
     /// A file error with its path.
     pub fn file(path: impl Into<PathBuf>) -> impl FnOnce(std::io::Error) -> SupervisorError {
         let path = path.into();

@@ -43,6 +43,10 @@ pub struct RunEpisode {
     /// does not execute.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub execution: Option<crate::machine::ExecutionRecord>,
+    /// Moves made when the grasp was executed, for a hard episode that
+    /// explored on past its good grasp for a hold (as `vantage eval --execute` records).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub executed_after: Option<usize>,
 }
 
 impl RunEpisode {
@@ -70,6 +74,7 @@ impl RunEpisode {
             elapsed_s,
             failure: o.failure,
             execution: o.execution,
+            executed_after: o.executed_after,
         }
     }
 }
@@ -243,6 +248,7 @@ mod tests {
                 }],
                 stopped: None,
             }),
+            executed_after: Some(2),
         }
     }
 
@@ -258,6 +264,7 @@ mod tests {
             method: "policy".into(),
             descriptor_digest: String::new(),
             execute: true,
+            explore_for_hold: false,
             record: None,
         }
     }

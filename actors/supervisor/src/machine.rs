@@ -20,6 +20,7 @@
 mod execute;
 
 pub use execute::{ExecutedGrasp, ExecutionRecord};
+use vantage_episode::execution::explore_on;
 use vantage_episode::{end_after, EpisodeEnd};
 use vantage_schemas::{
     ArmState, CycleRequest, Direction, DirectionReport, ExecutionReport, GraspReport, Notice,
@@ -62,6 +63,9 @@ pub struct MachineConfig {
     pub max_timeouts: u32,
     /// Execute the grasp an episode found (found and held are recorded apart).
     pub execute: bool,
+    /// With execution: a hard episode explores on past its good grasp until
+    /// the planner expects a grasp to hold (`execution::explore_on`).
+    pub explore_for_hold: bool,
 }
 
 /// What happened.
@@ -151,6 +155,9 @@ pub struct Outcome {
     pub failure: Option<String>,
     /// The grasp's execution, when the episode found one and the run executes.
     pub execution: Option<ExecutionRecord>,
+    /// Moves made when the grasp was executed, for a hard episode that
+    /// explored on for a hold (`vantage eval --execute` records the same).
+    pub executed_after: Option<usize>,
 }
 
 /// Where in the episode the machine is.
@@ -183,6 +190,12 @@ pub struct EpisodeMachine {
     qualities: Vec<f32>,
     made: Vec<Direction>,
     centre_m: [f64; 3],
+    /// The search's verdict once a good grasp was found (an episode that
+    /// explores on for a hold goes on past it).
+    found: Option<EpisodeEnd>,
+    /// The last good view's report: execution plans on it.
+    last_good: Option<GraspReport>,
+    executed_after: Option<usize>,
     grasp: Option<GraspReport>,
     direction: Option<DirectionReport>,
     /// Dead actors not yet back.
@@ -218,6 +231,9 @@ impl EpisodeMachine {
             qualities: Vec::new(),
             made: Vec::new(),
             centre_m: [0.0; 3],
+            found: None,
+            last_good: None,
+            executed_after: None,
             grasp: None,
             direction: None,
             waiting_for: Vec::new(),
@@ -390,18 +406,8 @@ impl EpisodeMachine {
         self.record(c, &g);
         let replaying = c < self.asked.len();
         if !replaying {
-            if let Some(end) = end_after(c, g.success == 1, self.config.max_steps) {
-                let done = Action::CycleDone {
-                    grasp: g.tag,
-                    direction: None,
-                };
-                if self.config.execute && g.success == 1 {
-                    let mut actions = vec![done];
-                    actions.extend(self.begin_execution(end, g));
-                    return actions;
-                }
-                self.finished = true;
-                return vec![done, Action::Finish(self.outcome(end, None))];
+            if let Some(actions) = self.end_search(c, &g) {
+                return actions;
             }
         }
         let mut actions = Vec::new();
@@ -429,9 +435,47 @@ impl EpisodeMachine {
         actions
     }
 
-    /// Keeps cycle `c`'s quality, the first view's centroid and the move made.
+    /// Whether cycle `c` ends the search, and what follows: a verdict (a
+    /// good grasp, or no moves left) ends it, unless the run explores on
+    /// for a hold and the view shows no grasp the planner expects to hold.
+    fn end_search(&mut self, c: usize, g: &GraspReport) -> Option<Vec<Action>> {
+        let max = self.config.max_steps;
+        let end = self.found.or_else(|| end_after(c, g.success == 1, max))?;
+        let found = end.success_after().is_some();
+        let for_hold = self.config.execute && self.config.explore_for_hold && found;
+        if found {
+            self.found = Some(end);
+        }
+        let margin = (g.success == 1)
+            .then(|| g.plans().iter().find(|p| p.checked == 1).map(|p| p.margin))
+            .flatten();
+        if for_hold && explore_on(end, c, max, margin) {
+            return None;
+        }
+        let done = Action::CycleDone {
+            grasp: g.tag,
+            direction: None,
+        };
+        if self.config.execute && found {
+            if for_hold && end.hard() {
+                self.executed_after = Some(c);
+            }
+            let report = self.last_good.unwrap_or(*g);
+            let mut actions = vec![done];
+            actions.extend(self.begin_execution(end, report));
+            return Some(actions);
+        }
+        self.finished = true;
+        Some(vec![done, Action::Finish(self.outcome(end, None))])
+    }
+
+    /// Keeps cycle `c`'s quality, the first view's centroid, the move made
+    /// and the last good view's report.
     fn record(&mut self, c: usize, g: &GraspReport) {
         put(&mut self.qualities, c, g.quality_deg as f32);
+        if g.success == 1 {
+            self.last_good = Some(*g);
+        }
         if c == 0 {
             self.centre_m = g.first_centroid;
         } else if let Ok(made) = Direction::from_index(g.made) {
@@ -580,6 +624,7 @@ impl EpisodeMachine {
             attempts: self.attempt,
             failure,
             execution: None,
+            executed_after: self.executed_after,
         }
     }
 }

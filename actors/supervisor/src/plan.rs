@@ -181,6 +181,11 @@ pub struct Plan {
     /// before execution, which continue as they began).
     #[serde(default)]
     pub execute: bool,
+    /// With execution: whether a hard episode explores on past its good
+    /// grasp until the planner expects a grasp to hold (false in run
+    /// folders from before this rule, which continue as they began).
+    #[serde(default)]
+    pub explore_for_hold: bool,
     /// What the run records into its folder's recording.mcap (None: no
     /// recording; also run folders from before recordings).
     #[serde(default)]
@@ -250,6 +255,10 @@ impl Plan {
             ("method", self.method != other.method),
             ("execute", self.execute != other.execute),
             (
+                "explore_for_hold",
+                self.explore_for_hold != other.explore_for_hold,
+            ),
+            (
                 "descriptor",
                 self.descriptor_digest != other.descriptor_digest,
             ),
@@ -314,6 +323,7 @@ mod tests {
             method: "policy".into(),
             descriptor_digest: digest("x"),
             execute: true,
+            explore_for_hold: false,
             record: None,
         };
         plan.save(&dir).unwrap();
@@ -352,6 +362,7 @@ mod tests {
             method: "policy".into(),
             descriptor_digest: digest("a"),
             execute: true,
+            explore_for_hold: false,
             record: None,
         };
         assert!(a.differences(&a.clone()).is_empty());
@@ -359,6 +370,7 @@ mod tests {
             seed: 8,
             descriptor_digest: digest("b"),
             execute: false,
+            explore_for_hold: false,
             ..a.clone()
         };
         assert_eq!(a.differences(&b), ["seed", "execute", "descriptor"]);

@@ -127,6 +127,7 @@ pub fn replay(opts: &ReplayOptions) -> Result<ReplayReport, SupervisorError> {
         resume: None,
         cycle_timeout: opts.cycle_timeout,
         execute: recorded.execute,
+        explore_for_hold: recorded.explore_for_hold,
         record: None,
         only: Some(whole.clone()),
     };
@@ -138,9 +139,9 @@ pub fn replay(opts: &ReplayOptions) -> Result<ReplayReport, SupervisorError> {
             if created && !Journal::path_in(&out).exists() {
                 let _ = std::fs::remove_dir_all(&out);
             }
-            return Err(match e {
+            return Err(match e.cause() {
                 SupervisorError::Interrupted => SupervisorError::ReplayInterrupted { dir: out },
-                e => e,
+                _ => e,
             });
         }
     };

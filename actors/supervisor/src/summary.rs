@@ -81,6 +81,10 @@ pub struct RunSummary {
     pub out: String,
     /// Wall-clock time of the run.
     pub elapsed_s: f64,
+    /// Why the run stopped before its plan was done (an episode or an
+    /// actor given up on, a signal); absent for a run that got to its end.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stopped: Option<String>,
 }
 
 /// `vantage bench cycle`'s figures, taken from a run's summary.

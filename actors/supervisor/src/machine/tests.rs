@@ -21,6 +21,7 @@ fn machine(max_steps: usize, driven: bool) -> EpisodeMachine {
             max_attempts: 4,
             max_timeouts: 10,
             execute: false,
+            explore_for_hold: false,
         },
     )
 }

@@ -1,6 +1,7 @@
 //! The execution phase: one test per rule of `machine/execute.rs`.
 
 use super::*;
+use vantage_episode::execution::HOLD_MARGIN;
 use vantage_schemas::{ExecutionFailure, GraspPlan, Pose, Text, MAX_PLANS};
 
 /// A plan whose contacts are 5 cm apart along x, starting at `x`.
@@ -336,4 +337,65 @@ fn a_stateless_restart_during_a_grasp_sends_the_same_execute_again() {
     // as stateless, and the grasp's request goes out again unchanged.
     let again = issued(&restart(&mut m, "fusion", false));
     assert_eq!(again, x1);
+}
+
+/// A checked plan with the planner's grip `margin`.
+fn plan_with(x: f64, margin: f64) -> GraspPlan {
+    GraspPlan {
+        margin,
+        ..plan_at(x, true)
+    }
+}
+
+/// A machine that executes and explores on for a hold.
+fn exploring_for_hold(max_steps: usize) -> EpisodeMachine {
+    let mut m = executing(max_steps);
+    m.config.explore_for_hold = true;
+    m
+}
+
+#[test]
+fn exploring_for_a_hold_moves_on_past_a_grasp_expected_to_slip_also_through_a_replay() {
+    let mut m = exploring_for_hold(5);
+    let r0 = issued(&m.start());
+    let r1 = step(&mut m, &r0, Direction::N);
+    // Cycle 1 is good, but its best plan is expected to slip: a move follows.
+    let slip = [plan_with(0.0, 0.4)];
+    let waits = m.handle(planned(&r1, true, &slip));
+    assert!(waits.is_empty(), "waits for the direction: {waits:?}");
+    let r2 = issued(&m.handle(direction(&r1, Direction::E)));
+    assert_eq!((r2.kind().unwrap(), r2.tag.cycle), (RequestKind::Step, 2));
+    // Fusion dies: the replay places cycles 0 and 1 and does not stop at 1.
+    let q0 = issued(&restart(&mut m, "fusion", true));
+    assert_eq!((q0.tag.cycle, q0.tag.attempt), (0, 2));
+    let q1 = issued(&m.handle(grasp(&q0, false, Direction::N)));
+    let q2 = issued(&m.handle(planned(&q1, true, &slip)));
+    assert_eq!((q2.kind().unwrap(), q2.tag.cycle), (RequestKind::Step, 2));
+    // Cycle 2 shows a grasp expected to hold: it is executed from there.
+    let hold = [plan_with(0.1, HOLD_MARGIN)];
+    let x = executes(&m.handle(planned(&q2, true, &hold)), &hold[0], 1);
+    let o = finished(&m.handle(report(&x, ExecutionFailure::None, false)));
+    assert_eq!((o.success_after, o.executed_after), (Some(1), Some(2)));
+    assert_eq!(o.made.len(), 2);
+}
+
+#[test]
+fn exploring_for_a_hold_ends_at_the_step_limit_with_the_last_good_views_plan() {
+    let mut m = exploring_for_hold(2);
+    let r0 = issued(&m.start());
+    let r1 = step(&mut m, &r0, Direction::N);
+    let slip = [plan_with(0.0, 0.4)];
+    m.handle(planned(&r1, true, &slip));
+    let r2 = issued(&m.handle(direction(&r1, Direction::E)));
+    // The last view shows no good grasp: the last good view's plan is tried.
+    let x = executes(&m.handle(planned(&r2, false, &[])), &slip[0], 1);
+    let o = finished(&m.handle(report(&x, ExecutionFailure::Slipped, false)));
+    assert_eq!((o.success_after, o.executed_after), (Some(1), Some(2)));
+    // Without the rule the same episode executes at its first good view.
+    let mut m = executing(2);
+    let r0 = issued(&m.start());
+    let r1 = step(&mut m, &r0, Direction::N);
+    let x = executes(&m.handle(planned(&r1, true, &slip)), &slip[0], 1);
+    let o = finished(&m.handle(report(&x, ExecutionFailure::None, false)));
+    assert_eq!((o.success_after, o.executed_after), (Some(1), None));
 }
