@@ -107,8 +107,12 @@ pub enum LauncherEvent {
     },
     /// iceoryx2 reported dead nodes whose resources were removed.
     CleanedDeadNodes {
-        /// Name and pid of each dead node whose resources were removed.
+        /// Name and pid of each dead node of this launcher's actors whose
+        /// resources were removed.
         nodes: Vec<(String, u32)>,
+        /// The same for dead nodes of other processes (another run's
+        /// actors, a crashed tool): the clean-up is for everyone.
+        others: Vec<(String, u32)>,
     },
 }
 
@@ -148,16 +152,42 @@ impl std::fmt::Display for LauncherEvent {
                 "actor `{actor}` not ready {:.1} s after its restart (ready_timeout_s in [run]): killed",
                 waited.as_secs_f64()
             ),
-            LauncherEvent::CleanedDeadNodes { nodes } => {
-                let list: Vec<String> = nodes
-                    .iter()
-                    .map(|(n, p)| format!("{n} (pid {p})"))
-                    .collect();
-                format!("removed stale resources of dead nodes: {}", list.join(", "))
+            LauncherEvent::CleanedDeadNodes { nodes, others } => {
+                let list = |v: &[(String, u32)]| -> String {
+                    let named: Vec<String> =
+                        v.iter().map(|(n, p)| format!("{n} (pid {p})")).collect();
+                    named.join(", ")
+                };
+                match (nodes.is_empty(), others.is_empty()) {
+                    (false, true) => format!("removed stale resources of dead nodes: {}", list(nodes)),
+                    (true, _) => format!(
+                        "removed stale resources of dead nodes of other processes (not this run's): {}",
+                        list(others)
+                    ),
+                    (false, false) => format!(
+                        "removed stale resources of dead nodes: {}; and of other processes' (not this run's): {}",
+                        list(nodes),
+                        list(others)
+                    ),
+                }
             }
         };
         f.write_str(&text)
     }
+}
+
+/// Reports removed dead nodes, this launcher's actors' (`own`: their
+/// pids) apart from other processes'.
+fn push_cleaned(
+    own: &std::collections::HashSet<u32>,
+    removed: Vec<(String, u32)>,
+    events: &mut Vec<LauncherEvent>,
+) {
+    if removed.is_empty() {
+        return;
+    }
+    let (nodes, others) = removed.into_iter().partition(|(_, pid)| own.contains(pid));
+    events.push(LauncherEvent::CleanedDeadNodes { nodes, others });
 }
 
 /// Why a dataflow could not be started.
@@ -302,6 +332,9 @@ pub struct Launcher {
     tx: Sender<Msg>,
     rx: Receiver<Msg>,
     last_node_scan: Instant,
+    /// Pids of every actor process this launcher started: a dead node
+    /// with one of them is this run's.
+    own_pids: std::collections::HashSet<u32>,
     /// When liveness was last judged (see `silence_frozen`).
     last_liveness_check: Instant,
     shut_down: bool,
@@ -370,6 +403,7 @@ impl Launcher {
             tx,
             rx,
             last_node_scan: Instant::now(),
+            own_pids: std::collections::HashSet::new(),
             last_liveness_check: Instant::now(),
             shut_down: false,
             _not_send: std::marker::PhantomData,
@@ -536,6 +570,7 @@ impl Launcher {
             source,
         })?;
         a.pid = Some(child.id());
+        self.own_pids.insert(child.id());
         let stdout = child.stdout.take();
         let name = a.entry.name.clone();
         let tx = self.tx.clone();
@@ -605,11 +640,7 @@ impl Launcher {
             if self.last_node_scan.elapsed() >= Duration::from_millis(500) {
                 self.last_node_scan = Instant::now();
                 if let Ok(report) = iox::remove_dead_nodes() {
-                    if !report.removed.is_empty() {
-                        events.push(LauncherEvent::CleanedDeadNodes {
-                            nodes: report.removed,
-                        });
-                    }
+                    push_cleaned(&self.own_pids, report.removed, &mut events);
                 }
             }
             if Instant::now() >= deadline || !events.is_empty() {
@@ -711,11 +742,7 @@ impl Launcher {
                 let name = a.entry.name.clone();
                 // Its node is dead now: free the resources before anyone reopens them.
                 if let Ok(report) = iox::remove_dead_nodes() {
-                    if !report.removed.is_empty() {
-                        events.push(LauncherEvent::CleanedDeadNodes {
-                            nodes: report.removed,
-                        });
-                    }
+                    push_cleaned(&self.own_pids, report.removed, events);
                 }
                 let restart = match policy.mode {
                     RestartMode::Never => Err(format!("died ({exit}); restart policy is `never`")),
@@ -898,6 +925,26 @@ fn external_command(argv: &[String], run: &str, entry: &crate::descriptor::Actor
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn removed_dead_nodes_of_other_processes_are_not_claimed_as_this_runs() {
+        let own: std::collections::HashSet<u32> = [11, 12].into();
+        let mut events = Vec::new();
+        push_cleaned(&own, Vec::new(), &mut events);
+        assert!(events.is_empty(), "nothing removed, nothing said");
+        let removed = vec![("fusion".to_string(), 12), ("fusion".to_string(), 99)];
+        push_cleaned(&own, removed, &mut events);
+        let text = events[0].to_string();
+        assert!(
+            text.starts_with("removed stale resources of dead nodes: fusion (pid 12); and of other processes' (not this run's): fusion (pid 99)"),
+            "{text}"
+        );
+        let mut events = Vec::new();
+        push_cleaned(&own, vec![("sensor".to_string(), 7)], &mut events);
+        assert!(events[0]
+            .to_string()
+            .contains("of other processes (not this run's): sensor (pid 7)"));
+    }
 
     #[test]
     fn only_a_crash_loop_backs_off() {

@@ -877,15 +877,16 @@ impl<'a> Supervise<'a> {
             return;
         }
         let parts: &[ActorKind] = match owed {
-            Owed::Grasp => &[ActorKind::Sensor, ActorKind::Fusion, ActorKind::Grasp],
-            Owed::Direction => &[ActorKind::Encoder, ActorKind::Policy],
-            Owed::Execution => &[ActorKind::Motion],
-            Owed::Look => &[
+            // A view is motion's before it is the sensor's: a move that
+            // hangs owes the grasp report as much as a hung fusion does.
+            Owed::Grasp | Owed::Look => &[
                 ActorKind::Motion,
                 ActorKind::Sensor,
                 ActorKind::Fusion,
                 ActorKind::Grasp,
             ],
+            Owed::Direction => &[ActorKind::Encoder, ActorKind::Policy],
+            Owed::Execution => &[ActorKind::Motion],
         };
         for (name, kind) in &self.kinds {
             if parts.contains(kind) {

@@ -125,7 +125,8 @@ pub enum Action {
 /// The answer a request waits for, and so the parts that owe it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Owed {
-    /// The grasp report: sensor, fusion and grasp.
+    /// The grasp report: motion (which places or drives the camera and
+    /// says where it is), sensor, fusion and grasp.
     Grasp,
     /// The direction: encoder and policy.
     Direction,
@@ -516,7 +517,7 @@ impl EpisodeMachine {
             Owed::Look => {
                 "no grasp report of the look after a grasp (motion, sensor, fusion, grasp)"
             }
-            Owed::Grasp => "no grasp report (sensor, fusion, grasp)",
+            Owed::Grasp => "no grasp report (motion, sensor, fusion, grasp)",
             Owed::Direction => "no direction (encoder, policy)",
         };
         let s = &self.spec;
