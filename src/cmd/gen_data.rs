@@ -40,6 +40,11 @@ pub struct Args {
     /// With --walk-policy: the share of random moves in a walk.
     #[arg(long, default_value_t = 0.2)]
     epsilon: f64,
+    /// Beyond the paper: after each direction's first step, try every
+    /// sequence of up to this many further moves (as the oracle does), so
+    /// its cost within 1 + N moves is exact; walks judge the rest.
+    #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u64).range(0..=3))]
+    lookahead: u64,
     /// Label shard I of N (0-based): the samples k with k % N == I. Default:
     /// JOB_COMPLETION_INDEX/JOB_COMPLETIONS or SLURM_ARRAY_TASK_ID/COUNT,
     /// else every sample. `vantage merge` puts the shards' files together.
@@ -73,6 +78,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         random_searches: args.random_searches,
         walk_policy,
         epsilon: args.epsilon,
+        lookahead: args.lookahead as usize,
         ..LabelConfig::default()
     };
     let counts: Vec<usize> = objects
@@ -95,6 +101,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         voxel_size_m: config.fusion.voxel_size_m,
         walk_policy: args.walk_policy.as_ref().map(shown),
         epsilon: args.walk_policy.as_ref().map(|_| args.epsilon),
+        lookahead: (args.lookahead > 0).then_some(args.lookahead as usize),
         shard: shard.map(|s| HeaderShard {
             index: s.index,
             count: s.count,

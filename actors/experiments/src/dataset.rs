@@ -39,6 +39,10 @@ pub struct Header {
     /// With `walk_policy`: the probability of a random move instead of the policy's, per move.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub epsilon: Option<f64>,
+    /// Further moves tried exhaustively after each direction's first step
+    /// (`gen-data --lookahead`; absent: none, as in the paper).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lookahead: Option<usize>,
     /// A shard's file: which slice of the samples it holds (absent for a
     /// whole run, or a merged one).
     #[serde(default, skip_serializing_if = "Option::is_none")]

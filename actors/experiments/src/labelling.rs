@@ -26,6 +26,12 @@ pub struct LabelConfig {
     pub walk_policy: Option<std::sync::Arc<vantage_episode::Policy>>,
     /// With `walk_policy`: the probability of a random move, per move (default 0.2).
     pub epsilon: f64,
+    /// Beyond the paper: after the first step, every sequence of up to
+    /// this many further valid moves is tried, breadth first as the oracle
+    /// searches (default 0: none). A direction's cost within 1 + lookahead
+    /// moves is then exact, not the walks' estimate; the walks judge the
+    /// directions that need more.
+    pub lookahead: usize,
 }
 
 impl Default for LabelConfig {
@@ -35,6 +41,7 @@ impl Default for LabelConfig {
             max_attempts: 100,
             walk_policy: None,
             epsilon: 0.2,
+            lookahead: 0,
         }
     }
 }
@@ -88,6 +95,10 @@ pub fn direction_outcome(
             quality: look.quality(),
         });
     }
+    let depth = lc.lookahead.min(max.saturating_sub(1));
+    if let Some(found) = search_from(trial, &first, depth, config)? {
+        return Ok(found);
+    }
     // The fix of the second slip: the record starts above any real count.
     let mut best_steps = max + 1;
     let mut best_quality = look.quality();
@@ -132,6 +143,47 @@ pub fn direction_outcome(
             quality: best_quality,
         }
     })
+}
+
+/// The fewest further valid moves from `from` (whose view had no good
+/// grasp, one move made) to a good grasp, breadth first up to `depth`
+/// more, with the best quality at that level; None when none came.
+fn search_from(
+    trial: &mut Trial,
+    from: &Explorer,
+    depth: usize,
+    config: &EpisodeConfig,
+) -> Result<Option<Outcome>, ExperimentError> {
+    let mut frontier = vec![from.clone()];
+    for level in 1..=depth {
+        let mut next = Vec::new();
+        let mut found: Option<f32> = None;
+        for parent in &frontier {
+            for d in Direction::ALL {
+                let to = parent.sphere.step(&parent.view, d);
+                if !trial.valid(parent, &to, config) {
+                    continue;
+                }
+                let mut child = parent.clone();
+                child.view = to;
+                child.moves += 1;
+                let look = trial.look(&mut child, config)?;
+                if look.good() {
+                    found = Some(found.map_or(look.quality(), |q| q.max(look.quality())));
+                } else if level < depth && found.is_none() {
+                    next.push(child);
+                }
+            }
+        }
+        if let Some(quality) = found {
+            return Ok(Some(Outcome {
+                steps: 1 + level,
+                quality,
+            }));
+        }
+        frontier = next;
+    }
+    Ok(None)
 }
 
 /// A labelled sample and the draws it took.
@@ -299,5 +351,30 @@ mod tests {
         assert_eq!(c.object, a.object);
         let r = &c.record;
         assert_eq!(r.steps[r.label], *r.steps.iter().min().unwrap());
+
+        // A lookahead of one further move: the same state; a direction the
+        // walks judged at two moves or fewer is at most that, and one it
+        // judged at two is never said to need one.
+        let ahead = LabelConfig {
+            lookahead: 1,
+            ..lc.clone()
+        };
+        let d = label_sample(&prism, 5, 0, 0, &config, &ahead)
+            .unwrap()
+            .sample;
+        assert_eq!(d.object, a.object);
+        for k in 0..8 {
+            let (walked, exact) = (a.record.steps[k], d.record.steps[k]);
+            if walked <= 2 {
+                assert!(exact <= walked, "direction {k}: {exact} after {walked}");
+            }
+            if exact == 2 {
+                assert!(walked >= 2, "direction {k}");
+            }
+        }
+        assert_eq!(
+            d.record.steps[d.record.label],
+            *d.record.steps.iter().min().unwrap()
+        );
     }
 }
