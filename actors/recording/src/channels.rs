@@ -61,7 +61,10 @@ pub fn json_schema(topic: &str) -> (&'static str, String) {
         names
             .iter()
             .map(|n| {
-                format!(r#""{n}": {{"type": ["number", "null"], "description": "milliseconds"}}"#)
+                // One type, not ["number", "null"]: Lichtblick's schema
+                // reader takes a single type and drops the whole channel
+                // otherwise. A latency not measured is left out instead.
+                format!(r#""{n}": {{"type": "number", "description": "milliseconds; absent when not measured"}}"#)
             })
             .collect::<Vec<_>>()
             .join(", ")
@@ -114,9 +117,67 @@ pub fn json_schema(topic: &str) -> (&'static str, String) {
     (name, text)
 }
 
+/// The first field of `record` whose value is not of the type `schema` (a
+/// JSON schema's text) declares for it (a null included), as "field: what
+/// it is, what the schema says"; None when all match. A field declared
+/// with a list of types (older recordings: `["number", "null"]`) is not
+/// checked.
+pub fn schema_mismatch(schema: &str, record: &serde_json::Value) -> Option<String> {
+    let schema: serde_json::Value = serde_json::from_str(schema).ok()?;
+    let fields = record.as_object()?;
+    for (name, value) in fields {
+        let Some(declared) = schema["properties"][name]["type"].as_str() else {
+            continue; // not declared: nothing to check against
+        };
+        let fits = match declared {
+            "number" => value.is_number(),
+            "integer" => value.is_i64() || value.is_u64(),
+            "boolean" => value.is_boolean(),
+            "string" => value.is_string(),
+            "array" => value.is_array(),
+            "object" => value.is_object(),
+            _ => true,
+        };
+        if !fits {
+            return Some(format!("{name}: {value}, the schema says {declared}"));
+        }
+    }
+    None
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Lichtblick's JSON-schema reader takes one type name per field and
+    /// drops a channel whose schema has a list of them.
+    #[test]
+    fn every_field_of_every_json_schema_has_one_type() {
+        fn single_types(v: &serde_json::Value, at: &str) {
+            if let Some(t) = v.get("type") {
+                assert!(t.is_string(), "{at}: type {t}");
+            }
+            for (k, child) in v.as_object().into_iter().flatten() {
+                if child.is_object() {
+                    single_types(child, &format!("{at}.{k}"));
+                }
+            }
+        }
+        for topic in [CYCLES, DIRECTIONS, EXECUTIONS, EXECUTES, CAMERAS] {
+            let (_, text) = json_schema(topic);
+            single_types(&serde_json::from_str(&text).unwrap(), topic);
+        }
+        let (_, cycles) = json_schema(CYCLES);
+        let bad = serde_json::json!({"episode": 1, "fusion_ms": null});
+        assert_eq!(
+            schema_mismatch(&cycles, &bad).as_deref(),
+            Some("fusion_ms: null, the schema says number")
+        );
+        let good = serde_json::json!({"episode": 1, "fusion_ms": 3.5, "success": true});
+        assert_eq!(schema_mismatch(&cycles, &good), None);
+        let old = r#"{"properties": {"fusion_ms": {"type": ["number", "null"]}}}"#;
+        assert_eq!(schema_mismatch(old, &bad), None);
+    }
 
     #[test]
     fn every_json_schema_is_json() {

@@ -36,6 +36,9 @@ pub struct Recording {
     pub metadata: BTreeMap<String, String>,
     /// None for a finished recording; else why reading stopped early.
     pub cut_short: Option<String>,
+    /// Each JSON topic's schema text, as the file holds it: its messages
+    /// are checked against it (an older file's own, not today's).
+    pub json_schemas: BTreeMap<String, String>,
 }
 
 /// Which of a cycle's clouds.
@@ -125,6 +128,7 @@ impl Recording {
             .map_err(|e| unreadable(e.to_string()))?;
         let mut messages = Vec::new();
         let mut cut_short = None;
+        let mut json_schemas = BTreeMap::new();
         for m in stream {
             match m {
                 Ok(m) => messages.push(RecordedMessage {
@@ -134,7 +138,19 @@ impl Recording {
                         .schema
                         .as_ref()
                         .map_or(String::new(), |s| s.name.clone()),
-                    encoding: m.channel.message_encoding.clone(),
+                    encoding: {
+                        if let Some(s) = m
+                            .channel
+                            .schema
+                            .as_ref()
+                            .filter(|s| s.encoding == "jsonschema")
+                        {
+                            json_schemas
+                                .entry(m.channel.topic.clone())
+                                .or_insert_with(|| String::from_utf8_lossy(&s.data).into_owned());
+                        }
+                        m.channel.message_encoding.clone()
+                    },
                     log_time: m.log_time,
                     data: m.data.into_owned(),
                 }),
@@ -164,6 +180,7 @@ impl Recording {
             messages,
             metadata: read_metadata(&bytes),
             cut_short,
+            json_schemas,
         })
     }
 
@@ -219,7 +236,13 @@ impl Recording {
                 ("protobuf", "foxglove.JointStates") => self.decode::<JointStates>(i).map(drop),
                 ("protobuf", "foxglove.Log") => self.decode::<Log>(i).map(drop),
                 ("json", _) => match self.json(i)? {
-                    serde_json::Value::Object(_) => Ok(()),
+                    v @ serde_json::Value::Object(_) => {
+                        let schema = self.json_schemas.get(&m.topic).map_or("", String::as_str);
+                        match crate::channels::schema_mismatch(schema, &v) {
+                            None => Ok(()),
+                            Some(why) => Err(self.decode_error(i, why)),
+                        }
+                    }
                     _ => Err(self.decode_error(i, "not a JSON object".into())),
                 },
                 (encoding, schema) => Err(self.decode_error(

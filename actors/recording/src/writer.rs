@@ -361,7 +361,7 @@ impl Recorder {
             "encoder_ms": ms(Stage::Fusion, Stage::Encoder),
             "policy_ms": ms(Stage::Encoder, Stage::Policy),
         });
-        self.write_json(DIRECTIONS, t, &record)
+        self.write_json(DIRECTIONS, t, &without_nulls(record))
     }
 
     /// A request to execute a grasp: the grasp chosen, drawn apart.
@@ -435,6 +435,15 @@ fn free_bytes(dir: &Path) -> Option<u64> {
     (rc == 0).then(|| st.f_bavail as u64 * st.f_frsize as u64)
 }
 
+/// The record without its null fields: a latency not measured is left out
+/// (its schema says "number", which a viewer checks).
+fn without_nulls(mut record: serde_json::Value) -> serde_json::Value {
+    if let Some(fields) = record.as_object_mut() {
+        fields.retain(|_, v| !v.is_null());
+    }
+    record
+}
+
 /// Milliseconds from stamp `a` to stamp `b`, when both are set in order.
 fn span_ms(a: u64, b: u64) -> Option<f64> {
     (a > 0 && b >= a).then(|| (b - a) as f64 / 1e6)
@@ -450,7 +459,7 @@ fn cycle_record(g: &GraspReport) -> serde_json::Value {
     } else {
         "motion_ms"
     };
-    json!({
+    without_nulls(json!({
         "episode": g.tag.episode, "cycle": g.tag.cycle, "attempt": g.tag.attempt,
         "seed": g.tag.seed,
         "success": g.success == 1, "quality_deg": g.quality_deg,
@@ -462,7 +471,7 @@ fn cycle_record(g: &GraspReport) -> serde_json::Value {
         "grasp_ms": ms(Stage::Fusion, Stage::Grasp),
         "capture_to_grasp_ms": ms(Stage::Capture, Stage::Grasp),
         "stamps_ns": g.tag.stamps_ns,
-    })
+    }))
 }
 
 fn iso(p: &Pose) -> Isometry3<f64> {
