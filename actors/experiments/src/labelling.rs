@@ -160,14 +160,9 @@ fn search_from(
         let mut found: Option<f32> = None;
         for parent in &frontier {
             for d in Direction::ALL {
-                let to = parent.sphere.step(&parent.view, d);
-                if !trial.valid(parent, &to, config) {
+                let Some((child, look)) = trial.look_from(parent, d, config)? else {
                     continue;
-                }
-                let mut child = parent.clone();
-                child.view = to;
-                child.moves += 1;
-                let look = trial.look(&mut child, config)?;
+                };
                 if look.good() {
                     found = Some(found.map_or(look.quality(), |q| q.max(look.quality())));
                 } else if level < depth && found.is_none() {

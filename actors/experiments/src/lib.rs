@@ -112,6 +112,26 @@ impl Trial {
             && (!config.check_reach || self.world.reachable(&ex.sphere.camera_pose(view)))
     }
 
+    /// The state one move in direction `d` from `parent` and its view, or
+    /// None when that view is not valid (the searches' step: no
+    /// replacement, unlike an episode's move).
+    pub fn look_from(
+        &mut self,
+        parent: &Explorer,
+        d: Direction,
+        config: &EpisodeConfig,
+    ) -> Result<Option<(Explorer, Look)>, ExperimentError> {
+        let to = parent.sphere.step(&parent.view, d);
+        if !self.valid(parent, &to, config) {
+            return Ok(None);
+        }
+        let mut child = parent.clone();
+        child.view = to;
+        child.moves += 1;
+        let look = self.look(&mut child, config)?;
+        Ok(Some((child, look)))
+    }
+
     /// One move in `asked`, or a random valid replacement (docs/method.md section 3).
     pub fn move_or_replace(
         &self,
@@ -418,14 +438,9 @@ pub fn search(
         let mut best = 0.0f32;
         for (parent, seq) in &frontier {
             for d in Direction::ALL {
-                let to = parent.sphere.step(&parent.view, d);
-                if !trial.valid(parent, &to, config) {
+                let Some((child, look)) = trial.look_from(parent, d, config)? else {
                     continue;
-                }
-                let mut child = parent.clone();
-                child.view = to;
-                child.moves += 1;
-                let look = trial.look(&mut child, config)?;
+                };
                 best = best.max(look.quality());
                 let mut path = seq.clone();
                 path.push(d);

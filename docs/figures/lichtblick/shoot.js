@@ -9,6 +9,12 @@ const OUT = process.argv[2] || "/tmp/lichtblick-work/shots";
 const BASE = "http://127.0.0.1:8080/";
 // recording starts at 1797570403.088977432; +53.9 s = episode 8 after its grasp was chosen, during execution
 const TIME = process.env.LB_TIME || "1797570457.000000000";
+// The raw-cloud pictures: LB_LAYOUT=vantage-layout-raw.json LB_OVERVIEW=lichtblick-raw.png
+// LB_PLOT=lichtblick-stages.png LB_PLOT_TITLE="each stage per cycle".
+const LAYOUT = process.env.LB_LAYOUT || "vantage-layout.json";
+const OVERVIEW = process.env.LB_OVERVIEW || "lichtblick-3d.png";
+const PLOT = process.env.LB_PLOT || "lichtblick-plot.png";
+const PLOT_TITLE = process.env.LB_PLOT_TITLE || "/arm/joints positions";
 const FLAGS = ["--use-gl=angle", "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--ignore-gpu-blocklist", "--no-sandbox"];
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
 
@@ -25,7 +31,7 @@ const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
   page.on("response", (r) => { if (r.status() >= 400) logs.push(`[http ${r.status()}] ${r.url()}`); });
 
   const url = `${BASE}?ds=remote-file&ds.url=${encodeURIComponent(BASE + "recording.mcap")}` +
-    `&layoutUrl=${encodeURIComponent(BASE + "vantage-layout.json")}&time=${TIME}`;
+    `&layoutUrl=${encodeURIComponent(BASE + LAYOUT)}&time=${TIME}`;
   console.log("open", url);
   await page.goto(url);
   await page.waitForSelector("canvas", { timeout: 60000 });
@@ -43,13 +49,13 @@ const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
   const left = page.locator('[data-testid="left-sidebar-button"]');
   if ((await left.getAttribute("aria-label")) === "Hide left sidebar") { await left.click(); await sleep(1500); }
   await page.mouse.move(900, 795); await sleep(1000); // no tooltip in the picture
-  await page.screenshot({ path: path.join(OUT, "lichtblick-3d.png") });
+  await page.screenshot({ path: path.join(OUT, OVERVIEW) });
 
   // 2) Plot panel maximised (its toolbar's "fullscreen" button), then back
-  const plot = page.locator(".mosaic-window", { hasText: "/arm/joints positions" }).first();
+  const plot = page.locator(".mosaic-window", { hasText: PLOT_TITLE }).first();
   await plot.hover(); await plot.locator('button[title="fullscreen"]').click(); await sleep(2500);
   await page.mouse.move(900, 795); await sleep(800);
-  await page.screenshot({ path: path.join(OUT, "lichtblick-plot.png") });
+  await page.screenshot({ path: path.join(OUT, PLOT) });
   await page.keyboard.press("Escape"); await sleep(1500);
   if (await page.locator('button[title="Exit fullscreen"]').count()) { await page.locator('button[title="Exit fullscreen"]').first().click(); await sleep(1500); }
 
