@@ -114,35 +114,87 @@ pub fn json_schema(topic: &str) -> (&'static str, String) {
         ),
     };
     let text = format!(r#"{{"title": "{name}", "type": "object", "properties": {{{fields}}}}}"#);
-    (name, text)
+    (name, with_constraints(topic, &text))
 }
 
-/// The first field of `record` whose value is not of the type `schema` (a
-/// JSON schema's text) declares for it (a null included), as "field: what
-/// it is, what the schema says"; None when all match. A field declared
-/// with a list of types (older recordings: `["number", "null"]`) is not
-/// checked.
+/// `text` with what a reader can check beyond types: every field the
+/// writer always writes is required (a latency not measured is left out,
+/// and a direction's record has no seed), and counts are at least 0.
+fn with_constraints(topic: &str, text: &str) -> String {
+    let Ok(mut schema) = serde_json::from_str::<serde_json::Value>(text) else {
+        return text.to_string(); // the unit test below says which
+    };
+    let names: Vec<String> = schema["properties"]
+        .as_object()
+        .map(|p| p.keys().cloned().collect())
+        .unwrap_or_default();
+    let required: Vec<String> = names
+        .into_iter()
+        .filter(|n| !n.ends_with("_ms") && !(topic == DIRECTIONS && n == "seed"))
+        .collect();
+    if let Some(props) = schema["properties"].as_object_mut() {
+        for field in props.values_mut() {
+            if field["type"] == "integer" {
+                field["minimum"] = 0.into();
+            }
+        }
+    }
+    schema["required"] = required.into();
+    schema.to_string()
+}
+
+/// What is wrong with `record` by `schema` (a JSON schema's text, as the
+/// file holds it), or None: a schema that is not JSON or declares an
+/// unknown type, a required field missing, a value not of its declared type
+/// (a null included) or below its minimum. A field declared with a list of
+/// types (older recordings: `["number", "null"]`) is not type-checked.
 pub fn schema_mismatch(schema: &str, record: &serde_json::Value) -> Option<String> {
-    let schema: serde_json::Value = serde_json::from_str(schema).ok()?;
-    let fields = record.as_object()?;
+    let schema: serde_json::Value = match serde_json::from_str(schema) {
+        Ok(v @ serde_json::Value::Object(_)) => v,
+        Ok(_) => return Some("its channel's schema is not a JSON object".into()),
+        Err(e) => return Some(format!("its channel's schema is not JSON ({e})")),
+    };
+    let Some(fields) = record.as_object() else {
+        return Some("not a JSON object".into());
+    };
+    let required = schema["required"].as_array().into_iter().flatten();
+    if let Some(missing) = required
+        .filter_map(|r| r.as_str())
+        .find(|r| !fields.contains_key(*r))
+    {
+        return Some(format!("{missing} is missing, the schema requires it"));
+    }
     for (name, value) in fields {
-        let Some(declared) = schema["properties"][name]["type"].as_str() else {
-            continue; // not declared: nothing to check against
-        };
-        let fits = match declared {
-            "number" => value.is_number(),
-            "integer" => value.is_i64() || value.is_u64(),
-            "boolean" => value.is_boolean(),
-            "string" => value.is_string(),
-            "array" => value.is_array(),
-            "object" => value.is_object(),
-            _ => true,
-        };
-        if !fits {
-            return Some(format!("{name}: {value}, the schema says {declared}"));
+        let declared = &schema["properties"][name];
+        if let Some(why) = field_mismatch(declared, value) {
+            return Some(format!("{name}: {value}, {why}"));
         }
     }
     None
+}
+
+/// Why `value` does not fit `declared` (a property's schema), or None.
+fn field_mismatch(declared: &serde_json::Value, value: &serde_json::Value) -> Option<String> {
+    let Some(kind) = declared["type"].as_str() else {
+        return None; // undeclared, or a list of types: nothing to check against
+    };
+    let fits = match kind {
+        "number" => value.is_number(),
+        "integer" => value.is_i64() || value.is_u64(),
+        "boolean" => value.is_boolean(),
+        "string" => value.is_string(),
+        "array" => value.is_array(),
+        "object" => value.is_object(),
+        "null" => value.is_null(),
+        other => return Some(format!("the schema declares an unknown type {other:?}")),
+    };
+    if !fits {
+        return Some(format!("the schema says {kind}"));
+    }
+    match (declared["minimum"].as_f64(), value.as_f64()) {
+        (Some(min), Some(v)) if v < min => Some(format!("the schema says at least {min}")),
+        _ => None,
+    }
 }
 
 #[cfg(test)]
@@ -168,15 +220,41 @@ mod tests {
             single_types(&serde_json::from_str(&text).unwrap(), topic);
         }
         let (_, cycles) = json_schema(CYCLES);
-        let bad = serde_json::json!({"episode": 1, "fusion_ms": null});
+        let record = serde_json::json!({"episode": 1, "cycle": 0, "attempt": 1, "seed": 4,
+            "success": true, "quality_deg": 170.0, "object_points": 12, "plans": 2,
+            "stamps_ns": [1, 2], "fusion_ms": 3.5});
+        assert_eq!(schema_mismatch(&cycles, &record), None);
+        let mut bad = record.clone();
+        bad["fusion_ms"] = serde_json::Value::Null;
         assert_eq!(
             schema_mismatch(&cycles, &bad).as_deref(),
             Some("fusion_ms: null, the schema says number")
         );
-        let good = serde_json::json!({"episode": 1, "fusion_ms": 3.5, "success": true});
-        assert_eq!(schema_mismatch(&cycles, &good), None);
         let old = r#"{"properties": {"fusion_ms": {"type": ["number", "null"]}}}"#;
         assert_eq!(schema_mismatch(old, &bad), None);
+        let without = |field: &str| {
+            let mut r = record.clone();
+            r.as_object_mut().unwrap().remove(field);
+            r
+        };
+        assert_eq!(
+            schema_mismatch(&cycles, &without("quality_deg")).as_deref(),
+            Some("quality_deg is missing, the schema requires it")
+        );
+        assert_eq!(schema_mismatch(&cycles, &without("fusion_ms")), None);
+        let mut negative = record.clone();
+        negative["episode"] = (-1).into();
+        assert_eq!(
+            schema_mismatch(&cycles, &negative).as_deref(),
+            Some("episode: -1, the schema says at least 0")
+        );
+        for broken in ["{not json", "", "[1]"] {
+            assert!(schema_mismatch(broken, &record).is_some(), "{broken:?}");
+        }
+        let unknown = r#"{"properties": {"episode": {"type": "bogus"}}}"#;
+        assert!(
+            schema_mismatch(unknown, &record).is_some_and(|w| w.contains("unknown type \"bogus\""))
+        );
     }
 
     #[test]

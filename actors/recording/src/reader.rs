@@ -171,9 +171,12 @@ impl Recording {
         if cut_short.is_none() && !finished {
             cut_short = Some("the file ends before its summary (not finished)".into());
         }
-        if messages.is_empty() && !finished {
+        if messages.is_empty() && (!finished || cut_short.is_some()) {
+            // Nothing readable: a finished file whose chunks this reader
+            // cannot open (compressed: vantage writes them uncompressed and
+            // builds no decompressor) is no recording to list.
             let why = cut_short.unwrap_or_default();
-            return Err(unreadable(format!("no complete chunk ({why})")));
+            return Err(unreadable(format!("no readable chunk ({why})")));
         }
         Ok(Self {
             path: path.to_path_buf(),
@@ -235,16 +238,14 @@ impl Recording {
                 ("protobuf", "foxglove.SceneUpdate") => self.decode::<SceneUpdate>(i).map(drop),
                 ("protobuf", "foxglove.JointStates") => self.decode::<JointStates>(i).map(drop),
                 ("protobuf", "foxglove.Log") => self.decode::<Log>(i).map(drop),
-                ("json", _) => match self.json(i)? {
-                    v @ serde_json::Value::Object(_) => {
-                        let schema = self.json_schemas.get(&m.topic).map_or("", String::as_str);
-                        match crate::channels::schema_mismatch(schema, &v) {
-                            None => Ok(()),
-                            Some(why) => Err(self.decode_error(i, why)),
-                        }
+                ("json", _) => {
+                    let record = self.json(i)?;
+                    let schema = self.json_schemas.get(&m.topic).map_or("", String::as_str);
+                    match crate::channels::schema_mismatch(schema, &record) {
+                        None => Ok(()),
+                        Some(why) => Err(self.decode_error(i, why)),
                     }
-                    _ => Err(self.decode_error(i, "not a JSON object".into())),
-                },
+                }
                 (encoding, schema) => Err(self.decode_error(
                     i,
                     format!("no decoder for {encoding} messages of schema {schema:?}"),
