@@ -130,7 +130,10 @@ fn with_constraints(topic: &str, text: &str) -> String {
         .unwrap_or_default();
     let required: Vec<String> = names
         .into_iter()
-        .filter(|n| !n.ends_with("_ms") && !(topic == DIRECTIONS && n == "seed"))
+        .filter(|n| {
+            let optional = n.ends_with("_ms") || (topic == DIRECTIONS && n == "seed");
+            !optional
+        })
         .collect();
     if let Some(props) = schema["properties"].as_object_mut() {
         for field in props.values_mut() {
