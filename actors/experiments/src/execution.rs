@@ -54,14 +54,22 @@ fn unchecked(g: &Grasp, model: &HoldModel) -> PlannedGrasp {
 /// The next grasp to try: the best plan not near a failed one; with no plan
 /// at all, the first attempt executes the grasp the episode found, as the
 /// paper's protocol would.
-fn choose(
+/// The grasps worth executing on `fused`, most likely to hold first (none
+/// when no pair passes).
+pub fn plans_on(
     fused: &vantage_perception::FusionOutput,
+    config: &EpisodeConfig,
+) -> Vec<PlannedGrasp> {
+    plan(fused, &config.grasp, &config.grasp.hold).unwrap_or_default()
+}
+
+fn choose(
+    plans: &[PlannedGrasp],
     found: Option<&Grasp>,
     failed: &[[P3; 2]],
     config: &EpisodeConfig,
 ) -> Option<PlannedGrasp> {
-    let planned = plan(fused, &config.grasp, &config.grasp.hold).ok();
-    let best = planned.and_then(|plans| plans.into_iter().find(|p| !near_failed(p, failed)));
+    let best = plans.iter().find(|p| !near_failed(p, failed)).cloned();
     match (best, failed.is_empty(), found) {
         (Some(c), _, _) => Some(c),
         (None, true, Some(g)) => Some(unchecked(g, &config.grasp.hold)),
@@ -115,7 +123,10 @@ pub fn execute(
     let Ending {
         explorer: mut ex,
         mut fused,
+        plans,
     } = ending;
+    // Planned once per cloud: again only after a look replaced it.
+    let mut plans = plans.unwrap_or_else(|| plans_on(&fused, config));
     let mut attempts = Vec::new();
     let mut failed: Vec<[P3; 2]> = Vec::new();
     let mut looked_again = false;
@@ -125,7 +136,7 @@ pub fn execute(
         stopped: Some(why),
     };
     for _ in 0..max_attempts.max(1) {
-        let Some(chosen) = choose(&fused, found, &failed, config) else {
+        let Some(chosen) = choose(&plans, found, &failed, config) else {
             return Ok(stop(
                 attempts,
                 "no untried grasp with a clear approach".into(),
@@ -159,6 +170,9 @@ pub fn execute(
         match recover(trial, &mut ex, &mut fused, &before, config)? {
             Ok(again) => looked_again = again,
             Err(why) => return Ok(stop(attempts, why)),
+        }
+        if looked_again {
+            plans = plans_on(&fused, config);
         }
     }
     Ok(stop(

@@ -35,6 +35,7 @@ pub use vantage_episode::EpisodeConfig;
 use vantage_episode::{
     depth_view, end_after, initial_sphere, scene_at, settle_trial, EpisodeEnd, Stream,
 };
+use vantage_perception::grasp::PlannedGrasp;
 use vantage_perception::{encode, synthesize, Fusion, FusionOutput, Grasp, GraspError};
 use vantage_physics::World;
 use vantage_scene::camera::{Renderer, Scene};
@@ -305,6 +306,9 @@ pub struct Ending {
     pub explorer: Explorer,
     /// The fused data after the last view.
     pub fused: FusionOutput,
+    /// The grasps planned on `fused`, when the exploration planned them
+    /// already (to judge whether to explore on); None: not yet planned.
+    pub plans: Option<Vec<PlannedGrasp>>,
 }
 
 /// Runs one episode of `method` on `trial` (docs/method.md section 2).
@@ -339,7 +343,7 @@ pub fn explore_for(
     let mut ex = Explorer::new(&mut Stream::InitialView.rng(trial.seed), config);
     let mut episode = Episode::new(method.name(), trial, ex.start);
     let mut found: Option<EpisodeEnd> = None;
-    let mut last_good: Option<FusionOutput> = None;
+    let mut last_good: Option<(FusionOutput, Option<Vec<PlannedGrasp>>)> = None;
     for step in 0..=config.max_steps {
         let look = trial.look(&mut ex, config)?;
         episode.qualities.push(look.quality());
@@ -348,8 +352,12 @@ pub fn explore_for(
             let mut margin = None;
             if let Ok(g) = &look.grasp {
                 episode.grasp = Some(g.clone());
-                margin = for_hold.then(|| best_margin(&look.fused, config)).flatten();
-                last_good = Some(look.fused.clone());
+                let plans = for_hold.then(|| execution::plans_on(&look.fused, config));
+                margin = plans
+                    .as_ref()
+                    .and_then(|p| p.first())
+                    .map(|p| p.margin() as f64);
+                last_good = Some((look.fused.clone(), plans));
             }
             if found.is_none() {
                 // Good from the first view is an easy case, not counted in the protocol.
@@ -363,9 +371,10 @@ pub fn explore_for(
                 if for_hold && episode.hard && found.is_some() {
                     episode.executed_after = Some(step);
                 }
-                let ending = last_good.map(|fused| Ending {
+                let ending = last_good.map(|(fused, plans)| Ending {
                     explorer: ex,
                     fused,
+                    plans,
                 });
                 return Ok((episode, ending));
             }
@@ -389,13 +398,6 @@ pub fn explore_for(
         episode.made.push(outcome.direction().name().to_string());
     }
     Ok((episode, None))
-}
-
-/// The best grip margin among `fused`'s planned grasps (the grasp actor's
-/// plans carry the same), None when no grasp has a clear approach.
-fn best_margin(fused: &FusionOutput, config: &EpisodeConfig) -> Option<f64> {
-    let plans = vantage_perception::grasp::plan(fused, &config.grasp, &config.grasp.hold).ok()?;
-    plans.first().map(|p| p.margin() as f64)
 }
 
 /// The oracle (docs/method.md section 9): breadth-first search over every
@@ -427,6 +429,7 @@ pub fn search(
         let ending = Ending {
             explorer: ex,
             fused: look.fused,
+            plans: None,
         };
         return Ok((episode, Some(ending)));
     }
@@ -454,6 +457,7 @@ pub fn search(
                     let ending = Ending {
                         explorer: child,
                         fused: look.fused,
+                        plans: None,
                     };
                     return Ok((episode, Some(ending)));
                 }

@@ -146,17 +146,22 @@ fn with_constraints(topic: &str, text: &str) -> String {
     schema.to_string()
 }
 
-/// What is wrong with `record` by `schema` (a JSON schema's text, as the
-/// file holds it), or None: a schema that is not JSON or declares an
-/// unknown type, a required field missing, a value not of its declared type
-/// (a null included) or below its minimum. A field declared with a list of
-/// types (older recordings: `["number", "null"]`) is not type-checked.
-pub fn schema_mismatch(schema: &str, record: &serde_json::Value) -> Option<String> {
-    let schema: serde_json::Value = match serde_json::from_str(schema) {
-        Ok(v @ serde_json::Value::Object(_)) => v,
-        Ok(_) => return Some("its channel's schema is not a JSON object".into()),
-        Err(e) => return Some(format!("its channel's schema is not JSON ({e})")),
-    };
+/// A JSON schema's text as a JSON object, or why it is none.
+pub fn parse_schema(text: &str) -> Result<serde_json::Value, String> {
+    match serde_json::from_str(text) {
+        Ok(v @ serde_json::Value::Object(_)) => Ok(v),
+        Ok(_) => Err("its channel's schema is not a JSON object".into()),
+        Err(e) => Err(format!("its channel's schema is not JSON ({e})")),
+    }
+}
+
+/// What is wrong with `record` by `schema` (a channel's JSON schema as the
+/// file holds it, parsed by [`parse_schema`]), or None: a schema that
+/// declares an unknown type, a required field missing, a value not of its
+/// declared type (a null included) or below its minimum. A field declared
+/// with a list of types (older recordings: `["number", "null"]`) is not
+/// type-checked.
+pub fn record_mismatch(schema: &serde_json::Value, record: &serde_json::Value) -> Option<String> {
     let Some(fields) = record.as_object() else {
         return Some("not a JSON object".into());
     };
@@ -203,6 +208,14 @@ fn field_mismatch(declared: &serde_json::Value, value: &serde_json::Value) -> Op
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A record judged by a schema's text, as the reader judges it.
+    fn schema_mismatch(schema: &str, record: &serde_json::Value) -> Option<String> {
+        match parse_schema(schema) {
+            Ok(schema) => record_mismatch(&schema, record),
+            Err(why) => Some(why),
+        }
+    }
 
     /// Lichtblick's JSON-schema reader takes one type name per field and
     /// drops a channel whose schema has a list of them.

@@ -130,6 +130,18 @@ impl Recording {
         let mut cut_short = None;
         let mut json_schemas = BTreeMap::new();
         for m in stream {
+            if let Ok(m) = &m {
+                let json = m
+                    .channel
+                    .schema
+                    .as_ref()
+                    .filter(|s| s.encoding == "jsonschema");
+                if let Some(s) = json {
+                    json_schemas
+                        .entry(m.channel.topic.clone())
+                        .or_insert_with(|| String::from_utf8_lossy(&s.data).into_owned());
+                }
+            }
             match m {
                 Ok(m) => messages.push(RecordedMessage {
                     topic: m.channel.topic.clone(),
@@ -138,19 +150,7 @@ impl Recording {
                         .schema
                         .as_ref()
                         .map_or(String::new(), |s| s.name.clone()),
-                    encoding: {
-                        if let Some(s) = m
-                            .channel
-                            .schema
-                            .as_ref()
-                            .filter(|s| s.encoding == "jsonschema")
-                        {
-                            json_schemas
-                                .entry(m.channel.topic.clone())
-                                .or_insert_with(|| String::from_utf8_lossy(&s.data).into_owned());
-                        }
-                        m.channel.message_encoding.clone()
-                    },
+                    encoding: m.channel.message_encoding.clone(),
                     log_time: m.log_time,
                     data: m.data.into_owned(),
                 }),
@@ -229,6 +229,14 @@ impl Recording {
     /// first message that does not decode is the error.
     pub fn check(&self) -> Result<(), ReadError> {
         use foxglove::messages::{FrameTransforms, JointStates, Log, SceneUpdate};
+        // Each channel's schema parsed once; a JSON channel without one is
+        // judged as one whose schema is empty (not JSON).
+        let schemas: BTreeMap<&str, Result<serde_json::Value, String>> = self
+            .json_schemas
+            .iter()
+            .map(|(topic, text)| (topic.as_str(), crate::channels::parse_schema(text)))
+            .collect();
+        let no_schema = crate::channels::parse_schema("");
         for (i, m) in self.messages.iter().enumerate() {
             match (m.encoding.as_str(), m.schema.as_str()) {
                 ("protobuf", "foxglove.PointCloud") => self.decode::<PointCloud>(i).map(drop),
@@ -240,8 +248,11 @@ impl Recording {
                 ("protobuf", "foxglove.Log") => self.decode::<Log>(i).map(drop),
                 ("json", _) => {
                     let record = self.json(i)?;
-                    let schema = self.json_schemas.get(&m.topic).map_or("", String::as_str);
-                    match crate::channels::schema_mismatch(schema, &record) {
+                    let why = match schemas.get(m.topic.as_str()).unwrap_or(&no_schema) {
+                        Ok(schema) => crate::channels::record_mismatch(schema, &record),
+                        Err(why) => Some(why.clone()),
+                    };
+                    match why {
                         None => Ok(()),
                         Some(why) => Err(self.decode_error(i, why)),
                     }
