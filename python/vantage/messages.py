@@ -438,7 +438,7 @@ class FrameHeader(ctypes.Structure):
 
 
 class FusedHeader(ctypes.Structure):
-    """`vantage.FusedHeader.v2`: 480 bytes, align 8 (docs/schemas.md)."""
+    """`vantage.FusedHeader.v3`: 480 bytes, align 8 (docs/schemas.md)."""
 
     _fields_ = [
         ("tag", Tag),
@@ -467,7 +467,7 @@ class FusedHeader(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The cross-language type name iceoryx2 matches."""
-        return "vantage.FusedHeader.v2"
+        return "vantage.FusedHeader.v3"
 
 
 class GraspPlan(ctypes.Structure):

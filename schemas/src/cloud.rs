@@ -15,6 +15,12 @@ pub trait CloudMessage: Copy {
     /// Checks the header's own fields and returns how many points its
     /// payload must hold.
     fn declared_points(&self) -> Result<usize, ValidationError>;
+
+    /// Checks what the payload's points mean, once they are known to be
+    /// as many as declared and finite (none to check by default).
+    fn check_payload(&self, _points: &[Point]) -> Result<(), ValidationError> {
+        Ok(())
+    }
 }
 
 /// A received cloud whose header and payload agree and whose points are all
@@ -42,6 +48,7 @@ impl<'a, H: CloudMessage> Cloud<'a, H> {
                 index,
             });
         }
+        header.check_payload(points)?;
         Ok(Self { header, points })
     }
 
@@ -66,8 +73,8 @@ impl Cloud<'_, FusedHeader> {
         &self.points[..self.counts().0]
     }
 
-    /// For each object point, the camera position that last saw it.
-    pub fn object_views(&self) -> &[Point] {
+    /// For each object point, its unit surface normal.
+    pub fn object_normals(&self) -> &[Point] {
         let (o, _) = self.counts();
         &self.points[o..2 * o]
     }
@@ -118,6 +125,22 @@ impl CloudMessage for FusedHeader {
         finite("first_centroid", &self.first_centroid.map(f64::from))?;
         let (o, t, u) = (self.object, self.table, self.unexplored);
         Ok(2 * o as usize + t as usize + u as usize)
+    }
+
+    /// The normals are unit vectors: grasp synthesis orients by them and
+    /// splits a thin wall's faces by their angles.
+    fn check_payload(&self, points: &[Point]) -> Result<(), ValidationError> {
+        let o = self.object as usize;
+        let normals = &points[o..2 * o];
+        let length = |p: &Point| ((p.x * p.x + p.y * p.y + p.z * p.z) as f64).sqrt();
+        match normals.iter().position(|n| (length(n) - 1.0).abs() > 1e-3) {
+            Some(index) => Err(ValidationError::NotUnit {
+                field: "object_normals",
+                index,
+                length: length(&normals[index]),
+            }),
+            None => Ok(()),
+        }
     }
 }
 
@@ -170,11 +193,19 @@ mod tests {
             unexplored: 3,
             ..Default::default()
         };
-        let points: Vec<Point> = (0..8).map(|i| Point::new(i as f32, 0.0, 0.0)).collect();
+        let mut points: Vec<Point> = (0..8).map(|i| Point::new(i as f32, 0.0, 0.0)).collect();
+        // Slots 2 and 3 are the object's normals: they must be unit vectors.
+        let bad = Cloud::check(header, &points).unwrap_err();
+        assert_eq!(
+            bad.to_string(),
+            "field `object_normals` element 0 has length 2, not 1 (a unit vector)"
+        );
+        points[2] = Point::new(0.0, 0.0, 1.0);
+        points[3] = Point::new(0.0, -1.0, 0.0);
         let fused = Cloud::check(header, &points).unwrap();
         let xs = |s: &[Point]| s.iter().map(|p| p.x).collect::<Vec<_>>();
         assert_eq!(xs(fused.object()), [0.0, 1.0]);
-        assert_eq!(xs(fused.object_views()), [2.0, 3.0]);
+        assert_eq!(xs(fused.object_normals()), [0.0, 0.0]);
         assert_eq!(xs(fused.table()), [4.0]);
         assert_eq!(xs(fused.unexplored()), [5.0, 6.0, 7.0]);
         // A header that claims more than the payload holds has no view.

@@ -226,11 +226,12 @@ pub struct FrameHeader {
 }
 
 /// Fusion to grasp and encoder: the fused episode so far. The payload holds
-/// `object` object points, then `object` viewpoints (the camera position
-/// that last saw each object point), then `table` table points, then
-/// `unexplored` unexplored points, all world frame.
+/// `object` object points, then `object` unit normals (one per object point,
+/// its surface's, facing the cameras that saw it), then `table` table
+/// points, then `unexplored` unexplored points, all world frame. (v2 carried
+/// the camera position that last saw each point where v3 has its normal.)
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("vantage.FusedHeader.v2")]
+#[type_name("vantage.FusedHeader.v3")]
 #[repr(C)]
 pub struct FusedHeader {
     /// The frame's tag, with the Fusion stamp added.
@@ -243,9 +244,9 @@ pub struct FusedHeader {
     pub first_centroid: [f32; 3],
     /// Frames fused in this episode so far, this one included (1 after the initial view).
     pub frames: u32,
-    /// Number of object points, which open the payload (and of viewpoints, which follow them).
+    /// Number of object points, which open the payload (and of their normals, which follow them).
     pub object: u32,
-    /// Number of table points (the plane's inliers), after the viewpoints.
+    /// Number of table points (the plane's inliers), after the normals.
     pub table: u32,
     /// Number of unexplored points, which close the payload.
     pub unexplored: u32,

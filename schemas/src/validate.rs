@@ -28,6 +28,15 @@ pub enum ValidationError {
         /// Largest allowed value, inclusive.
         max: f64,
     },
+    /// A vector that must be of unit length is not.
+    NotUnit {
+        /// Name of the offending field.
+        field: &'static str,
+        /// Index of the first such vector in the field.
+        index: usize,
+        /// Its length.
+        length: f64,
+    },
     /// A count that a header declares disagrees with what was received.
     LengthMismatch {
         /// Name of the declaring field (`points`, `point_count`, `width * height`).
@@ -52,6 +61,14 @@ impl fmt::Display for ValidationError {
                 min,
                 max,
             } => write!(f, "field `{field}` = {value} is outside [{min}, {max}]"),
+            ValidationError::NotUnit {
+                field,
+                index,
+                length,
+            } => write!(
+                f,
+                "field `{field}` element {index} has length {length}, not 1 (a unit vector)"
+            ),
             ValidationError::LengthMismatch {
                 field,
                 declared,

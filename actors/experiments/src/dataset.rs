@@ -109,7 +109,7 @@ impl Sample {
         let r = &self.record;
         let fused = FusionOutput {
             object: self.object.clone(),
-            object_views: Vec::new(),
+            object_normals: Vec::new(),
             table: Vec::new(),
             plane: r.plane,
             unexplored: self.unexplored.clone(),

@@ -120,7 +120,7 @@ mod tests {
 
     fn fused(object: Vec<P3>, unexplored: Vec<P3>) -> FusionOutput {
         FusionOutput {
-            object_views: vec![Point3::origin(); object.len()],
+            object_normals: vec![nalgebra::Vector3::z(); object.len()],
             object,
             table: vec![],
             plane: Plane {

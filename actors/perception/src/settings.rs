@@ -2,6 +2,7 @@
 //! is configured, so that a setting can never make a core allocate without
 //! bound, loop for ever or divide by zero.
 
+use crate::fusion::voxel_grid::DenseVoxelGrid;
 use crate::fusion::{GRID_BUDGET_BYTES, MAX_UNEXPLORED_POINTS};
 use crate::{FusionConfig, GraspConfig, HafConfig};
 
@@ -210,8 +211,9 @@ impl FusionConfig {
         let v = self.voxel_size_m as f64;
         let side = |extent: f32| (extent as f64 / v).ceil() + 1.0;
         let cells = side(2.0 * self.crop_half_m).powi(2) * side(self.crop_height_m + 0.2);
-        if cells * 20.0 > GRID_BUDGET_BYTES {
-            let gib = cells * 20.0 / GRID_BUDGET_BYTES / 4.0;
+        let bytes = cells * DenseVoxelGrid::CELL_BYTES as f64;
+        if bytes > GRID_BUDGET_BYTES {
+            let gib = bytes / GRID_BUDGET_BYTES / 4.0;
             return Err(too_fine(format!("the voxel grid would take {gib:.1} GiB of its 0.25 GiB budget: use a larger voxel or a smaller crop")));
         }
         let points: f64 = u.iter().map(|&e| side(e)).product();

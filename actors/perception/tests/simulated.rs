@@ -160,14 +160,14 @@ fn a_pair_wider_than_the_gripper_is_never_a_candidate() {
         for j in 0..15 {
             let (y, z) = (i as f32 * 0.005 - 0.035, 0.02 + j as f32 * 0.005);
             object.push(Point3::new(-0.045, y, z));
-            views.push(Point3::new(-1.0, y, z));
+            views.push(-Vector3::x());
             object.push(Point3::new(0.045, y, z));
-            views.push(Point3::new(1.0, y, z));
+            views.push(Vector3::x());
         }
     }
     let fused = vantage_perception::FusionOutput {
         object,
-        object_views: views,
+        object_normals: views,
         table: vec![],
         plane: vantage_perception::Plane {
             normal: [0.0, 0.0, 1.0],
@@ -189,4 +189,57 @@ fn a_pair_wider_than_the_gripper_is_never_a_candidate() {
         (g.width_m - 0.07).abs() < 1e-3 && g.quality_deg > 170.0,
         "{g:?}"
     );
+}
+
+#[test]
+fn a_5_mm_bowl_wall_seen_from_both_sides_keeps_both_faces_and_is_grasped_across_it() {
+    // The test bowl, 160 mm across, 5 mm wall: wider than the gripper, so
+    // only its wall can be grasped.
+    let mut scene = settled("test_bowl", Isometry3::translation(0.0, 0.0, 0.002));
+    let mut renderer = Renderer::new(CameraConfig::default()).unwrap();
+    let mut fusion = Fusion::new(FusionConfig::default());
+    let sphere = Viewsphere::new(Point3::new(0.0, 0.0, 0.035), ViewsphereConfig::default());
+    // From +x the near wall's outside; from -x, high, the same wall's inside.
+    let mut out = None;
+    for (theta, phi) in [(0.0, 40f64), (std::f64::consts::PI, 60.0)] {
+        let pose = sphere.camera_pose(&View {
+            theta_rad: theta,
+            phi_rad: phi.to_radians(),
+        });
+        let frame = renderer
+            .render(&mut scene, &pose, &mut Rng::new(0))
+            .unwrap();
+        out = Some(fusion.add(&view(&frame, &renderer)).unwrap());
+    }
+    let out = out.unwrap();
+    // Near the +x rim, points facing out (+x) and in (-x) lie a wall apart.
+    let near_rim = |facing: f32| -> Vec<f32> {
+        out.object
+            .iter()
+            .zip(&out.object_normals)
+            .filter(|(p, n)| p.y.abs() < 0.01 && p.x > 0.05 && n.x * facing > 0.8)
+            .map(|(p, _)| p.x)
+            .collect()
+    };
+    let (outside, inside) = (near_rim(1.0), near_rim(-1.0));
+    assert!(
+        outside.len() >= 3 && inside.len() >= 3,
+        "{outside:?} {inside:?}"
+    );
+    let mean = |v: &[f32]| v.iter().sum::<f32>() / v.len() as f32;
+    assert!(
+        mean(&outside) > mean(&inside),
+        "the outer face lies outside the inner one: {outside:?} {inside:?}"
+    );
+    let grasp = synthesize(&out, &GraspConfig::default())
+        .unwrap_or_else(|e| panic!("both faces of the wall must give a grasp: {e}"));
+    eprintln!(
+        "bowl wall: quality {:.1}, width {:.1} mm, contacts {:?}",
+        grasp.quality_deg,
+        grasp.width_m * 1e3,
+        grasp.contacts
+    );
+    // Across the 5 mm wall (the sheet's normal tilts with the flare).
+    assert!(grasp.width_m < 0.01, "{}", grasp.width_m);
+    assert!(grasp.quality_deg >= 150.0);
 }

@@ -179,12 +179,11 @@ fn shell_parts(r0: f32, z0: f32, r1: f32, z1: f32, wall: f32, pieces: usize) -> 
 }
 
 fn bowl(name: &str, split: Split, diameter: f32, height: f32) -> ObjectModel {
-    // A 15 mm (stoneware) wall: two voxels of fusion's 7.5 mm grid, so the
-    // inner and outer surfaces stay apart in the fused cloud and each has a
-    // flat 10 mm contact patch of its own. A 5 mm or 8 mm wall merges into
-    // one sheet of points and no antipodal pair across it exists (measured:
-    // 0 of 30 hard trials, 5 mm; random reaches 93% within 5 moves at 16 mm).
-    let (r, wall) = (diameter / 2.0, 0.015);
+    // A 5 mm wall, as a stoneware or porcelain bowl's. It is thinner than
+    // fusion's 7.5 mm voxel: the grid keeps its two faces apart by the side
+    // each faces (docs/method.md section 5), where one centroid per voxel
+    // merged them into one sheet with no antipodal pair across it.
+    let (r, wall) = (diameter / 2.0, 0.005);
     let rb = r * 0.55;
     // Profile: outside from the base up a gently curved wall, the rim, the inside back down.
     let n = 8;
@@ -215,8 +214,8 @@ fn bowl(name: &str, split: Split, diameter: f32, height: f32) -> ObjectModel {
             height * 1e3,
             wall * 1e3
         ),
-        // A stoneware bowl of this size weighs about 0.4 kg; the exaggerated
-        // 15 mm wall at stoneware's 2400 kg/m^3 made it 1.08 kg (0.79 kg the training bowl).
+        // A stoneware bowl of this size weighs about 0.4 kg (its 5 mm wall at
+        // stoneware's 2400 kg/m^3 would make it about 0.36 kg).
         mass_kg: 0.40 * (diameter / 0.16).powi(2),
         mesh,
         parts,

@@ -135,7 +135,7 @@ impl Fusion {
         Ok(self.notices.send(notice)?)
     }
 
-    /// Sends the fused episode: object points, their viewpoints, table,
+    /// Sends the fused episode: object points, their normals, table,
     /// unexplored, in that order, written in place.
     fn publish(&self, h: &FrameHeader, out: &FusionOutput) -> Result<(), ShellError> {
         let mut tag = h.tag;
@@ -162,7 +162,7 @@ impl Fusion {
             let p = if i < o {
                 out.object[i]
             } else if i < 2 * o {
-                out.object_views[i - o]
+                nalgebra::Point3::from(out.object_normals[i - o])
             } else if i < 2 * o + t {
                 out.table[i - 2 * o]
             } else {

@@ -35,7 +35,7 @@ pub const PROBE: &str = "probe";
 /// Every shell to supervisor: a probe, answered.
 pub const PROBED: &str = "probed";
 
-/// Largest fused payload: object points and their viewpoints, table, unexplored.
+/// Largest fused payload: object points and their normals, table, unexplored.
 pub const FUSED_CAPACITY: usize = 400_000;
 
 /// Queue sizes for the small messages of the loop.

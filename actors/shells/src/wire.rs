@@ -1,7 +1,7 @@
 //! Between the cores' nalgebra types and the messages' plain arrays.
 
 use crate::ShellError;
-use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion};
+use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use vantage_perception::{FusionOutput, Plane};
 use vantage_scene::objects::{library, ObjectModel};
 use vantage_schemas::{Cloud, FusedHeader, Point, Pose};
@@ -38,7 +38,11 @@ pub fn fused_output(fused: &Cloud<'_, FusedHeader>) -> FusionOutput {
     let h = fused.header();
     FusionOutput {
         object: fused.object().iter().map(p3).collect(),
-        object_views: fused.object_views().iter().map(p3).collect(),
+        object_normals: fused
+            .object_normals()
+            .iter()
+            .map(|n| Vector3::new(n.x, n.y, n.z))
+            .collect(),
         table: fused.table().iter().map(p3).collect(),
         plane: Plane {
             normal: [h.plane[0], h.plane[1], h.plane[2]],

@@ -2,6 +2,7 @@
 //! voxel grid, the table plane by RANSAC, the object crop, and the unexplored
 //! region carved by every view.
 
+mod image;
 pub mod plane;
 pub mod unexplored;
 pub mod voxel_grid;
@@ -9,6 +10,7 @@ pub mod voxel_grid;
 pub use plane::Plane;
 
 use crate::P3;
+use image::Image;
 use nalgebra::{Isometry3, Point3, Vector3};
 use serde::{Deserialize, Serialize};
 use voxel_grid::DenseVoxelGrid;
@@ -55,8 +57,8 @@ pub enum FusionError {
     NoObject,
 }
 
-/// The memory the dense voxel grid may take: 256 MiB, about 13 million
-/// 20-byte voxels (the default 7.5 mm grid takes 4.7 MB).
+/// The memory the dense voxel grid may take: 256 MiB, about 8 million
+/// 32-byte voxels (the default 7.5 mm grid takes 7.8 MB).
 pub const GRID_BUDGET_BYTES: f64 = 256.0 * 1024.0 * 1024.0;
 
 /// The unexplored points the unexplored box may hold (the default holds 37 thousand).
@@ -145,10 +147,11 @@ pub struct DepthView<'a> {
 /// What fusion hands to grasp synthesis and the encoder.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FusionOutput {
-    /// Object points: voxel centroids more than `object_min_height_m` above the plane, world frame.
+    /// Object points: voxel centroids (one per side of a thin wall) more than `object_min_height_m` above the plane, world frame.
     pub object: Vec<P3>,
-    /// For each object point, the position of the camera that saw it last.
-    pub object_views: Vec<P3>,
+    /// For each object point, the unit normal of its surface, facing the
+    /// cameras that saw it (the mean of its pixels' normals).
+    pub object_normals: Vec<Vector3<f32>>,
     /// Table points: voxel centroids within `plane_band_m` of the plane, world frame.
     pub table: Vec<P3>,
     /// The table plane, refitted after every frame.
@@ -221,32 +224,12 @@ impl Fusion {
         Ok(())
     }
 
-    /// Fuses one frame; returns the fused state after it.
-    pub fn add(&mut self, view: &DepthView) -> Result<FusionOutput, FusionError> {
-        Self::check(view)?;
-        let pose = view.camera_pose.cast::<f32>();
-        let eye = Point3::from(pose.translation.vector);
+    /// The depths along the optical axis between which a pixel can land in
+    /// the crop box. Depth is linear in the world point, so a pixel deeper or
+    /// shallower than every corner of the box cannot: it is skipped before
+    /// the transform (the far table and floor).
+    fn crop_depths(&self, inverse: &Isometry3<f32>) -> (f32, f32) {
         let c = &self.config;
-        // Once the table is known, only what lies above it (and a little
-        // below, for the plane fit) is kept.
-        let (zlo, zhi) = match self.plane {
-            Some(p) => (-p.d - 0.05, -p.d + c.crop_height_m),
-            None => (f32::MIN, f32::MAX),
-        };
-        self.grid.begin_frame(&eye);
-        // p = z * R (rx, ry, 1) + t: per row R (0, ry, 1) is fixed, so a
-        // pixel costs six multiply-adds.
-        let r = pose.rotation.to_rotation_matrix().into_inner();
-        let (c0, c1, c2) = (
-            r.column(0).into_owned(),
-            r.column(1).into_owned(),
-            r.column(2).into_owned(),
-        );
-        let t = pose.translation.vector;
-        // Depth along the optical axis is linear in the world point, so a
-        // pixel deeper or shallower than every corner of the crop box cannot
-        // land in it: skip it before the transform (the far table and floor).
-        let inverse = pose.inverse();
         let (bx, by, h) = (c.crop_centre_m[0], c.crop_centre_m[1], c.crop_half_m);
         let (mut dmin, mut dmax) = (f32::MAX, f32::MIN);
         for corner in 0..8 {
@@ -263,24 +246,46 @@ impl Fusion {
             dmin = dmin.min(q.z);
             dmax = dmax.max(q.z);
         }
-        let w = view.width as usize;
-        let rx: Vec<f32> = (0..w)
-            .map(|u| (u as f32 + 0.5 - view.cx) / view.fx)
-            .collect();
-        for v in 0..view.height as usize {
-            let ry = (v as f32 + 0.5 - view.cy) / view.fy;
-            let row_dir = c1 * ry + c2;
-            let row = &view.depth[v * w..(v + 1) * w];
+        (dmin, dmax)
+    }
+
+    /// Fuses one frame; returns the fused state after it.
+    pub fn add(&mut self, view: &DepthView) -> Result<FusionOutput, FusionError> {
+        Self::check(view)?;
+        let pose = view.camera_pose.cast::<f32>();
+        let inverse = pose.inverse();
+        let c = &self.config;
+        // Once the table is known, only what lies above it (and a little
+        // below, for the plane fit) is kept.
+        let (zlo, zhi) = match self.plane {
+            Some(p) => (-p.d - 0.05, -p.d + c.crop_height_m),
+            None => (f32::MIN, f32::MAX),
+        };
+        // p = z * R (rx, ry, 1) + t: per row R (0, ry, 1) is fixed, so a
+        // pixel costs six multiply-adds.
+        let r = pose.rotation.to_rotation_matrix().into_inner();
+        let (c0, c1, c2) = (
+            r.column(0).into_owned(),
+            r.column(1).into_owned(),
+            r.column(2).into_owned(),
+        );
+        let t = pose.translation.vector;
+        let (dmin, dmax) = self.crop_depths(&inverse);
+        let image = Image::new(view);
+        self.grid.begin_frame();
+        for v in 0..image.height {
+            let row_dir = c1 * image.ry[v] + c2;
+            let row = image.row(v);
             for (u, &z) in row.iter().enumerate() {
                 if z <= 0.0 || z < dmin || z > dmax {
                     continue;
                 }
-                let p = Point3::from((c0 * rx[u] + row_dir) * z + t);
+                let p = Point3::from((c0 * image.rx[u] + row_dir) * z + t);
                 if p.z < zlo || p.z > zhi {
                     continue;
                 }
                 // The grid is the workspace crop: it ignores what falls outside.
-                self.grid.insert(&p);
+                self.grid.insert(&p, || r * image.normal(u, v));
             }
         }
         self.frames += 1;
@@ -299,15 +304,15 @@ impl Fusion {
         })?;
         self.plane = Some(plane);
         let mut object = Vec::new();
-        let mut object_views = Vec::new();
+        let mut object_normals = Vec::new();
         let mut table = Vec::new();
-        for (p, view_pos) in &cells {
+        for (p, normal) in &cells {
             let h = plane.height(p);
             if h.abs() <= c.plane_band_m {
                 table.push(*p);
             } else if h > c.object_min_height_m && h <= c.crop_height_m {
                 object.push(*p);
-                object_views.push(*view_pos);
+                object_normals.push(*normal);
             }
         }
         if self.first_centroid.is_none() {
@@ -326,7 +331,7 @@ impl Fusion {
             .retain(|p| !unexplored::seen(view, &inverse, p, tol));
         Ok(FusionOutput {
             object,
-            object_views,
+            object_normals,
             table,
             plane,
             unexplored: self.unexplored.clone(),

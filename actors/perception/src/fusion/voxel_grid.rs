@@ -1,12 +1,14 @@
-//! Voxel-grid downsampling: one point per occupied voxel, at the centroid of
-//! the points that fell into it.
+//! Voxel-grid downsampling: one point per occupied voxel (per side of a
+//! thin wall, in fusion's dense grid), at the centroid of the points that
+//! fell into it.
 
 use crate::hash::{voxel_key, VoxelMap};
 use crate::P3;
+use nalgebra::Vector3;
 
 /// Accumulates points into voxels of side `size`; keeps, per voxel, the sum
-/// and count (for the centroid) and the viewpoint that saw it last (to orient
-/// normals toward the camera).
+/// and count (for the centroid) and the viewpoint that saw it last. The
+/// reference the dense grid is tested against, and [`downsample`]'s grid.
 #[derive(Debug, Clone)]
 pub struct VoxelGrid {
     /// Voxel side, metres.
@@ -84,8 +86,18 @@ impl VoxelGrid {
 }
 
 /// A voxel grid over a fixed box, stored densely: adding a point is an index
-/// computation and four additions, no hashing. Fusion uses it for the
+/// computation and a few additions, no hashing. Fusion uses it for the
 /// workspace crop, where it takes every pixel of every frame.
+///
+/// Each voxel keeps up to two sides (docs/method.md section 5): points whose
+/// surface normals face more than [`SIDE_SPLIT_DEG`] apart go to separate
+/// accumulators, so the two faces of a wall thinner than a voxel (a glass,
+/// a 5 mm bowl) stay two sheets of points, each at its own surface, instead
+/// of merging into one sheet between them.
+///
+/// One camera never sees both faces of a wall, so a voxel's points in one
+/// frame all belong to one side: the side is decided, and the normal
+/// sampled, at the first point a frame puts in a voxel, not at every pixel.
 #[derive(Debug, Clone)]
 pub struct DenseVoxelGrid {
     /// Voxel side, metres.
@@ -96,21 +108,70 @@ pub struct DenseVoxelGrid {
     dims: [usize; 3],
     cells: Vec<DenseCell>,
     occupied: Vec<u32>,
-    /// Viewpoint of each frame, by frame number.
-    views: Vec<[f32; 3]>,
-}
-
-/// One voxel: point sums relative to its corner (f32 stays exact enough for
-/// thousands of points), the count, and the last frame that saw it, in one
-/// 20-byte record so an insert touches one cache line.
-#[derive(Debug, Clone, Copy, Default)]
-struct DenseCell {
-    sum: [f32; 3],
-    count: u32,
+    /// The second sides of the voxels that have one, by `DenseCell::second`.
+    seconds: Vec<Side>,
+    /// The current frame's number, from 1 (0: none yet).
     frame: u32,
 }
 
+/// Normals further apart than this are two sides of a thin wall, not one
+/// curved or creased surface: 120 degrees keeps a box's 90 degree edges and
+/// corners one side, and splits a wall's faces (180 degrees).
+pub const SIDE_SPLIT_DEG: f32 = 120.0;
+
+/// One side of a voxel: point sums relative to the voxel's corner (f32 stays
+/// exact enough for thousands of points), the count, and the sum of the unit
+/// normals sampled in it (one a frame).
+#[derive(Debug, Clone, Copy, Default)]
+struct Side {
+    sum: [f32; 3],
+    normal: [f32; 3],
+    count: u32,
+}
+
+impl Side {
+    fn add(&mut self, d: [f32; 3]) {
+        for (s, d) in self.sum.iter_mut().zip(d) {
+            *s += d;
+        }
+        self.count += 1;
+    }
+
+    fn add_normal(&mut self, n: &Vector3<f32>) {
+        for (s, n) in self.normal.iter_mut().zip(n.iter()) {
+            *s += n;
+        }
+    }
+
+    /// Whether a point of normal `n` belongs to this side: within
+    /// [`SIDE_SPLIT_DEG`] of its mean normal (the cosine test is done on the
+    /// unnormalised sum, without a square root).
+    fn takes(&self, n: &Vector3<f32>) -> bool {
+        let m = Vector3::from(self.normal);
+        let dot = m.dot(n);
+        let cos = SIDE_SPLIT_DEG.to_radians().cos();
+        dot >= 0.0 || dot * dot < cos * cos * m.norm_squared()
+    }
+}
+
+/// One voxel in one 36-byte record, so an insert touches at most two cache
+/// lines: its first side, the index of its second in `seconds` (`NO_SECOND`
+/// if none), and the last frame that put a point in it with the side that
+/// frame's points go to (`SECOND_SIDE` set: the second).
+#[derive(Debug, Clone, Copy)]
+struct DenseCell {
+    first: Side,
+    second: u32,
+    frame: u32,
+}
+
+const NO_SECOND: u32 = u32::MAX;
+const SECOND_SIDE: u32 = 1 << 31;
+
 impl DenseVoxelGrid {
+    /// Bytes the grid takes per voxel of its box.
+    pub const CELL_BYTES: usize = std::mem::size_of::<DenseCell>();
+
     /// A grid covering [lo, hi) with voxels of side `size`.
     pub fn new(lo: [f32; 3], hi: [f32; 3], size: f32) -> Self {
         let first = [0, 1, 2].map(|k| (lo[k] / size).floor() as i64);
@@ -122,8 +183,9 @@ impl DenseVoxelGrid {
         cells.resize(
             n,
             DenseCell {
-                frame: u32::MAX,
-                ..Default::default()
+                first: Side::default(),
+                second: NO_SECOND,
+                frame: 0,
             },
         );
         Self {
@@ -132,13 +194,15 @@ impl DenseVoxelGrid {
             dims,
             cells,
             occupied: Vec::new(),
-            views: Vec::new(),
+            seconds: Vec::new(),
+            frame: 0,
         }
     }
 
-    /// Starts a frame seen from `view`; later inserts belong to it.
-    pub fn begin_frame(&mut self, view: &P3) {
-        self.views.push([view.x, view.y, view.z]);
+    /// Starts a frame: its points' sides are decided afresh.
+    pub fn begin_frame(&mut self) {
+        // Frame numbers stay below SECOND_SIDE: 2^31 frames is 2 years at 30 Hz.
+        self.frame = (self.frame + 1) & !SECOND_SIDE;
     }
 
     fn corner(&self, i: usize, j: usize, k: usize) -> [f32; 3] {
@@ -149,10 +213,12 @@ impl DenseVoxelGrid {
         ]
     }
 
-    /// Adds `p` to the current frame; points outside the box are ignored.
-    /// Returns whether the point was inside.
+    /// Adds `p` of the current frame to the side of its voxel that faces as
+    /// its surface does; `normal` gives that surface's unit normal (facing
+    /// the camera), asked for at the frame's first point in the voxel only.
+    /// Points outside the box are ignored. Returns whether the point was inside.
     #[inline]
-    pub fn insert(&mut self, p: &P3) -> bool {
+    pub fn insert(&mut self, p: &P3, normal: impl FnOnce() -> Vector3<f32>) -> bool {
         let inv = 1.0 / self.size;
         // Offsets are whole voxels, so truncating the non-negative offset
         // position is the floor: no libm call per coordinate.
@@ -167,17 +233,31 @@ impl DenseVoxelGrid {
             return false;
         }
         let idx = (k * self.dims[1] + j) * self.dims[0] + i;
-        let corner = self.corner(i, j, k);
-        let frame = self.views.len().saturating_sub(1) as u32;
+        let o = self.corner(i, j, k);
+        let d = [p.x - o[0], p.y - o[1], p.z - o[2]];
         let cell = &mut self.cells[idx];
-        if cell.count == 0 {
-            self.occupied.push(idx as u32);
+        if cell.frame & !SECOND_SIDE != self.frame {
+            let n = normal();
+            if cell.first.count == 0 {
+                self.occupied.push(idx as u32);
+            }
+            if cell.first.count == 0 || cell.first.takes(&n) {
+                cell.first.add_normal(&n);
+                cell.frame = self.frame;
+            } else {
+                if cell.second == NO_SECOND {
+                    cell.second = self.seconds.len() as u32;
+                    self.seconds.push(Side::default());
+                }
+                self.seconds[cell.second as usize].add_normal(&n);
+                cell.frame = self.frame | SECOND_SIDE;
+            }
         }
-        cell.sum[0] += p.x - corner[0];
-        cell.sum[1] += p.y - corner[1];
-        cell.sum[2] += p.z - corner[2];
-        cell.count += 1;
-        cell.frame = frame;
+        if cell.frame & SECOND_SIDE == 0 {
+            cell.first.add(d);
+        } else {
+            self.seconds[cell.second as usize].add(d);
+        }
         true
     }
 
@@ -191,32 +271,28 @@ impl DenseVoxelGrid {
         self.occupied.is_empty()
     }
 
-    /// Centroids, with the viewpoint of the last frame that saw each.
-    pub fn centroids(&self) -> Vec<(P3, P3)> {
+    /// One point per side of each occupied voxel: the centroid of the side's
+    /// points with their mean normal (unit). Voxels in the order they were
+    /// first occupied, a voxel's first side before its second.
+    pub fn centroids(&self) -> Vec<(P3, Vector3<f32>)> {
         let (nx, ny) = (self.dims[0], self.dims[1]);
-        self.occupied
-            .iter()
-            .map(|&idx| {
-                let idx = idx as usize;
-                let (i, j, k) = (idx % nx, (idx / nx) % ny, idx / (nx * ny));
-                let c = self.cells[idx];
-                let n = c.count as f32;
-                let v = self
-                    .views
-                    .get(c.frame as usize)
-                    .copied()
-                    .unwrap_or([0.0; 3]);
-                let o = self.corner(i, j, k);
-                (
-                    P3::new(
-                        o[0] + c.sum[0] / n,
-                        o[1] + c.sum[1] / n,
-                        o[2] + c.sum[2] / n,
-                    ),
-                    P3::new(v[0], v[1], v[2]),
-                )
-            })
-            .collect()
+        let mut out = Vec::with_capacity(self.occupied.len() + self.seconds.len());
+        for &idx in &self.occupied {
+            let idx = idx as usize;
+            let (i, j, k) = (idx % nx, (idx / nx) % ny, idx / (nx * ny));
+            let o = Vector3::from(self.corner(i, j, k));
+            let cell = &self.cells[idx];
+            let second = (cell.second != NO_SECOND).then(|| &self.seconds[cell.second as usize]);
+            for side in std::iter::once(&cell.first).chain(second) {
+                let n = side.count as f32;
+                let normal = Vector3::from(side.normal);
+                out.push((
+                    P3::from(o + Vector3::from(side.sum) / n),
+                    normal.try_normalize(1e-6).unwrap_or_else(Vector3::z),
+                ));
+            }
+        }
+        out
     }
 }
 
@@ -247,11 +323,12 @@ mod tests {
             .map(|_| P3::new(next() * 0.3 - 0.15, next() * 0.3 - 0.15, next() * 0.2))
             .collect();
         let mut dense = DenseVoxelGrid::new([-0.3, -0.3, -0.05], [0.3, 0.3, 0.5], 0.0075);
-        dense.begin_frame(&P3::origin());
+        // One facing: every voxel keeps one side, as the hashed grid does.
+        dense.begin_frame();
         for p in &pts {
-            assert!(dense.insert(p));
+            assert!(dense.insert(p, Vector3::z));
         }
-        assert!(!dense.insert(&P3::new(1.0, 0.0, 0.0)));
+        assert!(!dense.insert(&P3::new(1.0, 0.0, 0.0), Vector3::z));
         let mut a: Vec<P3> = dense.centroids().into_iter().map(|(p, _)| p).collect();
         let mut b = downsample(&pts, 0.0075);
         assert_eq!(a.len(), b.len());
@@ -287,5 +364,36 @@ mod tests {
             0.0075,
         );
         assert_eq!(out.len(), 3);
+    }
+
+    #[test]
+    fn a_wall_thinner_than_a_voxel_keeps_both_faces() {
+        // A 3 mm wall across x = 2 mm .. 5 mm, inside one 7.5 mm voxel
+        // column: its outer face seen from +x, its inner face from -x.
+        // Two frames, one from each side.
+        let mut grid = DenseVoxelGrid::new([-0.03, -0.03, -0.03], [0.03, 0.03, 0.03], 0.0075);
+        for (x, facing) in [(0.005, 1.0), (0.002, -1.0)] {
+            grid.begin_frame();
+            for a in 0..10 {
+                for b in 0..10 {
+                    let (y, z) = (a as f32 * 0.0007, b as f32 * 0.0007);
+                    grid.insert(&P3::new(x, y, z), || Vector3::new(facing, 0.0, 0.0));
+                }
+            }
+        }
+        // A 90 degree crease (the wall's top, facing up) stays with a side.
+        grid.begin_frame();
+        grid.insert(&P3::new(0.0035, 0.003, 0.0069), Vector3::z);
+        let mut sides = grid.centroids();
+        assert_eq!(grid.len(), 1, "one voxel");
+        assert_eq!(sides.len(), 2, "two sides: {sides:?}");
+        sides.sort_by(|a, b| a.0.x.total_cmp(&b.0.x));
+        let ((p_in, n_in), (p_out, n_out)) = (sides[0], sides[1]);
+        assert!(
+            (p_in.x - 0.002).abs() < 2e-4 && (p_out.x - 0.005).abs() < 2e-4,
+            "{sides:?}"
+        );
+        assert!(n_in.x < -0.99 && n_out.x > 0.99, "{sides:?}");
+        // Merged into one, the wall would sit at 3.5 mm, between its faces.
     }
 }

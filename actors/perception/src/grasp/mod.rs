@@ -24,7 +24,8 @@ use std::fmt;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct GraspConfig {
-    /// Voxel size, metres (default 7.5 mm, as fusion's); synthesis does not read it.
+    /// Voxel size, metres (default 7.5 mm, as fusion's): pairs thinner than
+    /// two voxels are judged at the contact across (see [`good_pairs`]).
     pub voxel_size_m: f32,
     /// Nearest object points whose PCA gives each normal (default 10).
     pub normal_neighbours: usize,
@@ -57,7 +58,7 @@ impl Default for GraspConfig {
         Self {
             voxel_size_m: 0.0075,
             normal_neighbours: 10,
-            min_width_m: 0.005,
+            min_width_m: 0.002,
             max_gripper_width_m: 0.080,
             quality_threshold_deg: 150.0,
             patch_min_points: 5,
@@ -172,13 +173,43 @@ pub(crate) struct Pairs<'a> {
     pub fused: &'a FusionOutput,
     /// kd-tree over the object points.
     pub index: Index,
-    /// Pairs at or above the threshold as (quality, i, j), best first.
-    pub good: Vec<(f32, usize, usize)>,
+    /// Pairs at or above the threshold, best first.
+    pub good: Vec<GoodPair>,
+}
+
+/// A pair of contacts at or above the quality threshold.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct GoodPair {
+    /// Antipodal quality, degrees.
+    pub quality: f32,
+    /// The contacts: object point i, and object point j or, for a thin
+    /// pair, the point across from i on j's face.
+    pub contacts: [P3; 2],
+    i: usize,
+    j: usize,
+}
+
+/// Where a finger closing from `a` meets the face of `b` (normal `nb`): `a`
+/// moved along `nb` onto the plane of that face, if that point lies within
+/// `tolerance` of `b` on it.
+///
+/// A voxel grid samples a wall's two faces at points that need not lie
+/// straight across from each other; across a wall as thin as a voxel the
+/// line between two such samples leans by up to tens of degrees, though a
+/// parallel-jaw gripper closing on the two flat faces meets neither at an
+/// angle. Judged at the contact across, the pair's quality is the angle
+/// between the faces, as for a thick object, whose samples lean little.
+fn across(a: &P3, b: &P3, nb: &Vector3<f32>, tolerance: f32) -> Option<P3> {
+    let depth = (a - b).dot(nb);
+    let onto = a - nb * depth;
+    ((onto - b).norm() <= tolerance).then_some(onto)
 }
 
 /// Normals, contact checks and the antipodal pair search (docs/method.md
 /// section 6): every pair within the gripper's width whose quality reaches
-/// the threshold.
+/// the threshold. A pair less than two voxels apart is judged at the
+/// contact across from its first point ([`across`]), within half a voxel
+/// of its second.
 pub(crate) fn good_pairs<'a>(
     fused: &'a FusionOutput,
     config: &GraspConfig,
@@ -192,7 +223,7 @@ pub(crate) fn good_pairs<'a>(
     }
     let index = Index::new(pts);
     let (normals, variation) =
-        normals::estimate(pts, &index, config.normal_neighbours, &fused.object_views);
+        normals::estimate(pts, &index, config.normal_neighbours, &fused.object_normals);
     // Contact checks: enough material around, and flat enough for a pad.
     let contact_ok: Vec<bool> = (0..pts.len())
         .map(|i| {
@@ -206,7 +237,8 @@ pub(crate) fn good_pairs<'a>(
     // the two arc cosines; the best quality is still exact (labelling uses it).
     let threshold = config.quality_threshold_deg;
     let mut best = 0.0f32;
-    let mut good: Vec<(f32, usize, usize)> = Vec::new();
+    let thin = 2.0 * config.voxel_size_m;
+    let mut good: Vec<GoodPair> = Vec::new();
     for i in 0..pts.len() {
         if !contact_ok[i] {
             continue;
@@ -223,10 +255,23 @@ pub(crate) fn good_pairs<'a>(
             if normals[i].dot(&normals[j]) > -(180.0 - needed).to_radians().cos() {
                 continue;
             }
-            let q = quality::quality(&pts[i], &normals[i], &pts[j], &normals[j]);
+            let (a, na, nb) = (pts[i], &normals[i], &normals[j]);
+            let mut b = pts[j];
+            if w < thin {
+                match across(&a, &b, nb, config.voxel_size_m / 2.0) {
+                    Some(onto) if (onto - a).norm() >= config.min_width_m => b = onto,
+                    _ => continue,
+                }
+            }
+            let q = quality::quality(&a, na, &b, nb);
             best = best.max(q);
             if q >= threshold {
-                good.push((q, i, j));
+                good.push(GoodPair {
+                    quality: q,
+                    contacts: [a, b],
+                    i,
+                    j,
+                });
             }
         }
     }
@@ -236,7 +281,12 @@ pub(crate) fn good_pairs<'a>(
             threshold_deg: threshold,
         });
     }
-    good.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+    good.sort_by(|a, b| {
+        b.quality
+            .total_cmp(&a.quality)
+            .then(a.i.cmp(&b.i))
+            .then(a.j.cmp(&b.j))
+    });
     Ok(Pairs { fused, index, good })
 }
 
@@ -298,9 +348,9 @@ pub fn synthesize(fused: &FusionOutput, config: &GraspConfig) -> Result<Grasp, G
     let good = &pairs.good;
     pairs.with_obstacles(|obstacles| {
         let mut checked = 0;
-        for &(q, i, j) in good.iter().take(config.max_pairs_checked) {
+        for pair in good.iter().take(config.max_pairs_checked) {
             checked += 1;
-            let (a, b) = (pts[i], pts[j]);
+            let (q, [a, b]) = (pair.quality, pair.contacts);
             let width = (b - a).norm();
             let mid = nalgebra::center(&a, &b);
             let nearby = config.gripper.nearby(&mid, width, obstacles);
@@ -338,7 +388,7 @@ pub fn synthesize(fused: &FusionOutput, config: &GraspConfig) -> Result<Grasp, G
         Err(GraspError::AllCollided {
             candidates: good.len(),
             checked,
-            best_quality_deg: good[0].0,
+            best_quality_deg: good[0].quality,
         })
     })
 }

@@ -1,22 +1,34 @@
 //! Per-point normals and surface variation from the k nearest neighbours.
 
+use crate::fusion::voxel_grid::SIDE_SPLIT_DEG;
 use crate::kdtree::Index;
 use crate::P3;
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 
-/// Normal (unit, oriented toward `toward[i]`) and surface variation
-/// lambda_min / (sum of eigenvalues) of each point, by principal component
-/// analysis of its `k` nearest neighbours.
+/// Normal (unit, oriented as the fused normal `hint[i]`) and surface
+/// variation lambda_min / (sum of eigenvalues) of each point, by principal
+/// component analysis of its `k` nearest neighbours on the same side: those
+/// whose fused normals lie within [`SIDE_SPLIT_DEG`] of the point's. The
+/// other face of a wall thinner than the neighbourhood is a separate surface
+/// and would otherwise bend the normal and raise the variation of both.
 pub fn estimate(
     points: &[P3],
     index: &Index,
     k: usize,
-    toward: &[P3],
+    hint: &[Vector3<f32>],
 ) -> (Vec<Vector3<f32>>, Vec<f32>) {
+    let cos_split = SIDE_SPLIT_DEG.to_radians().cos();
     let mut normals = Vec::with_capacity(points.len());
     let mut variation = Vec::with_capacity(points.len());
     for (i, p) in points.iter().enumerate() {
-        let nb = index.nearest(p, k);
+        // Twice as many candidates, so that a wall's other face, as near as
+        // this one, still leaves k of this side.
+        let nb: Vec<usize> = index
+            .nearest(p, 2 * k)
+            .into_iter()
+            .filter(|&j| hint[j].dot(&hint[i]) >= cos_split)
+            .take(k)
+            .collect();
         let c = nb
             .iter()
             .fold(Vector3::zeros(), |a, &j| a + points[j].coords)
@@ -29,7 +41,7 @@ pub fn estimate(
         let eig = SymmetricEigen::new(cov);
         let m = eig.eigenvalues.imin();
         let mut n: Vector3<f32> = eig.eigenvectors.column(m).into_owned();
-        if n.dot(&(toward[i] - p)) < 0.0 {
+        if n.dot(&hint[i]) < 0.0 {
             n = -n;
         }
         let sum = eig.eigenvalues.sum();
@@ -58,8 +70,8 @@ mod tests {
             }
         }
         let idx = Index::new(&pts);
-        let eye = vec![Point3::new(0.1, 0.0, 0.6); pts.len()];
-        let (n, var) = estimate(&pts, &idx, 10, &eye);
+        let up = vec![Vector3::z(); pts.len()];
+        let (n, var) = estimate(&pts, &idx, 10, &up);
         for (k, v) in n.iter().enumerate() {
             let angle = v.dot(&Vector3::z()).clamp(-1.0, 1.0).acos().to_degrees();
             assert!(angle < 5.0, "point {k}: {angle} degrees off");
@@ -82,9 +94,13 @@ mod tests {
             })
             .collect();
         let idx = Index::new(&pts);
-        // Each point seen from outside, along its radius.
-        let eyes: Vec<P3> = pts.iter().map(|p| P3::from(p.coords * 10.0)).collect();
-        let (n, _) = estimate(&pts, &idx, 10, &eyes);
+        // Each point seen from outside: a fused normal roughly outward
+        // (tilted 30 degrees, as a voxel's mean of pixel normals may be).
+        let hints: Vec<Vector3<f32>> = pts
+            .iter()
+            .map(|p| (p.coords.normalize() + Vector3::new(0.577, 0.0, 0.0)).normalize())
+            .collect();
+        let (n, _) = estimate(&pts, &idx, 10, &hints);
         for (p, v) in pts.iter().zip(&n) {
             let angle = v
                 .dot(&p.coords.normalize())
@@ -93,5 +109,31 @@ mod tests {
                 .to_degrees();
             assert!(angle < 5.0, "{angle}");
         }
+    }
+
+    #[test]
+    fn the_faces_of_a_thin_wall_keep_their_own_normals_and_stay_flat() {
+        // A 3 mm wall: two 5 mm grids at x = 0 and x = 3 mm, the outer face
+        // fused facing +x, the inner facing -x.
+        let mut pts = Vec::new();
+        let mut hints = Vec::new();
+        for (x, facing) in [(0.003, 1.0), (0.0, -1.0)] {
+            for i in -4..=4 {
+                for j in -4..=4 {
+                    pts.push(Point3::new(x, i as f32 * 0.005, j as f32 * 0.005));
+                    hints.push(Vector3::new(facing, 0.0, 0.0));
+                }
+            }
+        }
+        let idx = Index::new(&pts);
+        let (n, var) = estimate(&pts, &idx, 10, &hints);
+        for k in 0..pts.len() {
+            assert!(n[k].dot(&hints[k]) > 0.999, "point {k}: {:?}", n[k]);
+            assert!(var[k] < 1e-3, "point {k}: variation {}", var[k]);
+        }
+        // Mixed, as one sheet, the centre point's neighbourhood spans both faces.
+        let mixed = vec![Vector3::x(); pts.len()];
+        let (_, var) = estimate(&pts, &idx, 10, &mixed);
+        assert!(var[40] > 1e-3, "{}", var[40]);
     }
 }

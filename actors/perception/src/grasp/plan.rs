@@ -227,9 +227,9 @@ pub fn plan(
     pairs.with_obstacles(|obstacles| {
         // Planning runs once an episode, not every view: it looks at more
         // pairs than synthesis, to find the ones near the centre of mass.
-        for &(q, i, j) in pairs.good.iter().take(model.max_pairs_planned) {
+        for pair in pairs.good.iter().take(model.max_pairs_planned) {
             checked += 1;
-            let (a, b) = (pts[i], pts[j]);
+            let (q, [a, b]) = (pair.quality, pair.contacts);
             let width = (b - a).norm();
             let open_half = model.open_half(width);
             if open_half < width / 2.0 + config.gripper.pad_clearance_m {
@@ -295,7 +295,7 @@ pub fn plan(
         return Err(GraspError::AllCollided {
             candidates: pairs.good.len(),
             checked,
-            best_quality_deg: pairs.good[0].0,
+            best_quality_deg: pairs.good[0].quality,
         });
     }
     plans.sort_by(|p, o| {
