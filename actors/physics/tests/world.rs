@@ -212,6 +212,33 @@ fn a_box_grasped_across_opposite_faces_is_lifted_and_held() {
 }
 
 #[test]
+fn a_thin_walled_bowl_pinched_across_its_rim_is_lifted_without_pivoting() {
+    // The test bowl: 160 mm across, 70 mm tall, a 5 mm wall whose flare is
+    // vertical at the rim. Pads across the wall 10 mm below the rim, on the
+    // middle of one of physics' 20 slabs a ring (0 and 18 degrees): the
+    // bowl's centre of mass, 80 mm away, rises with the gripper. With the
+    // wall one cone from base to rim, the pads met it at 27 degrees and the
+    // bowl pivoted out of them. Between two slabs a flat pad meets a ridge
+    // and the bowl can still pivot (docs/results.md, "Thin walls").
+    let object = library()
+        .into_iter()
+        .find(|o| o.name == "test_bowl")
+        .unwrap();
+    for degrees in [0.0f64, 18.0] {
+        let yaw = degrees.to_radians();
+        let mut w = world();
+        w.spawn_object(&object, &Isometry3::translation(0.0, 0.0, 0.002))
+            .unwrap();
+        let r = 0.0775;
+        let out = w
+            .execute_grasp(&top_down(r * yaw.cos(), r * yaw.sin(), 0.060, yaw), 0.005)
+            .unwrap();
+        assert!(out.held, "{degrees} degrees: {out:?}");
+        assert!(out.lift_m > 0.08, "{degrees} degrees: {out:?}");
+    }
+}
+
+#[test]
 fn a_rod_pinched_at_its_equator_is_held_and_pinched_by_the_pad_edges_it_squeezes_out() {
     // A 40 mm rod lying on the table, pinched from above with 40 N a finger
     // by 40 mm deep pads. With the gripper centre 3 mm above the rod's axis

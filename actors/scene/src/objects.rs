@@ -204,7 +204,18 @@ fn bowl(name: &str, split: Split, diameter: f32, height: f32) -> ObjectModel {
         half_height: wall / 2.0,
         pose: at(0.0, 0.0, wall / 2.0),
     }];
-    parts.extend(shell_parts(rb, 0.0, r, height, wall, 20));
+    // The upper half of the wall as one ring of slabs per segment of the
+    // profile, so that physics' rim flares as the seen one does: one cone
+    // from the base to the rim met the fingers at 27 degrees where the
+    // camera saw the rim vertical, and the pads touched it along a line.
+    // The lower half stays one cone, as before (rings there set the bowl
+    // spinning on the table).
+    let half = outer.len() / 2;
+    parts.extend(shell_parts(rb, 0.0, outer[half].0, outer[half].1, wall, 20));
+    for pair in outer[half..].windows(2) {
+        let ((r0, z0), (r1, z1)) = (pair[0], pair[1]);
+        parts.extend(shell_parts(r0, z0, r1, z1, wall, 20));
+    }
     ObjectModel {
         name: name.to_string(),
         split,
