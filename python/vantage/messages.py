@@ -438,7 +438,7 @@ class FrameHeader(ctypes.Structure):
 
 
 class FusedHeader(ctypes.Structure):
-    """`vantage.FusedHeader.v3`: 480 bytes, align 8 (docs/schemas.md)."""
+    """`vantage.FusedHeader.v4`: 480 bytes, align 8 (docs/schemas.md)."""
 
     _fields_ = [
         ("tag", Tag),
@@ -449,7 +449,7 @@ class FusedHeader(ctypes.Structure):
         ("object", ctypes.c_uint32),
         ("table", ctypes.c_uint32),
         ("unexplored", ctypes.c_uint32),
-        ("_pad", ctypes.c_uint32),
+        ("voxel_size_m", ctypes.c_float),
     ]
     # What Rust measured: size, alignment, (field, offset, size).
     _layout_ = (480, 8, (
@@ -461,13 +461,13 @@ class FusedHeader(ctypes.Structure):
         ("object", 464, 4),
         ("table", 468, 4),
         ("unexplored", 472, 4),
-        ("_pad", 476, 4),
+        ("voxel_size_m", 476, 4),
     ))
 
     @staticmethod
     def type_name() -> str:
         """The cross-language type name iceoryx2 matches."""
-        return "vantage.FusedHeader.v3"
+        return "vantage.FusedHeader.v4"
 
 
 class GraspPlan(ctypes.Structure):

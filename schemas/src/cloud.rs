@@ -123,6 +123,15 @@ impl CloudMessage for FusedHeader {
         self.camera.validate()?;
         finite("plane", &self.plane.map(f64::from))?;
         finite("first_centroid", &self.first_centroid.map(f64::from))?;
+        // Fusion's own range for the setting, compared in f32 as it was set.
+        if !(0.0005f32..=0.1).contains(&self.voxel_size_m) {
+            return Err(ValidationError::OutOfRange {
+                field: "voxel_size_m",
+                value: self.voxel_size_m as f64,
+                min: 0.0005,
+                max: 0.1,
+            });
+        }
         let (o, t, u) = (self.object, self.table, self.unexplored);
         Ok(2 * o as usize + t as usize + u as usize)
     }
@@ -187,12 +196,16 @@ mod tests {
 
     #[test]
     fn fused_view_splits_the_payload_by_its_counts() {
-        let header = FusedHeader {
+        let mut header = FusedHeader {
             object: 2,
             table: 1,
             unexplored: 3,
             ..Default::default()
         };
+        // A voxel size outside fusion's range is refused before the points.
+        let zero = Cloud::check(header, &[]).unwrap_err();
+        assert!(zero.to_string().contains("voxel_size_m"), "{zero}");
+        header.voxel_size_m = 0.0075;
         let mut points: Vec<Point> = (0..8).map(|i| Point::new(i as f32, 0.0, 0.0)).collect();
         // Slots 2 and 3 are the object's normals: they must be unit vectors.
         let bad = Cloud::check(header, &points).unwrap_err();

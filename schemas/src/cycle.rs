@@ -229,9 +229,10 @@ pub struct FrameHeader {
 /// `object` object points, then `object` unit normals (one per object point,
 /// its surface's, facing the cameras that saw it), then `table` table
 /// points, then `unexplored` unexplored points, all world frame. (v2 carried
-/// the camera position that last saw each point where v3 has its normal.)
+/// the camera position that last saw each point where v3 has its normal;
+/// v4 has fusion's voxel size where v3 had padding.)
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("vantage.FusedHeader.v3")]
+#[type_name("vantage.FusedHeader.v4")]
 #[repr(C)]
 pub struct FusedHeader {
     /// The frame's tag, with the Fusion stamp added.
@@ -250,8 +251,9 @@ pub struct FusedHeader {
     pub table: u32,
     /// Number of unexplored points, which close the payload.
     pub unexplored: u32,
-    /// Explicit padding to a multiple of 8 bytes; senders write 0.
-    pub _pad: u32,
+    /// Side of fusion's voxels, metres: grasp synthesis judges pairs
+    /// thinner than two of them at the contact across.
+    pub voxel_size_m: f32,
 }
 
 /// Grasp to supervisor: the planner's answer for one fused cloud.

@@ -129,7 +129,7 @@ pub fn messages() -> Vec<MessageLayout> {
             object: u32 => "Number of object points, which open the payload (and of their normals, which follow them)",
             table: u32 => "Number of table points (the plane's inliers), after the normals",
             unexplored: u32 => "Number of unexplored points, which close the payload",
-            _pad: u32 => "Explicit padding to a multiple of 8 bytes; senders write 0",
+            voxel_size_m: f32 => "Side of fusion's voxels, metres (grasp synthesis judges pairs thinner than two of them at the contact across)",
         }),
         layout!(GraspReport {
             tag: Tag => "The fused cloud's tag, with the Grasp stamp added",
@@ -259,7 +259,7 @@ pub fn markdown(messages: &[MessageLayout]) -> String {
          a header as iceoryx2's user header: `CloudHeader` (the probe's clouds),\n\
          `FrameHeader` (`frame`, the sensor's organised cloud: point\n\
          `v * width + u` is pixel (u, v), (0, 0, 0) where there is no return) or\n\
-         `FusedHeader` (`fused`: object points, then one viewpoint per object\n\
+         `FusedHeader` (`fused`: object points, then one unit normal per object\n\
          point, then table, then unexplored points). Another language's mirror\n\
          of a message must match its type name, size, alignment and every\n\
          offset, or iceoryx2 refuses to open the service.\n",

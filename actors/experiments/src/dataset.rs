@@ -110,6 +110,8 @@ impl Sample {
         let fused = FusionOutput {
             object: self.object.clone(),
             object_normals: Vec::new(),
+            // The encoder reads neither the normals nor the voxel size.
+            voxel_size_m: vantage_perception::FusionConfig::default().voxel_size_m,
             table: Vec::new(),
             plane: r.plane,
             unexplored: self.unexplored.clone(),

@@ -121,6 +121,7 @@ mod tests {
     fn fused(object: Vec<P3>, unexplored: Vec<P3>) -> FusionOutput {
         FusionOutput {
             object_normals: vec![nalgebra::Vector3::z(); object.len()],
+            voxel_size_m: 0.0075,
             object,
             table: vec![],
             plane: Plane {

@@ -8,7 +8,7 @@ use crate::{FusionConfig, GraspConfig, HafConfig};
 
 /// A setting outside what its core can work with.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{core}: {field} = {value}: {allowed}")]
+#[error("{core}: {field} = {}: {allowed}", shown(*.value))]
 pub struct SettingError {
     /// The core (`fusion`, `grasp`, `encoder`).
     pub core: &'static str,
@@ -20,13 +20,26 @@ pub struct SettingError {
     pub allowed: String,
 }
 
+/// A setting's value as it was written: an f32 shown as f32 (0.1, not
+/// 0.10000000149011612), a count as a whole number.
+fn shown(value: f64) -> String {
+    if value.fract() == 0.0 || !value.is_finite() {
+        format!("{value}")
+    } else {
+        format!("{}", value as f32)
+    }
+}
+
 /// Checks `(field, value, lo, hi)` rows of one core.
 pub(crate) fn within(
     core: &'static str,
     rows: &[(&'static str, f64, f64, f64)],
 ) -> Result<(), SettingError> {
     for &(field, value, lo, hi) in rows {
-        if !(value.is_finite() && value >= lo && value <= hi) {
+        // Settings are f32 (or counts): compared and shown as f32, so that
+        // 0.1 set is the 0.1 allowed, not 0.10000000149 against 0.1.
+        let (v, lo32, hi32) = (value as f32, lo as f32, hi as f32);
+        if !(v.is_finite() && v >= lo32 && v <= hi32) {
             return Err(SettingError {
                 core,
                 field,

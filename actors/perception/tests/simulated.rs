@@ -168,6 +168,7 @@ fn a_pair_wider_than_the_gripper_is_never_a_candidate() {
     let fused = vantage_perception::FusionOutput {
         object,
         object_normals: views,
+        voxel_size_m: 0.0075,
         table: vec![],
         plane: vantage_perception::Plane {
             normal: [0.0, 0.0, 1.0],

@@ -154,7 +154,7 @@ impl Fusion {
             object: out.object.len() as u32,
             table: out.table.len() as u32,
             unexplored: out.unexplored.len() as u32,
-            _pad: 0,
+            voxel_size_m: out.voxel_size_m,
         };
         let (o, t) = (out.object.len(), out.table.len());
         let total = 2 * o + t + out.unexplored.len();

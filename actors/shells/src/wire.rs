@@ -50,6 +50,7 @@ pub fn fused_output(fused: &Cloud<'_, FusedHeader>) -> FusionOutput {
         },
         unexplored: fused.unexplored().iter().map(p3).collect(),
         first_centroid: Point3::from(h.first_centroid),
+        voxel_size_m: h.voxel_size_m,
         frames: h.frames as usize,
     }
 }

@@ -162,6 +162,8 @@ pub struct FusionOutput {
     pub first_centroid: P3,
     /// Frames fused in the episode so far, this one included.
     pub frames: usize,
+    /// Side of the voxels the cloud was fused on, metres.
+    pub voxel_size_m: f32,
 }
 
 /// An episode's fusion state.
@@ -337,6 +339,7 @@ impl Fusion {
             unexplored: self.unexplored.clone(),
             first_centroid: self.first_centroid.unwrap_or_else(P3::origin),
             frames: self.frames,
+            voxel_size_m: c.voxel_size_m,
         })
     }
 }
@@ -356,9 +359,16 @@ mod config_tests {
         // 10 micrometre voxels used to allocate petabytes; zero or below was accepted.
         let tiny = with(|c| c.voxel_size_m = 0.00001);
         assert!(
-            tiny.contains("voxel_size_m") && tiny.contains("0.0005 to 0.1"),
+            tiny.contains("voxel_size_m = 0.00001:") && tiny.contains("0.0005 to 0.1"),
             "{tiny}"
         );
+        // The bounds are the f32 values they name: 0.1 itself passes the
+        // range (an f32 0.1 is 0.10000000149 as f64, which was refused).
+        let coarse = FusionConfig {
+            voxel_size_m: 0.1,
+            ..Default::default()
+        };
+        assert!(coarse.validate().is_ok());
         assert!(with(|c| c.voxel_size_m = 0.0).contains("voxel_size_m"));
         assert!(with(|c| c.voxel_size_m = -1.0).contains("voxel_size_m"));
         assert!(with(|c| c.voxel_size_m = f32::NAN).contains("voxel_size_m"));

@@ -24,8 +24,9 @@ use std::fmt;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct GraspConfig {
-    /// Voxel size, metres (default 7.5 mm, as fusion's): pairs thinner than
-    /// two voxels are judged at the contact across (see [`good_pairs`]).
+    /// Voxel size, metres (default 7.5 mm, as fusion's): the grid of the
+    /// planner's mass estimate. Pairs thinner than two of the cloud's own
+    /// voxels (`FusionOutput::voxel_size_m`) are judged at the contact across.
     pub voxel_size_m: f32,
     /// Nearest object points whose PCA gives each normal (default 10).
     pub normal_neighbours: usize,
@@ -237,7 +238,9 @@ pub(crate) fn good_pairs<'a>(
     // the two arc cosines; the best quality is still exact (labelling uses it).
     let threshold = config.quality_threshold_deg;
     let mut best = 0.0f32;
-    let thin = 2.0 * config.voxel_size_m;
+    // The cloud's own voxel, not a setting of ours that could differ from it.
+    let voxel = fused.voxel_size_m;
+    let thin = 2.0 * voxel;
     let mut good: Vec<GoodPair> = Vec::new();
     for i in 0..pts.len() {
         if !contact_ok[i] {
@@ -258,7 +261,7 @@ pub(crate) fn good_pairs<'a>(
             let (a, na, nb) = (pts[i], &normals[i], &normals[j]);
             let mut b = pts[j];
             if w < thin {
-                match across(&a, &b, nb, config.voxel_size_m / 2.0) {
+                match across(&a, &b, nb, voxel / 2.0) {
                     Some(onto) if (onto - a).norm() >= config.min_width_m => b = onto,
                     _ => continue,
                 }
