@@ -395,3 +395,64 @@ pub fn synthesize(fused: &FusionOutput, config: &GraspConfig) -> Result<Grasp, G
         })
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fusion::Plane;
+
+    /// A 3 mm wall as fusion leaves it: its outer face (x = 3 mm, facing +x)
+    /// and inner face (x = 0, facing -x) sampled on 7.5 mm grids offset from
+    /// each other by `shift` along y and z.
+    fn wall(shift: [f32; 2]) -> FusionOutput {
+        let (mut object, mut object_normals) = (Vec::new(), Vec::new());
+        for (x, facing, offset) in [(0.003, 1.0, [0.0; 2]), (0.0, -1.0, shift)] {
+            for i in -4..=4 {
+                for j in 0..9 {
+                    let y = i as f32 * 0.0075 + offset[0];
+                    let z = 0.02 + j as f32 * 0.0075 + offset[1];
+                    object.push(P3::new(x, y, z));
+                    object_normals.push(Vector3::new(facing, 0.0, 0.0));
+                }
+            }
+        }
+        FusionOutput {
+            object,
+            object_normals,
+            table: vec![],
+            plane: Plane {
+                normal: [0.0, 0.0, 1.0],
+                d: 0.0,
+            },
+            unexplored: vec![],
+            first_centroid: P3::origin(),
+            frames: 2,
+            voxel_size_m: 0.0075,
+        }
+    }
+
+    #[test]
+    fn a_thin_wall_sampled_off_square_is_judged_at_the_contact_across() {
+        // Samples 3 mm apart across the wall, 3 mm apart along it: the line
+        // between them leans 45 degrees (quality about 90 at the points).
+        let fused = wall([0.003, 0.0]);
+        let pairs = good_pairs(&fused, &GraspConfig::default()).unwrap();
+        let best = &pairs.good[0];
+        assert!(best.quality > 179.0, "{}", best.quality);
+        let [a, b] = best.contacts;
+        // The second contact is the first's mirror across the wall.
+        assert!((a - b).norm() < 0.0031 && ((a.y - b.y).abs() + (a.z - b.z).abs()) < 1e-5);
+        // Every good pair is one across the wall: samples further apart than
+        // half a voxel along it are not taken as one contact.
+        assert!(pairs
+            .good
+            .iter()
+            .all(|p| (p.contacts[0] - p.contacts[1]).norm() < 0.0031));
+        // Half a voxel off along both (5.3 mm from every sample of the other
+        // face, more than half a voxel): no pair at all.
+        assert!(matches!(
+            good_pairs(&wall([0.00375, 0.00375]), &GraspConfig::default()),
+            Err(GraspError::NoPairAboveThreshold { .. })
+        ));
+    }
+}
