@@ -7,8 +7,8 @@ use crate::P3;
 use nalgebra::Vector3;
 
 /// Accumulates points into voxels of side `size`; keeps, per voxel, the sum
-/// and count (for the centroid) and the viewpoint that saw it last. The
-/// reference the dense grid is tested against, and [`downsample`]'s grid.
+/// and count (for the centroid). The reference the dense grid is tested
+/// against, and [`downsample`]'s grid.
 #[derive(Debug, Clone)]
 pub struct VoxelGrid {
     /// Voxel side, metres.
@@ -20,7 +20,6 @@ pub struct VoxelGrid {
 struct Cell {
     sum: [f64; 3],
     count: u32,
-    view: [f32; 3],
 }
 
 impl VoxelGrid {
@@ -42,18 +41,16 @@ impl VoxelGrid {
         )
     }
 
-    /// Adds `p` to its voxel and records `view` as the viewpoint that saw the voxel last.
-    pub fn insert(&mut self, p: &P3, view: &P3) {
+    /// Adds `p` to its voxel.
+    pub fn insert(&mut self, p: &P3) {
         let cell = self.cells.entry(self.key(p)).or_insert(Cell {
             sum: [0.0; 3],
             count: 0,
-            view: [0.0; 3],
         });
         cell.sum[0] += p.x as f64;
         cell.sum[1] += p.y as f64;
         cell.sum[2] += p.z as f64;
         cell.count += 1;
-        cell.view = [view.x, view.y, view.z];
     }
 
     /// Number of occupied voxels.
@@ -66,19 +63,16 @@ impl VoxelGrid {
         self.cells.is_empty()
     }
 
-    /// Centroids, with the viewpoint of each.
-    pub fn centroids(&self) -> Vec<(P3, P3)> {
+    /// The centroid of each occupied voxel.
+    pub fn centroids(&self) -> Vec<P3> {
         self.cells
             .values()
             .map(|c| {
                 let n = c.count as f64;
-                (
-                    P3::new(
-                        (c.sum[0] / n) as f32,
-                        (c.sum[1] / n) as f32,
-                        (c.sum[2] / n) as f32,
-                    ),
-                    P3::new(c.view[0], c.view[1], c.view[2]),
+                P3::new(
+                    (c.sum[0] / n) as f32,
+                    (c.sum[1] / n) as f32,
+                    (c.sum[2] / n) as f32,
                 )
             })
             .collect()
@@ -299,11 +293,10 @@ impl DenseVoxelGrid {
 /// Downsamples a cloud: one centroid per occupied voxel.
 pub fn downsample(points: &[P3], size: f32) -> Vec<P3> {
     let mut grid = VoxelGrid::new(size);
-    let origin = P3::origin();
     for p in points {
-        grid.insert(p, &origin);
+        grid.insert(p);
     }
-    grid.centroids().into_iter().map(|(p, _)| p).collect()
+    grid.centroids()
 }
 
 #[cfg(test)]
