@@ -197,12 +197,14 @@ pub struct MoveReport {
 }
 
 /// One move of a grasp's way in.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 enum Leg {
     /// To these joint angles, on a straight joint path.
     Joints([f64; 6]),
     /// The flange to this pose on a straight line.
     Line(Isometry3<f64>),
+    /// Along these joint waypoints (a straight line solved in advance).
+    Path(Vec<[f64; 6]>),
 }
 
 /// Why an executed grasp did not hold.
@@ -337,6 +339,23 @@ impl World {
             .integration_parameters
             .contact_softness
             .natural_frequency = 120.0;
+        // rapier scales its tolerances by the length unit and tunes them for
+        // bodies a metre across: at 1 a pair's contacts are recycled while
+        // it drifts less than 5 cm and predicted 2 cm ahead. Our objects and
+        // pads are centimetres, so a pad closing or sliding 15 mm over a
+        // face kept the contact points of its first touch (phantom blocks
+        // and slips) and round bases rocked for ever. A tenth scales every
+        // tolerance to bodies 10 cm across (2 mm prediction); distances
+        // stay in metres. At 5 mm of recycling a standing cylinder still
+        // rocked on its 32-sided base: 1 mm.
+        physics.integration_parameters.length_unit = 0.1;
+        physics
+            .integration_parameters
+            .normalized_contact_recycle_distance = 0.01;
+        // Clustering merges a compound's manifolds that share a normal into
+        // at most 4 points; a lying drill (a box and two cylinders on the
+        // table) then rocked between its parts' contacts without settling.
+        physics.integration_parameters.contact_clustering = false;
         // The top of the table is z = table.top_z_m.
         let thickness = 0.04;
         let table_body = physics.insert_body(RigidBodyBuilder::fixed().translation(v(
@@ -811,11 +830,20 @@ impl World {
     /// along a straight line (orientation by slerp), at most 2 cm and 5 degrees
     /// apart, each solved from the one before.
     pub fn cartesian_path(&self, target: &Isometry3<f64>) -> Result<Vec<[f64; 6]>, MoveError> {
-        let from = self.flange_fk(&self.joints());
+        self.cartesian_path_from(&self.joints(), target)
+    }
+
+    /// [`World::cartesian_path`] from the joint angles `start`.
+    fn cartesian_path_from(
+        &self,
+        start: &[f64; 6],
+        target: &Isometry3<f64>,
+    ) -> Result<Vec<[f64; 6]>, MoveError> {
+        let from = self.flange_fk(start);
         let dist = (target.translation.vector - from.translation.vector).norm();
         let ang = angle_deg(&from.rotation, &target.rotation);
         let n = ((dist / 0.02).max(ang / 5.0).ceil() as usize).max(1);
-        let mut seed = self.joints();
+        let mut seed = *start;
         let mut path = Vec::with_capacity(n);
         for k in 1..=n {
             let s = k as f64 / n as f64;
@@ -1124,7 +1152,7 @@ impl World {
         let preshape = width_m / 2.0 + self.config.preshape_margin_m;
         self.set_finger_opening(preshape);
         let pre_flange = pre * to_flange;
-        let mut legs = self.transit_legs(&pre_flange);
+        let mut legs = self.transit_legs(&pre_flange)?;
         legs.push(("approach", Leg::Line(*gripper * to_flange)));
         for (what, leg) in legs {
             if what == "approach" {
@@ -1133,6 +1161,7 @@ impl World {
             let path = match leg {
                 Leg::Joints(q) => Ok(vec![q]),
                 Leg::Line(flange) => self.cartesian_path(&flange),
+                Leg::Path(path) => Ok(path),
             }
             .map_err(|e| (Failure::Unreachable, format!("{what} pose {e}")))?;
             // The approach is slow, as a real grasp's last centimetres are:
@@ -1195,7 +1224,10 @@ impl World {
     /// a straight line from the camera's view can pass through the object.
     /// The arm stops at a route's corners: a path timed through a sharp
     /// corner would ask the joints for more than their acceleration limits.
-    fn transit_legs(&self, pre_flange: &Isometry3<f64>) -> Vec<(&'static str, Leg)> {
+    fn transit_legs(
+        &self,
+        pre_flange: &Isometry3<f64>,
+    ) -> Result<Vec<(&'static str, Leg)>, (Failure, String)> {
         let transit = self.table.top_z_m as f64 + self.config.transit_height_m;
         let high = |p: &Isometry3<f64>| {
             let mut p = *p;
@@ -1212,18 +1244,41 @@ impl World {
             ];
             for route in routes.into_iter().flatten() {
                 if self.path_clear(&route).is_ok() {
-                    return route
+                    return Ok(route
                         .into_iter()
                         .map(|q| ("pre-grasp", Leg::Joints(q)))
-                        .collect();
+                        .collect());
                 }
             }
         }
-        vec![
-            ("pre-grasp", Leg::Line(high(&self.flange_pose()))),
-            ("pre-grasp", Leg::Line(high(pre_flange))),
-            ("pre-grasp", Leg::Line(*pre_flange)),
-        ]
+        self.straight_legs(&[high(&self.flange_pose()), high(pre_flange), *pre_flange])
+    }
+
+    /// The last resort: straight lines through `corners`, solved before the
+    /// arm moves. A route that would push the object with the hand is not
+    /// taken: the arm's planner refuses the grasp and the next is tried.
+    fn straight_legs(
+        &self,
+        corners: &[Isometry3<f64>],
+    ) -> Result<Vec<(&'static str, Leg)>, (Failure, String)> {
+        let unreachable = |why: String| (Failure::Unreachable, why);
+        let mut at = self.joints();
+        let mut legs = Vec::new();
+        let mut whole = Vec::new();
+        for corner in corners {
+            let path = self
+                .cartesian_path_from(&at, corner)
+                .map_err(|e| unreachable(format!("pre-grasp pose {e}")))?;
+            at = *path.last().unwrap_or(&at);
+            whole.extend_from_slice(&path);
+            legs.push(("pre-grasp", Leg::Path(path)));
+        }
+        self.hand_path_clear(&whole).map_err(|e| {
+            unreachable(format!(
+                "no route to the pre-grasp pose: the straight one {e}"
+            ))
+        })?;
+        Ok(legs)
     }
 
     /// Steps until both fingers are within 1 mm of `pad_m` or `max_s` passed.

@@ -192,7 +192,22 @@ impl World {
     /// Whether the arm and the hand stay off the table and the object along
     /// the joint path from here through `path`; why not, where they do not.
     pub fn path_clear(&self, path: &[[f64; 6]]) -> Result<(), String> {
-        let moving = self.moving_colliders();
+        self.clear_along(path, self.moving_colliders())
+    }
+
+    /// [`World::path_clear`] for the hand and fingers alone: the arm's
+    /// links carry no colliders in physics, so only the hand can push.
+    pub fn hand_path_clear(&self, path: &[[f64; 6]]) -> Result<(), String> {
+        let mut hand = self.moving_colliders();
+        hand.retain(|(what, ..)| *what != "arm");
+        self.clear_along(path, hand)
+    }
+
+    fn clear_along(
+        &self,
+        path: &[[f64; 6]],
+        moving: Vec<(&'static str, usize, Isometry3<f64>, ColliderHandle)>,
+    ) -> Result<(), String> {
         let obstacles = self.obstacles();
         let mut from = self.joints();
         let mut done = 0.0;
