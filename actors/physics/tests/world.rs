@@ -420,6 +420,23 @@ fn mug() -> vantage_scene::mesh::Mesh {
 }
 
 #[test]
+fn a_mug_loaded_as_a_user_mesh_is_grasped_across_its_wall() {
+    // The mug's convex parts keep its hollow: pads straddling its 4 mm wall
+    // at the rim, opposite the handle, close on the wall and lift it. As one
+    // convex hull the top would be a solid disc the inner pad lands on.
+    let object = as_user_mesh("mug-wall", &mug());
+    let mut w = world();
+    w.spawn_object(&object, &Isometry3::translation(0.0, 0.0, 0.002))
+        .unwrap();
+    let c = w.object_pose().unwrap().translation.vector;
+    let out = w
+        .execute_grasp(&top_down(c.x - 0.038, c.y, c.z + 0.085, 0.0), 0.004)
+        .unwrap();
+    assert!(out.held, "{out:?}");
+    assert!(out.lift_m > 0.08, "{out:?}");
+}
+
+#[test]
 fn meshes_get_their_hulls_stable_rests_and_settle_in_every_one_of_them() {
     use vantage_scene::mesh::Mesh;
     // A torus: a 12 mm tube on a 30 mm circle, revolved from a closed loop.

@@ -254,9 +254,9 @@ fn glass(name: &str, split: Split, diameter: f32, height: f32) -> ObjectModel {
         half_height: base / 2.0,
         pose: at(0.0, 0.0, base / 2.0),
     }];
-    // Physics gets a thicker wall (inward only; the outside is exact): 3 mm
-    // slabs let a lying glass jitter on the table.
-    parts.extend(shell_parts(r, 0.0, r, height, 0.008, 24));
+    // Physics gets the same 3 mm wall, as 24 slabs (8 mm slabs were needed
+    // while rapier recycled contacts over 5 cm of drift: see World::new).
+    parts.extend(shell_parts(r, 0.0, r, height, 0.003, 24));
     ObjectModel {
         name: name.to_string(),
         split,
@@ -268,9 +268,9 @@ fn glass(name: &str, split: Split, diameter: f32, height: f32) -> ObjectModel {
         mass_kg: 2500.0 * mesh.volume() as f32,
         mesh,
         parts,
-        // Standing only: lying on its side, the glass's wall compound (24 convex
-        // slabs) never comes to rest in rapier 0.36; it rocks at ~1 rad/s.
-        rests: vec![standing()],
+        // Standing or lying, as the method's other objects (lying, the wall
+        // compound rocked for ever while rapier recycled stale contacts).
+        rests: vec![standing(), lying("lying", Vector3::x())],
     }
 }
 
