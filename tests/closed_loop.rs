@@ -87,7 +87,7 @@ fn lockstep_equals_eval_and_survives_kills_and_corruption() {
         "--methods",
         "policy",
         "--seed",
-        "3",
+        "5",
         "--execute",
         "--json",
         "--out",
@@ -108,7 +108,7 @@ fn lockstep_equals_eval_and_survives_kills_and_corruption() {
             "--episodes",
             "20",
             "--seed",
-            "3",
+            "5",
             "--json",
             "--out",
             out_dir.to_str().unwrap(),
@@ -192,9 +192,9 @@ fn lockstep_equals_eval_and_survives_kills_and_corruption() {
     // SIGKILLs of each actor in turn, each 100 ms after the last recovery.
     // A kill of motion or fusion replays the episode from its start, so an
     // episode longer than the time between two of those never finishes (the
-    // run gives up on it after 50 attempts): at 50 ms the drill's episode
-    // 18, which refuses two straight routes before its third grasp (0.35 s
-    // in the test build), did not.
+    // run gives up on it after 50 attempts): at 50 ms a drill episode that
+    // refused two straight routes before its third grasp (0.35 s in the
+    // test build) did not.
     let (doc, killed, log) = run("chaos", &["--chaos", "kill=each,every=100ms"]);
     assert!(doc["kills"].as_u64().unwrap() >= 10, "{doc}\n{log}");
     for actor in ["motion", "sensor", "fusion", "grasp", "encoder", "policy"] {

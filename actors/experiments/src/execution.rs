@@ -6,7 +6,7 @@
 use crate::{Ending, EpisodeConfig, ExperimentError, Explorer, Trial};
 use serde::{Deserialize, Serialize};
 use vantage_episode::execution::object_moved;
-use vantage_perception::grasp::{plan, same_contacts, HoldModel, PlannedGrasp};
+use vantage_perception::grasp::{plan, plan_unchecked, same_contacts, PlannedGrasp};
 use vantage_perception::Grasp;
 use vantage_perception::P3;
 use vantage_physics::Failure;
@@ -19,8 +19,9 @@ pub struct Attempt {
     pub failure: Option<Failure>,
     /// What happened, in words.
     pub reason: String,
-    /// The planner's margin for it (1 or more: it expected a hold; 0: the
-    /// found grasp, executed although no grasp had a clear approach).
+    /// The planner's margin for it (1 or more: it expected a hold). For the
+    /// found grasp, executed although no grasp had a clear approach, the
+    /// margin of its grip alone.
     pub margin: f32,
     /// Whether the view was looked at again before planning it (the object had moved).
     pub looked_again: bool,
@@ -41,19 +42,6 @@ fn near_failed(p: &PlannedGrasp, failed: &[[P3; 2]]) -> bool {
     failed.iter().any(|f| same_contacts(&p.grasp.contacts, f))
 }
 
-/// The found grasp as a plan the approach check did not pass (margin 0).
-fn unchecked(g: &Grasp, model: &HoldModel) -> PlannedGrasp {
-    PlannedGrasp {
-        grasp: g.clone(),
-        open_half_m: model.open_half(g.width_m),
-        lift_margin: 0.0,
-        torque_margin: 0.0,
-    }
-}
-
-/// The next grasp to try: the best plan not near a failed one; with no plan
-/// at all, the first attempt executes the grasp the episode found, as the
-/// paper's protocol would.
 /// The grasps worth executing on `fused`, most likely to hold first (none
 /// when no pair passes).
 pub fn plans_on(
@@ -63,16 +51,29 @@ pub fn plans_on(
     plan(fused, &config.grasp, &config.grasp.hold).unwrap_or_default()
 }
 
+/// The grip margin of the found grasp `g` on `fused`, its approach unchecked.
+pub fn unchecked_margin(
+    g: &Grasp,
+    fused: &vantage_perception::FusionOutput,
+    config: &EpisodeConfig,
+) -> f64 {
+    plan_unchecked(g, fused, &config.grasp, &config.grasp.hold).margin() as f64
+}
+
+/// The next grasp to try: the best plan not near a failed one; with no plan
+/// at all, the first attempt executes the grasp the episode found, as the
+/// paper's protocol would.
 fn choose(
     plans: &[PlannedGrasp],
     found: Option<&Grasp>,
     failed: &[[P3; 2]],
+    fused: &vantage_perception::FusionOutput,
     config: &EpisodeConfig,
 ) -> Option<PlannedGrasp> {
     let best = plans.iter().find(|p| !near_failed(p, failed)).cloned();
     match (best, failed.is_empty(), found) {
         (Some(c), _, _) => Some(c),
-        (None, true, Some(g)) => Some(unchecked(g, &config.grasp.hold)),
+        (None, true, Some(g)) => Some(plan_unchecked(g, fused, &config.grasp, &config.grasp.hold)),
         _ => None,
     }
 }
@@ -136,7 +137,7 @@ pub fn execute(
         stopped: Some(why),
     };
     for _ in 0..max_attempts.max(1) {
-        let Some(chosen) = choose(&plans, found, &failed, config) else {
+        let Some(chosen) = choose(&plans, found, &failed, &fused, config) else {
             return Ok(stop(
                 attempts,
                 "no untried grasp with a clear approach".into(),

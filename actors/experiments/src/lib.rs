@@ -353,10 +353,13 @@ pub fn explore_for(
             if let Ok(g) = &look.grasp {
                 episode.grasp = Some(g.clone());
                 let plans = for_hold.then(|| execution::plans_on(&look.fused, config));
-                margin = plans
-                    .as_ref()
-                    .and_then(|p| p.first())
-                    .map(|p| p.margin() as f64);
+                // With no plan whose approach is clear, the found grasp's
+                // grip: the approach check is strict (an unseen inside
+                // blocks it), and a grip that carries the object has held.
+                margin = plans.as_ref().map(|p| match p.first() {
+                    Some(best) => best.margin() as f64,
+                    None => execution::unchecked_margin(g, &look.fused, config),
+                });
                 last_good = Some((look.fused.clone(), plans));
             }
             if found.is_none() {

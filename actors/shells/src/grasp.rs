@@ -5,7 +5,7 @@ use crate::config_params;
 use crate::shell::{Actor, Ports};
 use crate::wire::{fused_output, to_pose};
 use crate::{topics, ActorKind, ShellError};
-use vantage_perception::grasp::plan;
+use vantage_perception::grasp::{plan, plan_unchecked};
 use vantage_perception::{synthesize, FusionOutput, Grasp as Found, GraspConfig, GraspError};
 use vantage_runtime::descriptor::{ParamSpec, Params};
 use vantage_runtime::port::{Publisher, SliceSubscriber};
@@ -92,7 +92,10 @@ impl Grasp {
                 .iter()
                 .map(|p| plan_msg(&p.grasp, p.margin(), true))
                 .collect(),
-            (true, Some(g)) => vec![plan_msg(g, 0.0, false)],
+            (true, Some(g)) => {
+                let unchecked = plan_unchecked(g, fused, &self.config, hold);
+                vec![plan_msg(g, unchecked.margin(), false)]
+            }
             (true, None) => Vec::new(),
         };
         for (slot, p) in report.plans.iter_mut().zip(&plans) {

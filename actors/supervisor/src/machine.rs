@@ -447,8 +447,10 @@ impl EpisodeMachine {
         if found {
             self.found = Some(end);
         }
+        // The best plan's margin; with none whose approach is clear, the
+        // found grasp's grip alone (`vantage_perception::grasp::plan_unchecked`).
         let margin = (g.success == 1)
-            .then(|| g.plans().iter().find(|p| p.checked == 1).map(|p| p.margin))
+            .then(|| g.plans().first().map(|p| p.margin))
             .flatten();
         if for_hold && explore_on(end, c, max, margin) {
             return None;

@@ -9,7 +9,9 @@ pub mod plan;
 pub mod quality;
 
 pub use collision::{Collision, GripperModel, Obstacles};
-pub use plan::{estimate_mass, plan, same_contacts, HoldModel, MassEstimate, PlannedGrasp};
+pub use plan::{
+    estimate_mass, plan, plan_unchecked, same_contacts, HoldModel, MassEstimate, PlannedGrasp,
+};
 
 use crate::fusion::FusionOutput;
 use crate::kdtree::Index;

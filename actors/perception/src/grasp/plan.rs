@@ -110,6 +110,54 @@ impl PlannedGrasp {
     }
 }
 
+/// What a grip must carry on a fused cloud: the estimated weight and centre
+/// of mass, against the friction two pads can give.
+#[derive(Debug, Clone, Copy)]
+struct GripLoad {
+    centre: P3,
+    weight_n: f32,
+    friction_n: f32,
+    up: Vector3<f32>,
+}
+
+impl GripLoad {
+    fn on(fused: &FusionOutput, config: &GraspConfig, model: &HoldModel) -> Self {
+        let mass = estimate_mass(fused, config.voxel_size_m, model.density_kg_m3);
+        Self {
+            centre: mass.centre,
+            weight_n: mass.mass_kg * 9.81,
+            friction_n: 2.0 * model.friction * model.grip_force_n,
+            up: fused.plane.n(),
+        }
+    }
+
+    /// The grasp as a plan: its lift and torque margins.
+    fn planned(&self, grasp: Grasp, open_half_m: f32, model: &HoldModel) -> PlannedGrasp {
+        let x = grasp.pose.rotation * Vector3::x();
+        let arm = self.centre - nalgebra::center(&grasp.contacts[0], &grasp.contacts[1]);
+        let torque = (arm.cross(&(-self.up * self.weight_n))).dot(&x).abs();
+        PlannedGrasp {
+            grasp,
+            open_half_m,
+            lift_margin: self.friction_n / self.weight_n.max(1e-6),
+            torque_margin: self.friction_n * model.torsion_radius_m / torque.max(1e-6),
+        }
+    }
+}
+
+/// The grasp a search found, as a plan whose approach was not checked (no
+/// pair passed the check): its grip margins still say whether it should
+/// hold, so that a light object is not explored on for a clear approach.
+pub fn plan_unchecked(
+    found: &Grasp,
+    fused: &FusionOutput,
+    config: &GraspConfig,
+    model: &HoldModel,
+) -> PlannedGrasp {
+    let open_half = model.open_half(found.width_m);
+    GripLoad::on(fused, config, model).planned(found.clone(), open_half, model)
+}
+
 /// Whether two grasps touch the object at the same places: each contact
 /// within 1 cm of one of the other's (in either order). Planning keeps one
 /// of such grasps, and re-planning skips those near a failed one.
@@ -219,9 +267,7 @@ pub fn plan(
     let pts = &fused.object;
     let up = fused.plane.n();
     let major = major_axis(pts);
-    let mass = estimate_mass(fused, config.voxel_size_m, model.density_kg_m3);
-    let weight = mass.mass_kg * 9.81;
-    let friction = 2.0 * model.friction * model.grip_force_n;
+    let load = GripLoad::on(fused, config, model);
     let mut plans: Vec<PlannedGrasp> = Vec::new();
     let mut checked = 0;
     pairs.with_obstacles(|obstacles| {
@@ -273,22 +319,15 @@ pub fn plan(
             else {
                 continue;
             };
-            let x = pose.rotation * Vector3::x();
-            let arm = mass.centre - mid;
-            let torque = (arm.cross(&(-up * weight))).dot(&x).abs();
-            plans.push(PlannedGrasp {
-                grasp: Grasp {
-                    quality_deg: q,
-                    contacts: [a, b],
-                    pose,
-                    width_m: width,
-                    candidates: pairs.good.len(),
-                    checked,
-                },
-                open_half_m: open_half,
-                lift_margin: friction / weight.max(1e-6),
-                torque_margin: friction * model.torsion_radius_m / torque.max(1e-6),
-            });
+            let grasp = Grasp {
+                quality_deg: q,
+                contacts: [a, b],
+                pose,
+                width_m: width,
+                candidates: pairs.good.len(),
+                checked,
+            };
+            plans.push(load.planned(grasp, open_half, model));
         }
     });
     if plans.is_empty() {
