@@ -244,3 +244,47 @@ fn a_5_mm_bowl_wall_seen_from_both_sides_keeps_both_faces_and_is_grasped_across_
     assert!(grasp.width_m < 0.01, "{}", grasp.width_m);
     assert!(grasp.quality_deg >= 150.0);
 }
+
+#[test]
+fn an_unchecked_found_grasp_gets_the_grip_margins_a_plan_would_have() {
+    // The lying prism seen from both long sides: plans exist. The first
+    // plan's grasp, planned again as if its approach had not been checked,
+    // has the same margins; a 100 times denser object the same grasp's
+    // margins a hundredth as large (below the hold margin of 1).
+    use vantage_perception::grasp::{plan, plan_unchecked, HoldModel};
+    let lying = Isometry3::from_parts(
+        Translation3::new(0.0, 0.075, 0.027),
+        UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f32::consts::FRAC_PI_2),
+    );
+    let mut scene = settled("square_prism", lying);
+    let mut renderer = Renderer::new(CameraConfig::default()).unwrap();
+    let mut fusion = Fusion::new(FusionConfig::default());
+    let sphere = Viewsphere::new(Point3::new(0.0, 0.0, 0.03), ViewsphereConfig::default());
+    let mut out = None;
+    for theta in [0.0, std::f64::consts::PI] {
+        let pose = sphere.camera_pose(&View {
+            theta_rad: theta,
+            phi_rad: 55f64.to_radians(),
+        });
+        let frame = renderer
+            .render(&mut scene, &pose, &mut Rng::new(0))
+            .unwrap();
+        out = Some(fusion.add(&view(&frame, &renderer)).unwrap());
+    }
+    let out = out.unwrap();
+    let config = GraspConfig::default();
+    let model = HoldModel::default();
+    let plans = plan(&out, &config, &model).unwrap();
+    let best = &plans[0];
+    let again = plan_unchecked(&best.grasp, &out, &config, &model);
+    assert_eq!(again.lift_margin, best.lift_margin);
+    assert_eq!(again.torque_margin, best.torque_margin);
+    assert!(best.margin() >= 1.0, "{best:?}");
+    let dense = HoldModel {
+        density_kg_m3: model.density_kg_m3 * 100.0,
+        ..model
+    };
+    let heavy = plan_unchecked(&best.grasp, &out, &config, &dense);
+    assert!((heavy.lift_margin * 100.0 - best.lift_margin).abs() < 1e-3 * best.lift_margin);
+    assert!(heavy.margin() < 1.0, "{heavy:?}");
+}
