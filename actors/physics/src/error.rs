@@ -29,7 +29,7 @@ pub enum PhysicsError {
         reason: &'static str,
     },
     /// The dropped object left the table.
-    #[error("the object fell off the table")]
+    #[error("the object fell off or through the table")]
     FellOff,
     /// The dropped object was still moving when settling gave up.
     #[error("the object did not come to rest within {max_s:.1} s (speed {linear_m_s:.4} m/s, {angular_rad_s:.4} rad/s)")]

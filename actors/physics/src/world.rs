@@ -339,19 +339,18 @@ impl World {
             .integration_parameters
             .contact_softness
             .natural_frequency = 120.0;
-        // rapier scales its tolerances by the length unit and tunes them for
-        // bodies a metre across: at 1 a pair's contacts are recycled while
-        // it drifts less than 5 cm and predicted 2 cm ahead. Our objects and
-        // pads are centimetres, so a pad closing or sliding 15 mm over a
-        // face kept the contact points of its first touch (phantom blocks
-        // and slips) and round bases rocked for ever. A tenth scales every
-        // tolerance to bodies 10 cm across (2 mm prediction); distances
-        // stay in metres. At 5 mm of recycling a standing cylinder still
-        // rocked on its 32-sided base: 1 mm.
-        physics.integration_parameters.length_unit = 0.1;
+        // rapier recycles a contact pair's points (skips its narrow phase)
+        // while the pair drifts less than a distance tuned for bodies a
+        // metre across: 5 cm. Our pads and objects are centimetres, so a
+        // pad closing or sliding 15 mm over a face kept the contact points
+        // of its first touch (phantom blocks and slips) and round bases
+        // rocked for ever; at 1 cm a 32-sided cylinder still did.
+        // (Scaling all of rapier's tolerances instead, with a length unit
+        // of 0.1, let a 300 mm bar fall through the table and thin lying
+        // prisms rock.)
         physics
             .integration_parameters
-            .normalized_contact_recycle_distance = 0.01;
+            .normalized_contact_recycle_distance = 0.001;
         // Clustering merges a compound's manifolds that share a normal into
         // at most 4 points; a lying drill (a box and two cylinders on the
         // table) then rocked between its parts' contacts without settling.
@@ -976,13 +975,14 @@ impl World {
             let rb = &self.physics.bodies[body];
             let lin = rb.linvel().length() as f64;
             let ang = rb.angvel().length() as f64;
+            let pose = pose_from_glam(rb.position());
+            // Off the table or through it: no need to wait for it to stop.
+            if pose.translation.z < self.table.top_z_m as f64 - 0.05 {
+                return Err(PhysicsError::FellOff);
+            }
             if lin < self.config.settle_linear_m_s && ang < self.config.settle_angular_rad_s {
                 calm += 1;
                 if calm >= self.config.settle_steps {
-                    let pose = pose_from_glam(rb.position());
-                    if pose.translation.z < self.table.top_z_m as f64 - 0.05 {
-                        return Err(PhysicsError::FellOff);
-                    }
                     return Ok(pose);
                 }
             } else {
@@ -1273,6 +1273,9 @@ impl World {
             whole.extend_from_slice(&path);
             legs.push(("pre-grasp", Leg::Path(path)));
         }
+        // The fingers are checked as they are now: fully open (they start
+        // so and a failed grasp's release opens them), not yet closed to
+        // the pre-shape they reach on the way: wider, so as strict or more.
         self.hand_path_clear(&whole).map_err(|e| {
             unreachable(format!(
                 "no route to the pre-grasp pose: the straight one {e}"

@@ -251,8 +251,9 @@ fn a_rod_pinched_at_its_equator_is_held_and_pinched_by_the_pad_edges_it_squeezes
     // the pads, while they close (missed) or once they have (slipped).
     // (Between the two the outcome turns on how far the soft contacts let
     // the pad edges sink into the rod, which rapier does not model as a
-    // real pad's rubber does: 28 mm above holds, 30 mm, at 30 degrees and
-    // nominally inside the cone, slips during the hold.)
+    // real pad's rubber does: 26 and 30 mm above hold, 28 mm, at 24
+    // degrees and nominally inside the cone, slips; from 32 mm the rod
+    // squeezes out as the fingers close.)
     let rod = ObjectModel {
         name: "rod".into(),
         split: Split::Test,

@@ -196,7 +196,7 @@ impl World {
     }
 
     /// [`World::path_clear`] for the hand and fingers alone: the arm's
-    /// links carry no colliders in physics, so only the hand can push.
+    /// links' capsules touch nothing in physics, so only the hand can push.
     pub fn hand_path_clear(&self, path: &[[f64; 6]]) -> Result<(), String> {
         let mut hand = self.moving_colliders();
         hand.retain(|(what, ..)| *what != "arm");
