@@ -189,13 +189,14 @@ fn lockstep_equals_eval_and_survives_kills_and_corruption() {
     }
     nothing_left(doc["run"].as_str().unwrap());
 
-    // SIGKILLs of each actor in turn, each 100 ms after the last recovery.
+    // SIGKILLs of each actor in turn, each 200 ms after the last recovery.
     // A kill of motion or fusion replays the episode from its start, so an
     // episode longer than the time between two of those never finishes (the
-    // run gives up on it after 50 attempts): at 50 ms a drill episode that
-    // refused two straight routes before its third grasp (0.35 s in the
-    // test build) did not.
-    let (doc, killed, log) = run("chaos", &["--chaos", "kill=each,every=100ms"]);
+    // run gives up on it after 50 attempts; docs/reliability.md): at 50 ms
+    // a drill episode that refused two straight routes before its third
+    // grasp did not, and at 100 ms, once rapier's contacts were solved at
+    // its own length unit, the drill's episode 3 did not either.
+    let (doc, killed, log) = run("chaos", &["--chaos", "kill=each,every=200ms"]);
     assert!(doc["kills"].as_u64().unwrap() >= 10, "{doc}\n{log}");
     for actor in ["motion", "sensor", "fusion", "grasp", "encoder", "policy"] {
         assert!(

@@ -454,6 +454,11 @@ fn meshes_get_their_hulls_stable_rests_and_settle_in_every_one_of_them() {
         ("cone", cone),
         ("torus", Mesh::revolve(&tube, 32)),
         ("mug", mug()),
+        // Long and thin: with rapier's tolerances scaled to 10 cm bodies (a
+        // length unit of 0.1) this bar fell through the table. (A 12 mm
+        // 15-sided prism 140 mm long comes to rest on its side, but from
+        // one of its rests rolls a facet on, 28 degrees: not checked here.)
+        ("bar", Mesh::cuboid(Vector3::new(0.005, 0.005, 0.15))),
     ];
     let config = MotionConfig::default();
     for (name, mesh) in shapes {

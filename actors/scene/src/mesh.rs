@@ -269,8 +269,7 @@ impl Mesh {
 }
 
 fn load_obj(data: &[u8]) -> Result<Mesh, String> {
-    let text =
-        std::str::from_utf8(data).map_err(|_| "not an OBJ file: it is not text".to_string())?;
+    let text = obj_text(data)?;
     let options = tobj::LoadOptions {
         triangulate: true,
         single_index: true,
@@ -297,6 +296,83 @@ fn load_obj(data: &[u8]) -> Result<Mesh, String> {
         );
     }
     Ok(mesh)
+}
+
+/// The OBJ file's text, checked line by line so that an error names its
+/// line (tobj's errors do not): vertices of at least three finite numbers,
+/// faces of at least three references to vertices the file has. A UTF-8
+/// byte-order mark is skipped, and a comment need not be UTF-8 (exporters
+/// write Latin-1 names into them); any other line must be.
+fn obj_text(data: &[u8]) -> Result<String, String> {
+    let data = data.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(data);
+    let is_comment = |l: &[u8]| l.trim_ascii_start().first() == Some(&b'#');
+    let vertices = data
+        .split(|&b| b == b'\n')
+        .filter(|l| {
+            l.trim_ascii_start().starts_with(b"v ") || l.trim_ascii_start().starts_with(b"v\t")
+        })
+        .count() as i64;
+    let mut text = String::with_capacity(data.len());
+    let mut seen = 0i64;
+    for (i, raw) in data.split(|&b| b == b'\n').enumerate() {
+        let at = |m: String| format!("line {}: {m}", i + 1);
+        if is_comment(raw) {
+            text.push('\n');
+            continue;
+        }
+        let line = std::str::from_utf8(raw).map_err(|e| {
+            at(format!(
+                "not text (byte {} is not UTF-8)",
+                e.valid_up_to() + 1
+            ))
+        })?;
+        let mut words = line.split_whitespace();
+        match words.next() {
+            Some("v") => {
+                let coords: Vec<&str> = words.collect();
+                if coords.len() < 3 {
+                    return Err(at(format!(
+                        "a vertex needs x, y and z, found `{}`",
+                        line.trim()
+                    )));
+                }
+                for c in &coords[..3] {
+                    if !c.parse::<f32>().is_ok_and(f32::is_finite) {
+                        return Err(at(format!(
+                            "vertex coordinate `{c}` is not a finite number"
+                        )));
+                    }
+                }
+                seen += 1;
+            }
+            Some("f") => {
+                let refs: Vec<&str> = words.collect();
+                if refs.len() < 3 {
+                    return Err(at(format!(
+                        "a face needs at least 3 vertices, found {}",
+                        refs.len()
+                    )));
+                }
+                for r in refs {
+                    let index = r.split('/').next().unwrap_or_default();
+                    // Positive indices count from the file's first vertex,
+                    // negative ones back from the last one read so far.
+                    let ok = index
+                        .parse::<i64>()
+                        .is_ok_and(|k| (1..=vertices).contains(&k) || (k < 0 && -k <= seen));
+                    if !ok {
+                        return Err(at(format!(
+                            "face vertex `{r}` is not one of the file's {vertices} vertices"
+                        )));
+                    }
+                }
+            }
+            _ => {}
+        }
+        text.push_str(line);
+        text.push('\n');
+    }
+    Ok(text)
 }
 
 fn load_stl(data: &[u8]) -> Result<Mesh, String> {
@@ -376,7 +452,7 @@ mod tests {
         std::fs::write(d.join("nan.obj"), "v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
         let e = Mesh::load(&d.join("nan.obj"), 0.1).unwrap_err().to_string();
         assert!(
-            e.contains("not finite") || e.contains("not a valid OBJ"),
+            e.contains("nan.obj: line 2: vertex coordinate `nan` is not a finite number"),
             "{e}"
         );
 
@@ -397,5 +473,40 @@ mod tests {
         assert!(e.contains("check the scale"), "{e}");
         assert!(Mesh::load(&d.join("huge.obj"), 0.01).is_ok());
         std::fs::remove_dir_all(d).ok();
+    }
+
+    #[test]
+    fn obj_errors_name_their_line_and_exporters_quirks_load() {
+        let d = dir().join("quirks");
+        std::fs::create_dir_all(&d).unwrap();
+        let load = |name: &str, bytes: &[u8]| {
+            std::fs::write(d.join(name), bytes).unwrap();
+            Mesh::load(&d.join(name), 0.01).map_err(|e| e.to_string())
+        };
+        let tri = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\nf 1 2 4\nf 1 3 4\nf 2 3 4\n";
+        let e = load("short.obj", b"v 0 0 0\nv 1 0\nv 0 1 0\nf 1 2 3\n").unwrap_err();
+        assert!(
+            e.contains("short.obj: line 2: a vertex needs x, y and z"),
+            "{e}"
+        );
+        let e = load("word.obj", b"v 0 0 0\nv 1 0 0\nv 0 one 0\nf 1 2 3\n").unwrap_err();
+        assert!(e.contains("line 3: vertex coordinate `one`"), "{e}");
+        let e = load("index.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\n\nf 1 2 7\n").unwrap_err();
+        assert!(
+            e.contains("line 5: face vertex `7` is not one of the file's 3"),
+            "{e}"
+        );
+        let e = load("back.obj", b"v 0 0 0\nf -1 -2 -3\nv 1 0 0\nv 0 1 0\n").unwrap_err();
+        assert!(e.contains("line 2: face vertex `-2`"), "{e}");
+        let e = load("bytes.obj", b"v 0 0 0\nv 1 0 \xff\nv 0 1 0\nf 1 2 3\n").unwrap_err();
+        assert!(e.contains("line 2: not text"), "{e}");
+        // A byte-order mark, a Latin-1 comment, CRLF ends and v/vt/vn faces.
+        let mut quirky = b"\xEF\xBB\xBF# made by Ren\xe9\r\n".to_vec();
+        quirky.extend(tri.replace('\n', "\r\n").into_bytes());
+        let m = load("quirky.obj", &quirky).unwrap();
+        assert_eq!((m.vertices.len(), m.triangles.len()), (4, 4));
+        let slashes = tri.replace("f 1 2 3", "vt 0 0\nvn 0 0 1\nf 1/1/1 2/1/1 3//1");
+        let m = load("slashes.obj", slashes.as_bytes()).unwrap();
+        assert_eq!(m.triangles.len(), 4);
     }
 }

@@ -361,7 +361,7 @@ pub fn resolve(spec: &str) -> Result<ObjectModel, SceneError> {
     if let Some(obj) = lib.iter().find(|o| o.name == spec) {
         return Ok(obj.clone());
     }
-    let (path, scale) = match spec.rsplit_once('@') {
+    let (path, scale) = match split_scale(spec) {
         Some((p, s)) => (
             p,
             s.parse::<f32>().map_err(|_| SceneError::BadScale {
@@ -382,6 +382,17 @@ pub fn resolve(spec: &str) -> Result<ObjectModel, SceneError> {
     Ok(from_mesh(Path::new(path), scale)?)
 }
 
+/// A mesh spec's path and the scale after its last `@`, if it has one.
+/// An `@` in a folder's name (`/tmp/a@b/mug.obj`) or in a file that exists
+/// as named (`mug@2x.obj`) is part of the path, not a scale.
+fn split_scale(spec: &str) -> Option<(&str, &str)> {
+    if Path::new(spec).is_file() {
+        return None;
+    }
+    spec.rsplit_once('@')
+        .filter(|(_, scale)| !scale.contains(['/', std::path::MAIN_SEPARATOR]))
+}
+
 /// Objects named on the command line, each by [`resolve`], with distinct
 /// names: a mesh whose file name is already taken (by a built-in object or
 /// an earlier mesh) is named by its path as given, so results never merge
@@ -396,7 +407,7 @@ pub fn resolve_all(specs: &[String]) -> Result<Vec<ObjectModel>, SceneError> {
             (is_mesh && builtin.iter().any(|b| b == name)) || out.iter().any(|o| o.name == name)
         };
         if taken(&object.name, &out) {
-            let path = spec.rsplit_once('@').map_or(spec, |(p, _)| p).to_string();
+            let path = split_scale(spec).map_or(spec, |(p, _)| p).to_string();
             object.name = path;
             let mut k = 2;
             while taken(&object.name, &out) {
@@ -690,6 +701,23 @@ impl PoseSampler {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_scale_follows_the_last_at_of_the_file_name_only() {
+        assert_eq!(split_scale("mug.obj@0.05"), Some(("mug.obj", "0.05")));
+        assert_eq!(split_scale("/tmp/a@b/mug.obj"), None);
+        assert_eq!(
+            split_scale("/tmp/a@b/mug.obj@2"),
+            Some(("/tmp/a@b/mug.obj", "2"))
+        );
+        // A file that exists as named keeps its `@`.
+        let dir = std::env::temp_dir().join(format!("vantage-at-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("mug@2x.obj");
+        std::fs::write(&file, "").unwrap();
+        assert_eq!(split_scale(file.to_str().unwrap()), None);
+        std::fs::remove_dir_all(dir).ok();
+    }
 
     #[test]
     fn library_meshes_are_valid_closed_and_sized() {
