@@ -7,6 +7,26 @@ use nalgebra::Isometry3;
 /// Grasps executed at most per episode: the first and two re-plans.
 pub const GRASP_ATTEMPTS: usize = 3;
 
+/// Grasps the arm's planner may refuse per episode (no route: the hand
+/// never reached the object) besides the [`GRASP_ATTEMPTS`] executed: a
+/// refusal costs no grasp, and the next plan is tried.
+pub const REFUSALS_ALLOWED: usize = 5;
+
+/// Whether an episode that tried `tried` grasps, `refused` of them refused
+/// by the arm's planner, may try no more.
+pub fn attempts_spent(tried: usize, refused: usize) -> bool {
+    tried.saturating_sub(refused) >= GRASP_ATTEMPTS || refused >= REFUSALS_ALLOWED
+}
+
+/// Why execution stopped once [`attempts_spent`] said so.
+pub fn spent_why(refused: usize) -> String {
+    if refused >= REFUSALS_ALLOWED {
+        format!("{REFUSALS_ALLOWED} grasps refused by the arm's planner")
+    } else {
+        format!("{GRASP_ATTEMPTS} attempts failed")
+    }
+}
+
 /// Whether a failed attempt moved the object so far that the fused cloud no
 /// longer shows it where it is: more than 5 mm or 3 degrees (half a 7.5 mm
 /// voxel is within the cloud's own error).
@@ -39,6 +59,16 @@ pub fn explore_on(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn refusals_cost_no_attempt_up_to_their_own_bound() {
+        assert!(!attempts_spent(2, 0));
+        assert!(attempts_spent(3, 0));
+        assert!(!attempts_spent(3, 2));
+        assert!(attempts_spent(5, 2));
+        assert!(!attempts_spent(4, 4));
+        assert!(attempts_spent(5, 5));
+    }
 
     #[test]
     fn a_hard_episode_explores_on_until_a_grasp_is_expected_to_hold_or_moves_run_out() {

@@ -11,7 +11,6 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
-use vantage_episode::execution::GRASP_ATTEMPTS;
 use vantage_episode::Stream;
 use vantage_scene::objects::ObjectModel;
 
@@ -322,7 +321,7 @@ fn run_trial(
         e.object = object.name.clone();
         // Easy trials do not count in the protocol: their grasps are not executed.
         if let (Some(snapshot), Some(ending), true) = (&settled, ending, e.hard) {
-            let done = execute_grasp(&mut trial, ending, e.grasp.as_ref(), config, GRASP_ATTEMPTS)?;
+            let done = execute_grasp(&mut trial, ending, e.grasp.as_ref(), config)?;
             e.held = Some(done.held);
             e.execution = Some(match (&done.stopped, done.attempts.last()) {
                 (Some(why), _) => why.clone(),

@@ -5,7 +5,7 @@
 
 use crate::{Ending, EpisodeConfig, ExperimentError, Explorer, Trial};
 use serde::{Deserialize, Serialize};
-use vantage_episode::execution::object_moved;
+use vantage_episode::execution::{attempts_spent, object_moved, spent_why};
 use vantage_perception::grasp::{plan, plan_unchecked, same_contacts, PlannedGrasp};
 use vantage_perception::Grasp;
 use vantage_perception::P3;
@@ -111,15 +111,15 @@ fn recover(
     Ok(Ok(true))
 }
 
-/// Executes the grasp an episode ended with: at most `max_attempts` grasps,
-/// each planned from the current view. The world and the renderer's scene
+/// Executes the grasp an episode ended with: at most `GRASP_ATTEMPTS`
+/// grasps, each planned from the current view, besides those the arm's
+/// planner refuses (`attempts_spent`). The world and the renderer's scene
 /// are left as the attempts left them: the caller restores both.
 pub fn execute(
     trial: &mut Trial,
     ending: Ending,
     found: Option<&Grasp>,
     config: &EpisodeConfig,
-    max_attempts: usize,
 ) -> Result<Execution, ExperimentError> {
     let Ending {
         explorer: mut ex,
@@ -130,13 +130,14 @@ pub fn execute(
     let mut plans = plans.unwrap_or_else(|| plans_on(&fused, config));
     let mut attempts = Vec::new();
     let mut failed: Vec<[P3; 2]> = Vec::new();
+    let mut refused = 0;
     let mut looked_again = false;
     let stop = |attempts, why: String| Execution {
         held: false,
         attempts,
         stopped: Some(why),
     };
-    for _ in 0..max_attempts.max(1) {
+    loop {
         let Some(chosen) = choose(&plans, found, &failed, &fused, config) else {
             return Ok(stop(
                 attempts,
@@ -165,7 +166,10 @@ pub fn execute(
             });
         }
         failed.push(chosen.grasp.contacts);
-        if attempts.len() >= max_attempts.max(1) {
+        // Every unreachable failure is the arm's planner refusing the grasp
+        // before it moved (World::execute_grasp): it costs no attempt.
+        refused += (outcome.failure == Some(Failure::Unreachable)) as usize;
+        if attempts_spent(attempts.len(), refused) {
             break; // nothing to recover for
         }
         match recover(trial, &mut ex, &mut fused, &before, config)? {
@@ -176,8 +180,5 @@ pub fn execute(
             plans = plans_on(&fused, config);
         }
     }
-    Ok(stop(
-        attempts,
-        format!("{} attempts failed", max_attempts.max(1)),
-    ))
+    Ok(stop(attempts, spent_why(refused)))
 }

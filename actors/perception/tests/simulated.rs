@@ -26,6 +26,20 @@ fn view<'a>(frame: &'a DepthFrame, r: &Renderer) -> DepthView<'a> {
 }
 
 /// A settled object and its scene.
+/// The 50 x 50 x 150 mm square prism settled lying along y (its long faces
+/// look to +x and -x), a renderer and an empty fusion.
+fn lying_square_prism() -> (Scene, Renderer, Fusion) {
+    let lying = Isometry3::from_parts(
+        Translation3::new(0.0, 0.075, 0.027),
+        UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f32::consts::FRAC_PI_2),
+    );
+    (
+        settled("square_prism", lying),
+        Renderer::new(CameraConfig::default()).unwrap(),
+        Fusion::new(FusionConfig::default()),
+    )
+}
+
 fn settled(name: &str, pose: Isometry3<f32>) -> Scene {
     let object = library().into_iter().find(|o| o.name == name).unwrap();
     let mut world = World::new(MotionConfig::default(), Table::default()).unwrap();
@@ -93,14 +107,7 @@ fn a_noisy_table_gives_the_plane_within_1_mm_and_half_a_degree_and_keeps_the_obj
 
 #[test]
 fn a_lying_prism_seen_from_one_side_has_no_grasp_and_from_both_sides_has_one() {
-    // 50 x 50 x 150 mm, lying along y: its long faces look to +x and -x.
-    let lying = Isometry3::from_parts(
-        Translation3::new(0.0, 0.075, 0.027),
-        UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f32::consts::FRAC_PI_2),
-    );
-    let mut scene = settled("square_prism", lying);
-    let mut renderer = Renderer::new(CameraConfig::default()).unwrap();
-    let mut fusion = Fusion::new(FusionConfig::default());
+    let (mut scene, mut renderer, mut fusion) = lying_square_prism();
     let config = GraspConfig::default();
     // First view from the +x side: the top and one long face.
     let guess = Viewsphere::new(Point3::new(0.0, 0.0, 0.03), ViewsphereConfig::default());
@@ -252,13 +259,7 @@ fn an_unchecked_found_grasp_gets_the_grip_margins_a_plan_would_have() {
     // has the same margins; a 100 times denser object the same grasp's
     // margins a hundredth as large (below the hold margin of 1).
     use vantage_perception::grasp::{plan, plan_unchecked, HoldModel};
-    let lying = Isometry3::from_parts(
-        Translation3::new(0.0, 0.075, 0.027),
-        UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f32::consts::FRAC_PI_2),
-    );
-    let mut scene = settled("square_prism", lying);
-    let mut renderer = Renderer::new(CameraConfig::default()).unwrap();
-    let mut fusion = Fusion::new(FusionConfig::default());
+    let (mut scene, mut renderer, mut fusion) = lying_square_prism();
     let sphere = Viewsphere::new(Point3::new(0.0, 0.0, 0.03), ViewsphereConfig::default());
     let mut out = None;
     for theta in [0.0, std::f64::consts::PI] {

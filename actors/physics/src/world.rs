@@ -1153,6 +1153,7 @@ impl World {
         self.set_finger_opening(preshape);
         let pre_flange = pre * to_flange;
         let mut legs = self.transit_legs(&pre_flange)?;
+        self.approach_and_lift_solvable(&legs, &(*gripper * to_flange))?;
         legs.push(("approach", Leg::Line(*gripper * to_flange)));
         for (what, leg) in legs {
             if what == "approach" {
@@ -1252,6 +1253,44 @@ impl World {
             }
         }
         self.straight_legs(&[high(&self.flange_pose()), high(pre_flange), *pre_flange])
+    }
+
+    /// Whether the approach from where `legs` end and the lift after it can
+    /// be solved, so that the arm's planner refuses a grasp it cannot
+    /// finish before the arm moves: every `Unreachable` failure is then a
+    /// refusal that touched nothing. (Both are solved again from the arm's
+    /// real state when driven; they fail there only if the compliant arm
+    /// ended far from its plan.)
+    fn approach_and_lift_solvable(
+        &self,
+        legs: &[(&'static str, Leg)],
+        grasp_flange: &Isometry3<f64>,
+    ) -> Result<(), (Failure, String)> {
+        let mut at = self.joints();
+        for (_, leg) in legs {
+            match leg {
+                Leg::Joints(q) => at = *q,
+                Leg::Path(path) => at = *path.last().unwrap_or(&at),
+                Leg::Line(flange) => {
+                    at = *self
+                        .cartesian_path_from(&at, flange)
+                        .map_err(|e| (Failure::Unreachable, format!("pre-grasp pose {e}")))?
+                        .last()
+                        .unwrap_or(&at)
+                }
+            }
+        }
+        let approach = self
+            .cartesian_path_from(&at, grasp_flange)
+            .map_err(|e| (Failure::Unreachable, format!("approach pose {e}")))?;
+        let at = *approach.last().unwrap_or(&at);
+        let lifted = Isometry3::from_parts(
+            Translation3::from(grasp_flange.translation.vector + Vector3::z() * self.config.lift_m),
+            grasp_flange.rotation,
+        );
+        self.cartesian_path_from(&at, &lifted)
+            .map(|_| ())
+            .map_err(|e| (Failure::Unreachable, format!("lift pose {e}")))
     }
 
     /// The last resort: straight lines through `corners`, solved before the

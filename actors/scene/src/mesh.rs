@@ -305,18 +305,15 @@ fn load_obj(data: &[u8]) -> Result<Mesh, String> {
 /// write Latin-1 names into them); any other line must be.
 fn obj_text(data: &[u8]) -> Result<String, String> {
     let data = data.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(data);
-    let is_comment = |l: &[u8]| l.trim_ascii_start().first() == Some(&b'#');
-    let vertices = data
-        .split(|&b| b == b'\n')
-        .filter(|l| {
-            l.trim_ascii_start().starts_with(b"v ") || l.trim_ascii_start().starts_with(b"v\t")
-        })
+    let lines = || data.split(|&b| b == b'\n');
+    let vertices = lines()
+        .filter(|l| l.trim_ascii_start().split(u8::is_ascii_whitespace).next() == Some(b"v"))
         .count() as i64;
     let mut text = String::with_capacity(data.len());
     let mut seen = 0i64;
-    for (i, raw) in data.split(|&b| b == b'\n').enumerate() {
+    for (i, raw) in lines().enumerate() {
         let at = |m: String| format!("line {}: {m}", i + 1);
-        if is_comment(raw) {
+        if raw.trim_ascii_start().first() == Some(&b'#') {
             text.push('\n');
             continue;
         }
@@ -326,53 +323,55 @@ fn obj_text(data: &[u8]) -> Result<String, String> {
                 e.valid_up_to() + 1
             ))
         })?;
-        let mut words = line.split_whitespace();
-        match words.next() {
-            Some("v") => {
-                let coords: Vec<&str> = words.collect();
-                if coords.len() < 3 {
-                    return Err(at(format!(
-                        "a vertex needs x, y and z, found `{}`",
-                        line.trim()
-                    )));
-                }
-                for c in &coords[..3] {
-                    if !c.parse::<f32>().is_ok_and(f32::is_finite) {
-                        return Err(at(format!(
-                            "vertex coordinate `{c}` is not a finite number"
-                        )));
-                    }
-                }
-                seen += 1;
-            }
-            Some("f") => {
-                let refs: Vec<&str> = words.collect();
-                if refs.len() < 3 {
-                    return Err(at(format!(
-                        "a face needs at least 3 vertices, found {}",
-                        refs.len()
-                    )));
-                }
-                for r in refs {
-                    let index = r.split('/').next().unwrap_or_default();
-                    // Positive indices count from the file's first vertex,
-                    // negative ones back from the last one read so far.
-                    let ok = index
-                        .parse::<i64>()
-                        .is_ok_and(|k| (1..=vertices).contains(&k) || (k < 0 && -k <= seen));
-                    if !ok {
-                        return Err(at(format!(
-                            "face vertex `{r}` is not one of the file's {vertices} vertices"
-                        )));
-                    }
-                }
-            }
-            _ => {}
-        }
+        check_obj_statement(line, vertices, &mut seen).map_err(at)?;
         text.push_str(line);
         text.push('\n');
     }
     Ok(text)
+}
+
+/// One OBJ line's vertex or face, checked; `seen` counts the vertices read
+/// so far (negative indices count back from it), `vertices` the file's.
+fn check_obj_statement(line: &str, vertices: i64, seen: &mut i64) -> Result<(), String> {
+    let mut words = line.split_whitespace();
+    match words.next() {
+        Some("v") => {
+            let coords: Vec<&str> = words.collect();
+            if coords.len() < 3 {
+                return Err(format!(
+                    "a vertex needs x, y and z, found `{}`",
+                    line.trim()
+                ));
+            }
+            if let Some(c) = coords[..3]
+                .iter()
+                .find(|c| !c.parse::<f32>().is_ok_and(f32::is_finite))
+            {
+                return Err(format!("vertex coordinate `{c}` is not a finite number"));
+            }
+            *seen += 1;
+        }
+        Some("f") => {
+            let refs: Vec<&str> = words.collect();
+            if refs.len() < 3 {
+                return Err(format!(
+                    "a face needs at least 3 vertices, found {}",
+                    refs.len()
+                ));
+            }
+            let known = |k: i64| (1..=vertices).contains(&k) || (k < 0 && -k <= *seen);
+            if let Some(r) = refs.iter().find(|r| {
+                let index = r.split('/').next().unwrap_or_default();
+                !index.parse::<i64>().is_ok_and(known)
+            }) {
+                return Err(format!(
+                    "face vertex `{r}` is not one of the file's {vertices} vertices"
+                ));
+            }
+        }
+        _ => {}
+    }
+    Ok(())
 }
 
 fn load_stl(data: &[u8]) -> Result<Mesh, String> {
@@ -484,22 +483,37 @@ mod tests {
             Mesh::load(&d.join(name), 0.01).map_err(|e| e.to_string())
         };
         let tri = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\nf 1 2 4\nf 1 3 4\nf 2 3 4\n";
-        let e = load("short.obj", b"v 0 0 0\nv 1 0\nv 0 1 0\nf 1 2 3\n").unwrap_err();
-        assert!(
-            e.contains("short.obj: line 2: a vertex needs x, y and z"),
-            "{e}"
-        );
-        let e = load("word.obj", b"v 0 0 0\nv 1 0 0\nv 0 one 0\nf 1 2 3\n").unwrap_err();
-        assert!(e.contains("line 3: vertex coordinate `one`"), "{e}");
-        let e = load("index.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\n\nf 1 2 7\n").unwrap_err();
-        assert!(
-            e.contains("line 5: face vertex `7` is not one of the file's 3"),
-            "{e}"
-        );
-        let e = load("back.obj", b"v 0 0 0\nf -1 -2 -3\nv 1 0 0\nv 0 1 0\n").unwrap_err();
-        assert!(e.contains("line 2: face vertex `-2`"), "{e}");
-        let e = load("bytes.obj", b"v 0 0 0\nv 1 0 \xff\nv 0 1 0\nf 1 2 3\n").unwrap_err();
-        assert!(e.contains("line 2: not text"), "{e}");
+        let broken: [(&str, &[u8], &str); 5] = [
+            (
+                "short.obj",
+                b"v 0 0 0\nv 1 0\nv 0 1 0\nf 1 2 3\n",
+                "short.obj: line 2: a vertex needs x, y and z",
+            ),
+            (
+                "word.obj",
+                b"v 0 0 0\nv 1 0 0\nv 0 one 0\nf 1 2 3\n",
+                "line 3: vertex coordinate `one`",
+            ),
+            (
+                "index.obj",
+                b"v 0 0 0\nv 1 0 0\nv 0 1 0\n\nf 1 2 7\n",
+                "line 5: face vertex `7` is not one of the file's 3",
+            ),
+            (
+                "back.obj",
+                b"v 0 0 0\nf -1 -2 -3\nv 1 0 0\nv 0 1 0\n",
+                "line 2: face vertex `-2`",
+            ),
+            (
+                "bytes.obj",
+                b"v 0 0 0\nv 1 0 \xff\nv 0 1 0\nf 1 2 3\n",
+                "line 2: not text",
+            ),
+        ];
+        for (name, bytes, expected) in broken {
+            let e = load(name, bytes).unwrap_err();
+            assert!(e.contains(expected), "{name}: {e}");
+        }
         // A byte-order mark, a Latin-1 comment, CRLF ends and v/vt/vn faces.
         let mut quirky = b"\xEF\xBB\xBF# made by Ren\xe9\r\n".to_vec();
         quirky.extend(tri.replace('\n', "\r\n").into_bytes());

@@ -8,7 +8,7 @@ use crate::{topics, ActorKind, ShellError};
 use nalgebra::{Isometry3, Point3};
 use std::cell::RefCell;
 use std::rc::Rc;
-use vantage_episode::execution::{object_moved, GRASP_ATTEMPTS};
+use vantage_episode::execution::object_moved;
 use vantage_episode::{initial_sphere, settle_trial, EpisodeConfig, Stream};
 use vantage_physics::{Failure, MoveError, PhysicsError, PlannedMove, World};
 use vantage_runtime::descriptor::{ParamKind, ParamSpec, ParamValue, Params};
@@ -411,8 +411,11 @@ impl Motion {
             reason: Text::new(&outcome.reason),
             ..Default::default()
         };
-        // After the last grasp allowed there is nothing to recover for.
-        if !outcome.held && (req.execution as usize) < GRASP_ATTEMPTS {
+        // Motion does not know whether another attempt follows (refusals
+        // cost none: vantage_episode::execution::attempts_spent), so it
+        // recovers after every failure; after the last, the episode ends
+        // and the recovery goes unused.
+        if !outcome.held {
             let sphere = sphere_of(req, &self.config);
             let camera = sphere.camera_pose(&ep.view);
             match recover(&mut ep.world, &camera, req.driven == 1, &before) {

@@ -2,10 +2,11 @@
 //! asks motion to execute the best planned grasp; after a failure it tries
 //! the next one not near a failed grasp, first looking again (fusion
 //! started afresh) when the failure moved the object, up to
-//! `GRASP_ATTEMPTS` grasps. The same rules as `vantage eval --execute`.
+//! `GRASP_ATTEMPTS` grasps besides those the arm's planner refuses
+//! (`attempts_spent`). The same rules as `vantage eval --execute`.
 
 use super::{Action, EpisodeMachine, Phase};
-use vantage_episode::execution::GRASP_ATTEMPTS;
+use vantage_episode::execution::{attempts_spent, spent_why};
 use vantage_episode::EpisodeEnd;
 use vantage_perception::grasp::same_contacts;
 use vantage_perception::P3;
@@ -27,6 +28,13 @@ pub struct ExecutedGrasp {
     pub looked_again: bool,
     /// How far the object's centre of mass rose, metres.
     pub lift_m: f64,
+}
+
+impl ExecutedGrasp {
+    /// Whether the arm's planner refused it (it costs no attempt).
+    fn refused(&self) -> bool {
+        self.failure.as_deref() == Some("unreachable")
+    }
 }
 
 /// What executing the episode's grasp gave.
@@ -146,12 +154,16 @@ impl EpisodeMachine {
             return self.end_execution(true, None);
         }
         x.failed.push(contacts(&x.chosen));
+        // The evaluator's order: spent attempts end it before a failed
+        // recovery does (motion recovers after every failure, not knowing
+        // whether another attempt follows).
+        let refused = x.attempts.iter().filter(|a| a.refused()).count();
+        if attempts_spent(x.attempts.len(), refused) {
+            return self.end_execution(false, Some(spent_why(refused)));
+        }
         if r.stopped == 1 {
             let why = r.stopped_why.as_str().to_string();
             return self.end_execution(false, Some(why));
-        }
-        if x.attempts.len() >= GRASP_ATTEMPTS {
-            return self.end_execution(false, Some(format!("{GRASP_ATTEMPTS} attempts failed")));
         }
         if r.moved == 0 {
             return self.next_grasp();

@@ -164,6 +164,36 @@ fn execution_stops_after_three_grasps() {
 }
 
 #[test]
+fn a_grasp_the_arm_refuses_costs_no_attempt_up_to_five() {
+    use vantage_episode::execution::{GRASP_ATTEMPTS, REFUSALS_ALLOWED};
+    let run = |failures: &[ExecutionFailure]| {
+        let mut m = executing(5);
+        let r0 = issued(&m.start());
+        let plans: Vec<GraspPlan> = (0..MAX_PLANS)
+            .map(|i| plan_at(0.1 * i as f64, true))
+            .collect();
+        let mut x = executes(&m.handle(planned(&r0, true, &plans)), &plans[0], 1);
+        for (k, f) in failures.iter().enumerate() {
+            let actions = m.handle(report(&x, *f, false));
+            if k + 1 == failures.len() {
+                return finished(&actions).execution.unwrap();
+            }
+            x = executes(&actions, &plans[k + 1], k as u32 + 2);
+        }
+        unreachable!("the failures end the execution")
+    };
+    use ExecutionFailure::{Missed, Unreachable};
+    let rec = run(&[Unreachable, Missed, Unreachable, Missed, Missed]);
+    assert_eq!(rec.attempts.len(), 2 + GRASP_ATTEMPTS);
+    assert_eq!(rec.stopped.as_deref(), Some("3 attempts failed"));
+    let rec = run(&[Unreachable; REFUSALS_ALLOWED]);
+    assert_eq!(
+        rec.stopped.as_deref(),
+        Some("5 grasps refused by the arm's planner")
+    );
+}
+
+#[test]
 fn motion_restarting_during_execution_replays_the_episode_and_executes_again() {
     let mut m = executing(5);
     let r0 = issued(&m.start());
