@@ -40,16 +40,14 @@ pub enum SceneError {
         scale: String,
     },
     /// No rest of the object fits between the gripper's fingers.
-    #[error("object `{object}` cannot be grasped by an {gripper_mm:.0} mm gripper in any rest (standing it is {width_mm:.0} x {depth_mm:.0} mm)")]
+    #[error("object `{object}` cannot be grasped by an {gripper_mm:.0} mm gripper in any rest (its narrowest convex part is {narrowest_mm:.0} mm across in any rest and yaw)")]
     Ungraspable {
         /// The object's name.
         object: String,
         /// The gripper's opening.
         gripper_mm: f64,
-        /// The standing object's horizontal extents.
-        width_mm: f64,
-        /// The other horizontal extent.
-        depth_mm: f64,
+        /// The least horizontal width of any convex part, over rests and yaws.
+        narrowest_mm: f64,
     },
     /// A cloud file name whose extension names no format vantage writes.
     #[error("{}: unknown cloud format `.{extension}`: use .ply or .pcd", path.display())]

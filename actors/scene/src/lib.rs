@@ -8,6 +8,7 @@ pub mod convert;
 mod error;
 pub mod export;
 pub mod mesh;
+mod obj;
 pub mod objects;
 pub mod rests;
 pub mod rng;

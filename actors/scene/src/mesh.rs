@@ -252,7 +252,7 @@ impl Mesh {
         }
         let data = std::fs::read(path).map_err(|e| err(format!("cannot read the mesh: {e}")))?;
         let mut mesh = match ext.as_str() {
-            "obj" => load_obj(&data).map_err(err)?,
+            "obj" => crate::obj::parse(&data).map_err(err)?,
             "stl" => load_stl(&data).map_err(err)?,
             other => {
                 return Err(err(format!(
@@ -268,113 +268,17 @@ impl Mesh {
     }
 }
 
-fn load_obj(data: &[u8]) -> Result<Mesh, String> {
-    let text = obj_text(data)?;
-    let options = tobj::LoadOptions {
-        triangulate: true,
-        single_index: true,
-        ..Default::default()
-    };
-    let (models, _) = tobj::load_obj_buf(&mut text.as_bytes(), &options, |_| {
-        // Materials do not matter to geometry.
-        Ok((Vec::new(), Default::default()))
-    })
-    .map_err(|e| format!("not a valid OBJ file: {e}"))?;
-    let mut mesh = Mesh::default();
-    for model in models {
-        let m = model.mesh;
-        let base = mesh.vertices.len() as u32;
-        mesh.vertices.extend(
-            m.positions
-                .chunks_exact(3)
-                .map(|c| Point3::new(c[0], c[1], c[2])),
-        );
-        mesh.triangles.extend(
-            m.indices
-                .chunks_exact(3)
-                .map(|c| [c[0] + base, c[1] + base, c[2] + base]),
-        );
-    }
-    Ok(mesh)
-}
-
-/// The OBJ file's text, checked line by line so that an error names its
-/// line (tobj's errors do not): vertices of at least three finite numbers,
-/// faces of at least three references to vertices the file has. A UTF-8
-/// byte-order mark is skipped, and a comment need not be UTF-8 (exporters
-/// write Latin-1 names into them); any other line must be.
-fn obj_text(data: &[u8]) -> Result<String, String> {
-    let data = data.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(data);
-    let lines = || data.split(|&b| b == b'\n');
-    let vertices = lines()
-        .filter(|l| l.trim_ascii_start().split(u8::is_ascii_whitespace).next() == Some(b"v"))
-        .count() as i64;
-    let mut text = String::with_capacity(data.len());
-    let mut seen = 0i64;
-    for (i, raw) in lines().enumerate() {
-        let at = |m: String| format!("line {}: {m}", i + 1);
-        if raw.trim_ascii_start().first() == Some(&b'#') {
-            text.push('\n');
-            continue;
-        }
-        let line = std::str::from_utf8(raw).map_err(|e| {
-            at(format!(
-                "not text (byte {} is not UTF-8)",
-                e.valid_up_to() + 1
-            ))
-        })?;
-        check_obj_statement(line, vertices, &mut seen).map_err(at)?;
-        text.push_str(line);
-        text.push('\n');
-    }
-    Ok(text)
-}
-
-/// One OBJ line's vertex or face, checked; `seen` counts the vertices read
-/// so far (negative indices count back from it), `vertices` the file's.
-fn check_obj_statement(line: &str, vertices: i64, seen: &mut i64) -> Result<(), String> {
-    let mut words = line.split_whitespace();
-    match words.next() {
-        Some("v") => {
-            let coords: Vec<&str> = words.collect();
-            if coords.len() < 3 {
-                return Err(format!(
-                    "a vertex needs x, y and z, found `{}`",
-                    line.trim()
-                ));
-            }
-            if let Some(c) = coords[..3]
-                .iter()
-                .find(|c| !c.parse::<f32>().is_ok_and(f32::is_finite))
-            {
-                return Err(format!("vertex coordinate `{c}` is not a finite number"));
-            }
-            *seen += 1;
-        }
-        Some("f") => {
-            let refs: Vec<&str> = words.collect();
-            if refs.len() < 3 {
-                return Err(format!(
-                    "a face needs at least 3 vertices, found {}",
-                    refs.len()
-                ));
-            }
-            let known = |k: i64| (1..=vertices).contains(&k) || (k < 0 && -k <= *seen);
-            if let Some(r) = refs.iter().find(|r| {
-                let index = r.split('/').next().unwrap_or_default();
-                !index.parse::<i64>().is_ok_and(known)
-            }) {
-                return Err(format!(
-                    "face vertex `{r}` is not one of the file's {vertices} vertices"
-                ));
-            }
-        }
-        _ => {}
-    }
-    Ok(())
-}
-
+/// An STL file's mesh. stl_io tells binary from ASCII and reads either;
+/// first, what it would misread or report only as "failed to fill whole
+/// buffer": a binary file whose triangle count disagrees with its length,
+/// and an ASCII one behind a byte-order mark.
 fn load_stl(data: &[u8]) -> Result<Mesh, String> {
+    let data = data.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(data);
+    let ascii = data.trim_ascii_start().starts_with(b"solid")
+        && data.windows(5).take(1000).any(|w| w == b"facet");
+    if !ascii {
+        binary_stl_size(data)?;
+    }
     let mut cursor = std::io::Cursor::new(data);
     let stl = stl_io::read_stl(&mut cursor).map_err(|e| format!("not a valid STL file: {e}"))?;
     Ok(Mesh {
@@ -395,6 +299,33 @@ fn load_stl(data: &[u8]) -> Result<Mesh, String> {
             })
             .collect(),
     })
+}
+
+/// A binary STL's size checked against the triangle count in its header
+/// (80 bytes of header, a 4-byte count, 50 bytes a triangle).
+fn binary_stl_size(data: &[u8]) -> Result<(), String> {
+    let Some(count) = data.get(80..84) else {
+        return Err(format!(
+            "not a valid STL file: {} bytes, shorter than a binary STL's 84-byte header and count",
+            data.len()
+        ));
+    };
+    let count = u32::from_le_bytes([count[0], count[1], count[2], count[3]]) as u64;
+    let held = (data.len() as u64 - 84) / 50;
+    if held < count {
+        return Err(format!(
+            "not a valid STL file: its header says {count} triangles, but its {} bytes hold {held}",
+            data.len()
+        ));
+    }
+    // Trailing bytes are tolerated; whole triangles beyond the count are a
+    // count an exporter got wrong, and reading only `count` would lose them.
+    if held > count && (data.len() as u64 - 84) % 50 == 0 {
+        return Err(format!(
+            "not a valid STL file: its header says {count} triangles, but it holds {held}"
+        ));
+    }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -461,6 +392,29 @@ mod tests {
             .to_string();
         assert!(e.contains("text.stl: not a valid STL file"), "{e}");
 
+        let mut binary = vec![0u8; 80];
+        binary.extend(100u32.to_le_bytes());
+        binary.extend([0u8; 50 * 3]);
+        std::fs::write(d.join("short.stl"), &binary).unwrap();
+        let e = Mesh::load(&d.join("short.stl"), 1.0)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("header says 100 triangles, but its 234 bytes hold 3"),
+            "{e}"
+        );
+        binary[80..84].copy_from_slice(&1u32.to_le_bytes());
+        std::fs::write(d.join("more.stl"), &binary).unwrap();
+        let e = Mesh::load(&d.join("more.stl"), 1.0)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("header says 1 triangles, but it holds 3"), "{e}");
+        std::fs::write(d.join("tiny.stl"), [0u8; 50]).unwrap();
+        let e = Mesh::load(&d.join("tiny.stl"), 1.0)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("50 bytes, shorter than a binary STL's"), "{e}");
+
         std::fs::write(d.join("img.png"), [0u8; 10]).unwrap();
         let e = Mesh::load(&d.join("img.png"), 1.0).unwrap_err().to_string();
         assert!(e.contains("unknown mesh format `.png`"), "{e}");
@@ -483,7 +437,7 @@ mod tests {
             Mesh::load(&d.join(name), 0.01).map_err(|e| e.to_string())
         };
         let tri = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\nf 1 2 4\nf 1 3 4\nf 2 3 4\n";
-        let broken: [(&str, &[u8], &str); 5] = [
+        let broken: [(&str, &[u8], &str); 6] = [
             (
                 "short.obj",
                 b"v 0 0 0\nv 1 0\nv 0 1 0\nf 1 2 3\n",
@@ -497,17 +451,22 @@ mod tests {
             (
                 "index.obj",
                 b"v 0 0 0\nv 1 0 0\nv 0 1 0\n\nf 1 2 7\n",
-                "line 5: face vertex `7` is not one of the file's 3",
+                "line 5: face vertex 7 is not one of the file's 3 vertices",
             ),
             (
                 "back.obj",
                 b"v 0 0 0\nf -1 -2 -3\nv 1 0 0\nv 0 1 0\n",
-                "line 2: face vertex `-2`",
+                "line 2: face vertex -2 counts back past the first vertex",
             ),
             (
                 "bytes.obj",
                 b"v 0 0 0\nv 1 0 \xff\nv 0 1 0\nf 1 2 3\n",
-                "line 2: not text",
+                "line 2: vertex coordinate",
+            ),
+            (
+                "slash.obj",
+                b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/1 a/1 3\n",
+                "line 4: face vertex `a/1` is not a vertex number",
             ),
         ];
         for (name, bytes, expected) in broken {
@@ -522,5 +481,21 @@ mod tests {
         let slashes = tri.replace("f 1 2 3", "vt 0 0\nvn 0 0 1\nf 1/1/1 2/1/1 3//1");
         let m = load("slashes.obj", slashes.as_bytes()).unwrap();
         assert_eq!(m.triangles.len(), 4);
+        // Faces first and a group between, a `\` continuation, comments
+        // after statements, a vertex's w and colours (ignored, not divided
+        // by), Latin-1 in a group's name, old Mac CR line ends.
+        let exported = b"o t\xe9t\xe9\nf 1 2 3\nf 1 2 4\ng b\nf 1 3 4 # side\nf 2 \\\n 3 4\n\
+            v 0 0 0 2.0\nv 1 0 0 0.5 0.5 0.5\nv 0 1 0\nv 0 0 1 # apex\n";
+        let m = load("exported.obj", exported).unwrap();
+        assert_eq!((m.vertices.len(), m.triangles.len()), (4, 4));
+        assert_eq!(m.vertices[1].x, 0.01, "scaled by 0.01, not divided by w");
+        let m = load("mac.obj", tri.replace('\n', "\r").as_bytes()).unwrap();
+        assert_eq!(m.triangles.len(), 4);
+        // A quad is two triangles.
+        let quad = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nf 1 2 3 4\nf 1 2 5\nf 2 3 5\nf 3 4 5\nf 4 1 5\n";
+        assert_eq!(
+            load("quad.obj", quad.as_bytes()).unwrap().triangles.len(),
+            6
+        );
     }
 }

@@ -424,6 +424,11 @@ pub fn resolve_all(specs: &[String]) -> Result<Vec<ObjectModel>, SceneError> {
 /// through the table at 40 m/s.
 const MIN_THICKNESS_M: f32 = 0.004;
 
+/// The thinnest rod physics can take, metres (its second-smallest extent):
+/// bars 200 mm long and 5 or 6 mm across fell through the table in 2 of 6
+/// drops each, 7 and 8 mm ones in none (plates 5 mm thin settle).
+const MIN_ROD_M: f32 = 0.008;
+
 /// Density assumed for a loaded mesh, kg/m^3 (plastic, wood: 500 to 1200;
 /// the lower end, since a mesh's convex parts over-fill its hollows).
 const MESH_DENSITY_KG_M3: f32 = 500.0;
@@ -474,12 +479,21 @@ pub fn from_mesh(path: &Path, scale: f32) -> Result<ObjectModel, MeshError> {
         return Err(err("no facet of its hull is a stable rest".into()));
     }
     let e = mesh.extents();
-    let thinnest = e.x.min(e.y).min(e.z);
-    if thinnest < MIN_THICKNESS_M {
+    let mut sides = [e.x, e.y, e.z];
+    sides.sort_by(f32::total_cmp);
+    if sides[0] < MIN_THICKNESS_M {
         return Err(err(format!(
             "it is {:.1} mm thin; thinner than {:.0} mm is beyond the simulation's contacts (check the scale)",
-            thinnest * 1e3,
+            sides[0] * 1e3,
             MIN_THICKNESS_M * 1e3
+        )));
+    }
+    if sides[1] < MIN_ROD_M {
+        return Err(err(format!(
+            "it is a rod {:.1} x {:.1} mm across; one thinner than {:.0} mm falls through the simulated table (check the scale)",
+            sides[0] * 1e3,
+            sides[1] * 1e3,
+            MIN_ROD_M * 1e3
         )));
     }
     Ok(ObjectModel {
@@ -626,31 +640,44 @@ impl Default for PoseSampler {
 }
 
 impl ObjectModel {
-    /// Widths across the object in rest `rest`, along the two horizontal axes.
-    pub fn horizontal_widths(&self, rest: usize) -> (f32, f32) {
-        let rotated = self.mesh.transformed(&Isometry3::from_parts(
-            Translation3::identity(),
-            self.rests[rest].rotation,
-        ));
-        let e = rotated.extents();
-        (e.x, e.y)
-    }
-
     /// Can a parallel gripper of `width` grasp the object in this rest at all?
     /// It closes horizontally, so some convex part of the object (the whole
     /// prism, the drill's handle, a bowl's wall) must have a horizontal width
     /// that fits between the fingers.
     pub fn graspable_in_principle(&self, rest: usize, width: f32) -> bool {
+        self.narrowest_part_width(rest) <= width
+    }
+
+    /// The least horizontal width of any convex part in rest `rest`, over
+    /// every yaw (1 degree steps): the sampler draws the yaw, so the one a
+    /// rest's rotation happens to carry (an octagonal rod's 22.5 degrees) is
+    /// no constraint.
+    pub fn narrowest_part_width(&self, rest: usize) -> f32 {
         let rotation = self.rests[rest].rotation;
-        self.parts.iter().any(|part| {
-            let points = part.outline();
-            let rotated: Vec<Point3<f32>> = points.iter().map(|p| rotation * p).collect();
-            let (lo, hi) = rotated.iter().fold(
-                (Point3::from([f32::MAX; 3]), Point3::from([f32::MIN; 3])),
-                |(lo, hi), p| (lo.inf(p), hi.sup(p)),
-            );
-            (hi.x - lo.x).min(hi.y - lo.y) <= width
-        })
+        let across = |xy: &[(f32, f32)], deg: u32| {
+            let (s, c) = (deg as f32).to_radians().sin_cos();
+            let (lo, hi) = xy.iter().fold((f32::MAX, f32::MIN), |(lo, hi), &(x, y)| {
+                let d = x * c + y * s;
+                (lo.min(d), hi.max(d))
+            });
+            hi - lo
+        };
+        self.parts
+            .iter()
+            .map(|part| {
+                let xy: Vec<(f32, f32)> = part
+                    .outline()
+                    .iter()
+                    .map(|p| {
+                        let q = rotation * p;
+                        (q.x, q.y)
+                    })
+                    .collect();
+                (0..180)
+                    .map(|deg| across(&xy, deg))
+                    .fold(f32::MAX, f32::min)
+            })
+            .fold(f32::MAX, f32::min)
     }
 }
 
@@ -662,12 +689,13 @@ impl PoseSampler {
             .filter(|&r| object.graspable_in_principle(r, self.gripper_width_m))
             .collect();
         if allowed.is_empty() {
-            let (a, b) = object.horizontal_widths(0);
+            let narrowest = (0..object.rests.len())
+                .map(|r| object.narrowest_part_width(r))
+                .fold(f32::MAX, f32::min);
             return Err(SceneError::Ungraspable {
                 object: object.name.clone(),
                 gripper_mm: self.gripper_width_m as f64 * 1e3,
-                width_mm: a as f64 * 1e3,
-                depth_mm: b as f64 * 1e3,
+                narrowest_mm: narrowest as f64 * 1e3,
             });
         }
         let rest = draw_weighted(&allowed, object, rng);
@@ -761,7 +789,16 @@ mod tests {
         // A 100 mm cube fits no rest: a clear error.
         let cube = prism("cube", Split::Test, 0.1, 0.1, 0.1, "cube");
         let e = s.sample(&cube, &mut rng).unwrap_err().to_string();
-        assert!(e.contains("cannot be grasped by an 80 mm gripper"), "{e}");
+        assert!(
+            e.contains("cannot be grasped by an 80 mm gripper in any rest (its narrowest convex part is 100 mm across"),
+            "{e}"
+        );
+        // A slab turned 45 degrees in its rest is as narrow as it was: the
+        // sampler draws the yaw (along x and y it is 58 and 104 mm across).
+        let mut turned = prism("turned", Split::Test, 0.03, 0.1, 0.05, "turned");
+        let yaw = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.3);
+        turned.rests[0].rotation = yaw * turned.rests[0].rotation;
+        assert!((turned.narrowest_part_width(0) - 0.03).abs() < 1e-3);
         // A hollow bowl wider than the gripper is graspable at its rim.
         let b = bowl("b", Split::Test, 0.2, 0.07);
         assert!(b.graspable_in_principle(0, 0.08));
@@ -789,6 +826,24 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("scale `big` is not a number"), "{e}");
+        // A 5 x 100 x 100 mm plate loads; a 5 x 5 x 100 mm rod would fall
+        // through the table.
+        let faces = "f 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n";
+        std::fs::write(
+            d.join("plate.obj"),
+            format!("v 0 0 0\nv 5 0 0\nv 0 100 0\nv 0 0 100\n{faces}"),
+        )
+        .unwrap();
+        std::fs::write(
+            d.join("rod.obj"),
+            format!("v 0 0 0\nv 5 0 0\nv 0 5 0\nv 0 0 100\n{faces}"),
+        )
+        .unwrap();
+        assert!(resolve(&format!("{}@0.001", d.join("plate.obj").display())).is_ok());
+        let e = resolve(&format!("{}@0.001", d.join("rod.obj").display()))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("it is a rod 5.0 x 5.0 mm across"), "{e}");
         // A mesh named like a built-in object, twice: three distinct names.
         let drill = d.join("drill.obj");
         std::fs::copy(&path, &drill).unwrap();
