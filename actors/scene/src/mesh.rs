@@ -320,7 +320,7 @@ fn binary_stl_size(data: &[u8]) -> Result<(), String> {
     }
     // Trailing bytes are tolerated; whole triangles beyond the count are a
     // count an exporter got wrong, and reading only `count` would lose them.
-    if held > count && (data.len() as u64 - 84) % 50 == 0 {
+    if held > count && (data.len() as u64 - 84).is_multiple_of(50) {
         return Err(format!(
             "not a valid STL file: its header says {count} triangles, but it holds {held}"
         ));
