@@ -452,7 +452,7 @@ pub fn from_mesh(path: &Path, scale: f32) -> Result<ObjectModel, MeshError> {
     }
     let parts = if is_convex(&mesh) {
         vec![Part::Hull {
-            points: mesh.vertices.clone(),
+            points: hull_points(&mesh.vertices),
         }]
     } else {
         convex_parts(&mesh)
@@ -549,8 +549,11 @@ fn convex_parts(mesh: &Mesh) -> Vec<Part> {
         .compute_exact_convex_hulls(&points, &indices)
         .into_iter()
         .filter(|(_, t)| t.len() >= 4)
-        .map(|(v, _)| Part::Hull {
-            points: v.into_iter().map(crate::convert::point_from_glam).collect(),
+        .map(|(v, _)| {
+            let v: Vec<Point3<f32>> = v.into_iter().map(crate::convert::point_from_glam).collect();
+            Part::Hull {
+                points: hull_points(&v),
+            }
         })
         // A sliver part (nearly flat) gives parry a polyhedron without
         // faces, which panicked in the first physics step.
@@ -558,11 +561,33 @@ fn convex_parts(mesh: &Mesh) -> Vec<Part> {
         .collect();
     if parts.is_empty() {
         vec![Part::Hull {
-            points: mesh.vertices.clone(),
+            points: hull_points(&mesh.vertices),
         }]
     } else {
         parts
     }
+}
+
+/// Points a convex part keeps at most: parry's polyhedron of a denser one
+/// (a 10,000-sided cylinder's 20,000 vertices) failed to build.
+const MAX_HULL_POINTS: usize = 4096;
+
+/// A convex part's points, thinned when there are more than
+/// [`MAX_HULL_POINTS`]: one point per cell of a grid from 0.5 mm, doubled
+/// until few enough are left (the hull moves by at most a cell).
+fn hull_points(points: &[Point3<f32>]) -> Vec<Point3<f32>> {
+    let mut cell = 0.0005f32;
+    let mut kept = points.to_vec();
+    while kept.len() > MAX_HULL_POINTS {
+        let mut seen = std::collections::HashSet::new();
+        kept = points
+            .iter()
+            .filter(|p| seen.insert(p.coords.map(|c| (c / cell).floor() as i64)))
+            .copied()
+            .collect();
+        cell *= 2.0;
+    }
+    kept
 }
 
 /// Total volume and centre of mass of convex parts (solid, uniform density).
@@ -802,6 +827,32 @@ mod tests {
         // A hollow bowl wider than the gripper is graspable at its rim.
         let b = bowl("b", Split::Test, 0.2, 0.07);
         assert!(b.graspable_in_principle(0, 0.08));
+    }
+
+    #[test]
+    fn a_dense_hull_is_thinned_to_what_parry_can_build() {
+        // Two rings of 10,000 points, 30 mm across: a 10,000-sided cylinder.
+        let ring = |z: f32| {
+            (0..10_000).map(move |k| {
+                let a = k as f32 / 10_000.0 * std::f32::consts::TAU;
+                Point3::new(0.03 * a.cos(), 0.03 * a.sin(), z)
+            })
+        };
+        let dense: Vec<Point3<f32>> = ring(0.0).chain(ring(0.1)).collect();
+        let thin = hull_points(&dense);
+        assert!(
+            thin.len() <= MAX_HULL_POINTS && thin.len() > 500,
+            "{}",
+            thin.len()
+        );
+        let glam: Vec<_> = thin.iter().map(crate::convert::point_to_glam).collect();
+        assert!(parry3d::shape::SharedShape::convex_hull(&glam).is_some());
+        let few = &dense[..100];
+        assert_eq!(
+            hull_points(few),
+            few.to_vec(),
+            "a sparse part is kept whole"
+        );
     }
 
     #[test]
