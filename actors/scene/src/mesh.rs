@@ -491,6 +491,12 @@ mod tests {
         assert_eq!(m.vertices[1].x, 0.01, "scaled by 0.01, not divided by w");
         let m = load("mac.obj", tri.replace('\n', "\r").as_bytes()).unwrap();
         assert_eq!(m.triangles.len(), 4);
+        // A vertex no face names is not part of the surface.
+        let stray = format!("{tri}v 9 9 9\n");
+        assert_eq!(
+            load("stray.obj", stray.as_bytes()).unwrap().vertices.len(),
+            4
+        );
         // A quad is two triangles.
         let quad = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nf 1 2 3 4\nf 1 2 5\nf 2 3 5\nf 3 4 5\nf 4 1 5\n";
         assert_eq!(

@@ -7,7 +7,7 @@
 //! reader refuses loads: a byte-order mark, Latin-1 bytes outside vertex
 //! and face lines, CRLF or CR line ends, `\` continuations, comments after
 //! a statement, vertex colours and a vertex's w, faces before the vertices
-//! they name.
+//! they name. Vertices no face names are dropped.
 
 use crate::mesh::Mesh;
 use nalgebra::Point3;
@@ -44,10 +44,28 @@ pub(crate) fn parse(data: &[u8]) -> Result<Mesh, String> {
         let refs: Vec<u32> = refs.iter().map(|&k| k as u32).collect();
         triangles.extend((1..refs.len() - 1).map(|i| [refs[0], refs[i], refs[i + 1]]));
     }
-    Ok(Mesh {
-        vertices,
-        triangles,
-    })
+    Ok(referenced_only(&vertices, &triangles))
+}
+
+/// The mesh of the vertices its faces use, numbered in the order the faces
+/// first use them: a stray vertex no face names is not part of the surface
+/// (it would widen the hull), and the order is the one tobj gave, which
+/// the convex hull's faces, and so the rests physics settles in, follow.
+fn referenced_only(vertices: &[Point3<f32>], triangles: &[[u32; 3]]) -> Mesh {
+    let mut renumbered = vec![u32::MAX; vertices.len()];
+    let mut mesh = Mesh::default();
+    for t in triangles {
+        let t = t.map(|k| {
+            let new = &mut renumbered[k as usize];
+            if *new == u32::MAX {
+                *new = mesh.vertices.len() as u32;
+                mesh.vertices.push(vertices[k as usize]);
+            }
+            *new
+        });
+        mesh.triangles.push(t);
+    }
+    mesh
 }
 
 /// The file's statements with the number of the line each starts on:
