@@ -99,11 +99,11 @@ def main():
     ap.add_argument("out", type=Path)
     ap.add_argument("--npm", type=Path, help="folder holding the npm pack tarballs")
     args = ap.parse_args()
-    # `--objects` splits its list at commas and reads NAME@SCALE: a path
-    # holding either would not come back as one mesh.
-    # The list holds the paths as given (relative ones stay relative).
-    if any(c in str(args.out) for c in ",@"):
-        sys.exit(f"{args.out}: the output path may hold neither ',' nor '@' (vantage's --objects list uses both)")
+    # `--objects` splits its list at commas: a path holding one would not
+    # come back as one mesh (an '@' in a folder's name is read as part of
+    # the path). The list holds the paths as given.
+    if "," in str(args.out):
+        sys.exit(f"{args.out}: the output path may not hold ',' (vantage's --objects list splits at it)")
     if args.out.exists() and not args.out.is_dir():
         sys.exit(f"{args.out}: exists and is not a folder")
     if args.npm:

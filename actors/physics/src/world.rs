@@ -1093,11 +1093,7 @@ impl World {
         // Lift straight up in the world; under load the lift may end short
         // of its target, and the judgement below says so.
         let to_flange = self.design.gripper_in_flange().inverse();
-        let lifted = Isometry3::from_parts(
-            Translation3::from(gripper.translation.vector + Vector3::z() * self.config.lift_m),
-            gripper.rotation,
-        );
-        match self.cartesian_path(&(lifted * to_flange)) {
+        match self.cartesian_path(&(self.lifted(gripper) * to_flange)) {
             Ok(path) => {
                 let min_s = self.config.lift_m / self.config.lift_speed_m_s;
                 let scale = self.config.grasp_accel_scale;
@@ -1284,13 +1280,18 @@ impl World {
             .cartesian_path_from(&at, grasp_flange)
             .map_err(|e| (Failure::Unreachable, format!("approach pose {e}")))?;
         let at = *approach.last().unwrap_or(&at);
-        let lifted = Isometry3::from_parts(
-            Translation3::from(grasp_flange.translation.vector + Vector3::z() * self.config.lift_m),
-            grasp_flange.rotation,
-        );
-        self.cartesian_path_from(&at, &lifted)
+        self.cartesian_path_from(&at, &self.lifted(grasp_flange))
             .map(|_| ())
             .map_err(|e| (Failure::Unreachable, format!("lift pose {e}")))
+    }
+
+    /// `pose` raised by the lift, straight up in the world (the gripper's
+    /// frame or the flange's: both rise alike).
+    fn lifted(&self, pose: &Isometry3<f64>) -> Isometry3<f64> {
+        Isometry3::from_parts(
+            Translation3::from(pose.translation.vector + Vector3::z() * self.config.lift_m),
+            pose.rotation,
+        )
     }
 
     /// The last resort: straight lines through `corners`, solved before the

@@ -34,11 +34,12 @@ pub(crate) fn parse(data: &[u8]) -> Result<Mesh, String> {
     let count = vertices.len();
     let mut triangles = Vec::new();
     for (line, refs) in faces {
-        let known = |&k: &i64| (0..count as i64).contains(&k);
-        if let Some(k) = refs.iter().find(|k| !known(k)) {
+        // Negative indices were resolved when read: only positive ones
+        // can name a vertex the file lacks.
+        if let Some(k) = refs.iter().find(|&&k| k >= count as i64) {
             return Err(format!(
                 "line {line}: face vertex {} is not one of the file's {count} vertices",
-                if *k >= 0 { k + 1 } else { *k }
+                k + 1
             ));
         }
         let refs: Vec<u32> = refs.iter().map(|&k| k as u32).collect();

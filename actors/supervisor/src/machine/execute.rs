@@ -10,7 +10,9 @@ use vantage_episode::execution::{attempts_spent, spent_why};
 use vantage_episode::EpisodeEnd;
 use vantage_perception::grasp::same_contacts;
 use vantage_perception::P3;
-use vantage_schemas::{CycleRequest, ExecutionReport, GraspPlan, GraspReport, Notice, RequestKind};
+use vantage_schemas::{
+    CycleRequest, ExecutionFailure, ExecutionReport, GraspPlan, GraspReport, Notice, RequestKind,
+};
 
 /// One grasp executed.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -33,7 +35,7 @@ pub struct ExecutedGrasp {
 impl ExecutedGrasp {
     /// Whether the arm's planner refused it (it costs no attempt).
     fn refused(&self) -> bool {
-        self.failure.as_deref() == Some("unreachable")
+        self.failure.as_deref() == Some(ExecutionFailure::Unreachable.name())
     }
 }
 
