@@ -25,6 +25,10 @@ pub struct Attempt {
     pub margin: f32,
     /// Whether the view was looked at again before planning it (the object had moved).
     pub looked_again: bool,
+    /// Simulated seconds the grasp took, from the view to the judgement
+    /// (the recovery after a failure not included).
+    #[serde(default)]
+    pub duration_s: f64,
 }
 
 /// What executing an episode's grasp gave.
@@ -157,6 +161,7 @@ pub fn execute(
             reason: outcome.reason,
             margin: chosen.margin(),
             looked_again,
+            duration_s: outcome.duration_s,
         });
         if outcome.held {
             return Ok(Execution {

@@ -289,3 +289,62 @@ fn an_unchecked_found_grasp_gets_the_grip_margins_a_plan_would_have() {
     assert!((heavy.lift_margin * 100.0 - best.lift_margin).abs() < 1e-3 * best.lift_margin);
     assert!(heavy.margin() < 1.0, "{heavy:?}");
 }
+
+#[test]
+fn a_lying_cylinder_too_low_for_the_palm_over_it_is_planned_nearer_the_finger_tips() {
+    // A lying cylinder 60 mm across, pinched across its diameter: from
+    // above with the contacts at the pads' centres the palm meets its top
+    // (it is 30 mm over the axis, the palm 20 mm), and level the wrist
+    // meets the table (the axis is 30 mm up, the wrist 35 mm in radius).
+    use vantage_perception::grasp::{plan, HoldModel};
+    use vantage_scene::mesh::Mesh;
+    let lying = Isometry3::from_parts(
+        Translation3::new(-0.075, 0.0, 0.03),
+        UnitQuaternion::from_axis_angle(&Vector3::y_axis(), std::f32::consts::FRAC_PI_2),
+    );
+    let mesh = Mesh::cylinder(0.03, 0.15, 48).transformed(&lying);
+    let mut scene = Scene::new(Table::default(), mesh).unwrap();
+    let mut renderer = Renderer::new(CameraConfig::default()).unwrap();
+    let mut fusion = Fusion::new(FusionConfig::default());
+    let sphere = Viewsphere::new(Point3::new(0.0, 0.0, 0.03), ViewsphereConfig::default());
+    let mut out = None;
+    for theta in [0.5, 2.0, 3.6, 5.2] {
+        let pose = sphere.camera_pose(&View {
+            theta_rad: theta,
+            phi_rad: 50f64.to_radians(),
+        });
+        let frame = renderer
+            .render(&mut scene, &pose, &mut Rng::new(0))
+            .unwrap();
+        out = Some(fusion.add(&view(&frame, &renderer)).unwrap());
+    }
+    let out = out.unwrap();
+    let config = GraspConfig::default();
+    let model = HoldModel::default();
+    let depth_of = |p: &vantage_perception::grasp::PlannedGrasp| {
+        let g = &p.grasp;
+        let mid = nalgebra::center(&g.contacts[0], &g.contacts[1]);
+        (g.pose.inverse() * mid).z
+    };
+    let plans = plan(&out, &config, &model).unwrap();
+    let deep = plans
+        .iter()
+        .filter(|p| (depth_of(p) - model.deeper_m).abs() < 2e-3)
+        .count();
+    eprintln!(
+        "{} plans, {deep} with the contacts {:.0} mm toward the tips",
+        plans.len(),
+        model.deeper_m * 1e3
+    );
+    assert!(deep >= 1, "{plans:?}");
+    let shallow = HoldModel {
+        deeper_m: 0.0,
+        ..model
+    };
+    let at_centres = plan(&out, &config, &shallow).map_or(0, |p| p.len());
+    assert!(
+        at_centres < plans.len(),
+        "{at_centres} against {}",
+        plans.len()
+    );
+}

@@ -106,6 +106,9 @@ pub const PALM_HALF_M: [f64; 3] = [0.05, 0.01, 0.01];
 /// Half extents of each finger box, metres: thickness (along the closing axis), width,
 /// and depth (along the fingers).
 pub const FINGER_HALF_M: [f64; 3] = [0.005, 0.01, 0.02];
+/// Radius of the arm links' capsules, which the route checks keep off the
+/// table and the object (70 mm across).
+pub const LINK_RADIUS_M: f64 = 0.035;
 /// Largest finger travel from the centre line: a full opening of 80 mm.
 pub const FINGER_TRAVEL_M: f64 = 0.04;
 

@@ -1,6 +1,8 @@
 //! The physics world: table, object, arm, gripper; moves, grasps, snapshots.
 
-use crate::arm::{ArmConfig, ArmDesign, FINGER_HALF_M, FINGER_TRAVEL_M, JOINT_AXES, PALM_HALF_M};
+use crate::arm::{
+    ArmConfig, ArmDesign, FINGER_HALF_M, FINGER_TRAVEL_M, JOINT_AXES, LINK_RADIUS_M, PALM_HALF_M,
+};
 use crate::profile::TimedPath;
 
 mod planning;
@@ -196,6 +198,9 @@ pub struct MoveReport {
     pub route: Route,
 }
 
+/// The named legs of a grasp's way in to its pre-grasp pose.
+type Legs = Vec<(&'static str, Leg)>;
+
 /// One move of a grasp's way in.
 #[derive(Debug, Clone)]
 enum Leg {
@@ -249,6 +254,9 @@ pub struct GraspOutcome {
     pub lift_m: f64,
     /// What happened, in words (`lifted and held`, or why not).
     pub reason: String,
+    /// Simulated seconds from the call to the judgement (a realtime clock
+    /// paces the same steps): where a grasp's time goes is tuned on it.
+    pub duration_s: f64,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -401,9 +409,20 @@ impl World {
                     .can_sleep(false),
             );
 
+            // The forearm roll's link is a ball at the wrist centre, as a
+            // wrist's housing is (a stub along the forearm reached 85 mm
+            // past it, into the table under a level approach); the wrist
+            // link's capsule ends at the flange (with its cap past it, it
+            // reached through the palm to the finger roots, where a
+            // grasped object sits).
+            let seg = match i {
+                3 => 0.0,
+                4 => link_len - LINK_RADIUS_M,
+                _ => link_len,
+            };
             physics.insert_collider(
-                ColliderBuilder::capsule_z(link_len as f32 / 2.0, 0.035)
-                    .translation(v(0.0, 0.0, -link_len / 2.0))
+                ColliderBuilder::capsule_z(seg as f32 / 2.0, LINK_RADIUS_M as f32)
+                    .translation(v(0.0, 0.0, -seg / 2.0))
                     .mass(4.0 - 0.5 * i as f32)
                     .collision_groups(no_contact)
                     .build(),
@@ -1058,7 +1077,11 @@ impl World {
         gripper: &Isometry3<f64>,
         width_m: f64,
     ) -> Result<GraspOutcome, PhysicsError> {
-        let outcome = self.grasp_and_lift(gripper, width_m);
+        let t0 = self.time_s;
+        let outcome = self.grasp_and_lift(gripper, width_m).map(|o| GraspOutcome {
+            duration_s: self.time_s - t0,
+            ..o
+        });
         // Free-space moves again (a compliant arm lags its path by centimetres).
         self.compliant = false;
         if self.halted {
@@ -1081,8 +1104,14 @@ impl World {
             failure,
             lift_m,
             reason,
+            duration_s: 0.0, // set by the caller
         };
-        if let Err((failure, reason)) = self.reach_grasp(gripper, width_m) {
+        let (gripper, legs) = match self.quicker_way_in(gripper) {
+            Ok(way) => way,
+            Err((failure, reason)) => return Ok(outcome(Some(failure), 0.0, reason)),
+        };
+        let gripper = &gripper;
+        if let Err((failure, reason)) = self.reach_grasp(gripper, legs, width_m) {
             return Ok(outcome(Some(failure), 0.0, reason));
         }
         let closed = self.close_fingers();
@@ -1128,14 +1157,28 @@ impl World {
         self.wait_fingers(FINGER_TRAVEL_M, 0.5);
     }
 
-    /// Opens the fingers to the pre-shape, then moves to the pre-grasp pose
-    /// and along the approach to the grasp; an approach the arm cannot make,
-    /// or one that something stops short, is the grasp's failure.
-    fn reach_grasp(
-        &mut self,
+    /// A parallel-jaw grasp turned half a turn about its approach is the
+    /// same grasp (the hand is symmetric): of the two, the one whose way in
+    /// the arm drives sooner, with that way in.
+    fn quicker_way_in(
+        &self,
         gripper: &Isometry3<f64>,
-        width_m: f64,
-    ) -> Result<(), (Failure, String)> {
+    ) -> Result<(Isometry3<f64>, Legs), (Failure, String)> {
+        let half_turn = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI);
+        let turned = gripper * half_turn;
+        match (self.way_in(gripper), self.way_in(&turned)) {
+            (Ok(a), Ok(b)) if self.legs_duration_s(&b) < self.legs_duration_s(&a) => {
+                Ok((turned, b))
+            }
+            (Ok(a), _) => Ok((*gripper, a)),
+            (Err(_), Ok(b)) => Ok((turned, b)),
+            (Err(why), Err(_)) => Err(why),
+        }
+    }
+
+    /// The legs to `gripper`'s pre-grasp pose, once the approach and the
+    /// lift from there are known to be solvable.
+    fn way_in(&self, gripper: &Isometry3<f64>) -> Result<Legs, (Failure, String)> {
         let to_flange = self.design.gripper_in_flange().inverse();
         let approach_dir = gripper.rotation * Vector3::z();
         let pre = Isometry3::from_parts(
@@ -1144,12 +1187,40 @@ impl World {
             ),
             gripper.rotation,
         );
+        let legs = self.transit_legs(&(pre * to_flange))?;
+        self.approach_and_lift_solvable(&legs, &(*gripper * to_flange))?;
+        Ok(legs)
+    }
+
+    /// Seconds the profiles of `legs` take, driven from here.
+    fn legs_duration_s(&self, legs: &[(&'static str, Leg)]) -> f64 {
+        let mut at = self.joints();
+        let mut total = 0.0;
+        for (_, leg) in legs {
+            let points = match leg {
+                Leg::Joints(q) => vec![at, *q],
+                Leg::Path(path) => std::iter::once(at).chain(path.iter().copied()).collect(),
+                Leg::Line(_) => continue, // not a transit leg
+            };
+            at = *points.last().unwrap_or(&at);
+            total += TimedPath::new(&self.design, points, 0.0, 1.0).duration();
+        }
+        total
+    }
+
+    /// Opens the fingers to the pre-shape, then drives `legs` to the
+    /// pre-grasp pose and the approach to `gripper`; an approach that
+    /// something stops short is the grasp's failure.
+    fn reach_grasp(
+        &mut self,
+        gripper: &Isometry3<f64>,
+        mut legs: Legs,
+        width_m: f64,
+    ) -> Result<(), (Failure, String)> {
+        let to_flange = self.design.gripper_in_flange().inverse();
         // The fingers pre-shape while the arm moves to the pre-grasp pose.
         let preshape = width_m / 2.0 + self.config.preshape_margin_m;
         self.set_finger_opening(preshape);
-        let pre_flange = pre * to_flange;
-        let mut legs = self.transit_legs(&pre_flange)?;
-        self.approach_and_lift_solvable(&legs, &(*gripper * to_flange))?;
         legs.push(("approach", Leg::Line(*gripper * to_flange)));
         for (what, leg) in legs {
             if what == "approach" {
@@ -1313,10 +1384,12 @@ impl World {
             whole.extend_from_slice(&path);
             legs.push(("pre-grasp", Leg::Path(path)));
         }
+        // The arm's links as well as the hand: they touch nothing in
+        // physics, so a route through the table would otherwise be taken.
         // The fingers are checked as they are now: fully open (they start
         // so and a failed grasp's release opens them), not yet closed to
         // the pre-shape they reach on the way: wider, so as strict or more.
-        self.hand_path_clear(&whole).map_err(|e| {
+        self.path_clear(&whole).map_err(|e| {
             unreachable(format!(
                 "no route to the pre-grasp pose: the straight one {e}"
             ))

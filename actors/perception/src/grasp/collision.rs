@@ -24,6 +24,13 @@ pub struct GripperModel {
     pub pad_clearance_m: f32,
     /// No part may come closer to the table plane than this.
     pub table_margin_m: f32,
+    /// Radius of the arm's wrist, the capsule behind the flange (the palm's
+    /// back) that the approach carries along, metres (default 35 mm, as
+    /// physics' arm links).
+    pub wrist_radius_m: f32,
+    /// Length of that capsule back from the flange, metres (default 0.10,
+    /// physics' flange to wrist centre).
+    pub wrist_length_m: f32,
 }
 
 impl Default for GripperModel {
@@ -35,6 +42,8 @@ impl Default for GripperModel {
             palm_m: [0.100, 0.020, 0.020],
             pad_clearance_m: 0.002,
             table_margin_m: 0.005,
+            wrist_radius_m: 0.035,
+            wrist_length_m: 0.10,
         }
     }
 }
@@ -169,6 +178,15 @@ impl GripperModel {
         ]
     }
 
+    /// The axis of the wrist's capsule swept from `offset` back along the
+    /// approach to the grasp, as its two ends on the gripper's z axis: the
+    /// capsule's cap ends at the flange, behind the palm.
+    fn swept_wrist(&self, offset: f32) -> [f32; 2] {
+        let flange = -(self.finger_depth_m + self.palm_m[2]);
+        let r = self.wrist_radius_m;
+        [flange - r, flange - self.wrist_length_m - offset]
+    }
+
     /// Checks the approach to `pose`: the hand, fingers opened to
     /// `open_half` from the centre line, swept from `offset` back along the
     /// approach axis to the grasp, must meet no object, table or unexplored
@@ -187,19 +205,32 @@ impl GripperModel {
         obstacles: &Obstacles,
     ) -> Result<(), Collision> {
         let boxes = self.swept_boxes(open_half, offset, palm_margin);
-        for b in &boxes {
-            if b.corners()
-                .any(|c| obstacles.plane.height(&(pose * c)) < self.table_margin_m)
-            {
-                return Err(Collision::Plane);
-            }
+        let wrist = self.swept_wrist(offset);
+        let r = self.wrist_radius_m;
+        let height = |p: Point3<f32>| obstacles.plane.height(&(pose * p));
+        let hand_low = boxes
+            .iter()
+            .flat_map(|b| b.corners())
+            .any(|c| height(c) < self.table_margin_m);
+        // A capsule's lowest point is its radius below the lower end of its axis.
+        let wrist_low = wrist
+            .iter()
+            .any(|z| height(Point3::new(0.0, 0.0, *z)) - r < self.table_margin_m);
+        if hand_low || wrist_low {
+            return Err(Collision::Plane);
         }
         let centre = pose * Point3::new(0.0, 0.0, -offset / 2.0);
         let reach = boxes
             .iter()
             .map(|b| (b.c - Vector3::new(0.0, 0.0, -offset / 2.0)).abs() + b.h)
             .map(|v| v.norm())
+            .chain(wrist.iter().map(|z| (z + offset / 2.0).abs() + r))
             .fold(0.0, f32::max);
+        // In the wrist: within its radius of its axis between the two ends.
+        let in_wrist = |p: &Point3<f32>| {
+            let z = p.z.clamp(wrist[1], wrist[0]);
+            p.x * p.x + p.y * p.y + (p.z - z) * (p.z - z) <= r * r
+        };
         let inv = pose.inverse();
         let depth_h = self.finger_depth_m / 2.0;
         // Surface points within half a voxel (4 mm) beyond the contacts are the
@@ -215,7 +246,9 @@ impl GripperModel {
         let hit = |cloud: &[P3], index: &Index, closing_too: bool| {
             index.within(&centre, reach).into_iter().any(|i| {
                 let p = inv * cloud[i];
-                boxes.iter().any(|b| b.contains(&p)) || (closing_too && closing_path(&p))
+                boxes.iter().any(|b| b.contains(&p))
+                    || in_wrist(&p)
+                    || (closing_too && closing_path(&p))
             })
         };
         if hit(obstacles.object, obstacles.object_index, true) {
@@ -409,8 +442,9 @@ mod tests {
             g.check_sweep(&pose, 0.04, 0.035, 0.10, 0.0, &obstacles),
             Err(Collision::Object)
         );
-        // Without the shelf the same approach is clear; so is a shorter
-        // approach that starts below the shelf.
+        // Without the shelf the same approach is clear. A shorter approach
+        // that starts below the shelf clears it with the hand, but the
+        // wrist behind the palm still meets it.
         let (ci, p2) = (Index::new(&contacts), plane());
         let bare = Obstacles {
             object: &contacts,
@@ -419,9 +453,17 @@ mod tests {
             ..obstacles
         };
         assert_eq!(g.check_sweep(&pose, 0.04, 0.035, 0.10, 0.0, &bare), Ok(()));
+        let hand_alone = GripperModel {
+            wrist_radius_m: 0.0,
+            ..g
+        };
+        assert_eq!(
+            hand_alone.check_sweep(&pose, 0.04, 0.035, 0.01, 0.0, &obstacles),
+            Ok(())
+        );
         assert_eq!(
             g.check_sweep(&pose, 0.04, 0.035, 0.01, 0.0, &obstacles),
-            Ok(())
+            Err(Collision::Object)
         );
         // A point where the open finger passes on its way down, or where a
         // pad travels as it closes, blocks too.
@@ -455,5 +497,57 @@ mod tests {
             Err(Collision::Plane)
         );
         assert_eq!(check(&top_down(0.03), 0.04, &[], &[]), Ok(()));
+    }
+    #[test]
+    fn a_level_approach_too_low_for_the_wrist_is_blocked_by_the_table() {
+        // Approaching along +x, level, closing along y: the hand alone
+        // clears the table's 5 mm margin from 15 mm up, but the 35 mm wrist
+        // behind the palm needs 40 mm.
+        let level = |z: f32| {
+            let basis = [Vector3::y(), Vector3::z(), Vector3::x()];
+            let turn = nalgebra::Rotation3::from_basis_unchecked(&basis);
+            Isometry3::from_parts(
+                Translation3::new(0.0, 0.0, z),
+                UnitQuaternion::from_rotation_matrix(&turn),
+            )
+        };
+        let (oi, ti, ui) = (Index::new(&[]), Index::new(&[]), Index::new(&[]));
+        let p = plane();
+        let empty = Obstacles {
+            object: &[],
+            object_index: &oi,
+            table: &[],
+            table_index: &ti,
+            unexplored: &[],
+            unexplored_index: &ui,
+            plane: &p,
+        };
+        let g = GripperModel::default();
+        let sweep =
+            |z: f32, g: &GripperModel| g.check_sweep(&level(z), 0.04, 0.035, 0.10, 0.0, &empty);
+        let no_wrist = GripperModel {
+            wrist_radius_m: 0.0,
+            ..g
+        };
+        assert_eq!(sweep(0.025, &no_wrist), Ok(()));
+        assert_eq!(sweep(0.025, &g), Err(Collision::Plane));
+        assert_eq!(sweep(0.038, &g), Err(Collision::Plane));
+        assert_eq!(sweep(0.042, &g), Ok(()));
+        // An object point behind the swept palm, on the wrist's axis, blocks too.
+        let behind = [Point3::new(-0.20, 0.0, 0.10)];
+        let bi = Index::new(&behind);
+        let with = Obstacles {
+            object: &behind,
+            object_index: &bi,
+            ..empty
+        };
+        assert_eq!(
+            g.check_sweep(&level(0.10), 0.04, 0.035, 0.10, 0.0, &with),
+            Err(Collision::Object)
+        );
+        assert_eq!(
+            no_wrist.check_sweep(&level(0.10), 0.04, 0.035, 0.10, 0.0, &with),
+            Ok(())
+        );
     }
 }

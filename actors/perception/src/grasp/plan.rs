@@ -53,6 +53,10 @@ pub struct HoldModel {
     pub max_plans: usize,
     /// Good pairs planning checks, best quality first (default 2000).
     pub max_pairs_planned: usize,
+    /// How far toward the finger tips a plan may hold its contacts, from
+    /// the pads' centres, where no approach is free with them there,
+    /// metres (default 12 mm: 8 mm from the tips of the 40 mm pads).
+    pub deeper_m: f32,
 }
 
 impl Default for HoldModel {
@@ -69,6 +73,7 @@ impl Default for HoldModel {
             palm_margin_m: 0.004,
             max_plans: 8,
             max_pairs_planned: 2000,
+            deeper_m: 0.012,
         }
     }
 }
@@ -253,6 +258,64 @@ fn centre_on_extent(
     free.then_some((shifted, extent, open_half))
 }
 
+/// The approaches of one pair of contacts that planning tries.
+struct Approaches {
+    contacts: [P3; 2],
+    width: f32,
+    open_half: f32,
+    up: Vector3<f32>,
+    major: Vector3<f32>,
+}
+
+impl Approaches {
+    /// Of the free approaches with the contacts `depth` from the pads'
+    /// centres toward the finger tips, the one most perpendicular to the
+    /// object's major axis, then the most from above.
+    fn best(
+        &self,
+        depth: f32,
+        fused: &FusionOutput,
+        config: &GraspConfig,
+        model: &HoldModel,
+        obstacles: &super::Obstacles,
+    ) -> Option<nalgebra::Isometry3<f32>> {
+        let [a, b] = self.contacts;
+        let gripper = &config.gripper;
+        let nearby = gripper.nearby(&nalgebra::center(&a, &b), self.width, obstacles);
+        let back = nalgebra::Translation3::new(0.0, 0.0, -depth);
+        let mut best: Option<(f32, f32, nalgebra::Isometry3<f32>)> = None;
+        for k in 0..config.approach_samples {
+            let Some(pose) = approach_pose(&a, &b, k, config, &self.up) else {
+                continue;
+            };
+            let pose = pose * back;
+            let free = gripper
+                .check_nearby(&pose, self.width, &fused.plane, &nearby)
+                .is_ok()
+                && gripper
+                    .check_sweep(
+                        &pose,
+                        self.width,
+                        self.open_half,
+                        model.approach_offset_m,
+                        model.palm_margin_m,
+                        obstacles,
+                    )
+                    .is_ok();
+            if free {
+                let z = pose.rotation * Vector3::z();
+                let key = (z.dot(&self.major).abs(), z.dot(&self.up));
+                if best.is_none_or(|(m, u, _)| {
+                    key.0 < m - 1e-4 || ((key.0 - m).abs() <= 1e-4 && key.1 < u)
+                }) {
+                    best = Some((key.0, key.1, pose));
+                }
+            }
+        }
+        best.map(|(_, _, pose)| pose)
+    }
+}
+
 /// The grasps worth executing on `fused`, most likely to hold first: pairs
 /// above the threshold, collision-free at the grasp and along the approach
 /// (see `GripperModel::check_sweep`), ranked by the smaller of their two
@@ -281,39 +344,22 @@ pub fn plan(
             if open_half < width / 2.0 + config.gripper.pad_clearance_m {
                 continue; // the stroke is too short to open around it
             }
-            let mid = nalgebra::center(&a, &b);
-            let nearby = config.gripper.nearby(&mid, width, obstacles);
-            let mut best: Option<(f32, f32, nalgebra::Isometry3<f32>)> = None;
-            for k in 0..config.approach_samples {
-                let Some(pose) = approach_pose(&a, &b, k, config, &up) else {
-                    continue;
-                };
-                let free = config
-                    .gripper
-                    .check_nearby(&pose, width, &fused.plane, &nearby)
-                    .is_ok()
-                    && config
-                        .gripper
-                        .check_sweep(
-                            &pose,
-                            width,
-                            open_half,
-                            model.approach_offset_m,
-                            model.palm_margin_m,
-                            obstacles,
-                        )
-                        .is_ok();
-                if free {
-                    let z = pose.rotation * Vector3::z();
-                    let key = (z.dot(&major).abs(), z.dot(&up));
-                    if best.is_none_or(|(m, u, _)| {
-                        key.0 < m - 1e-4 || ((key.0 - m).abs() <= 1e-4 && key.1 < u)
-                    }) {
-                        best = Some((key.0, key.1, pose));
-                    }
-                }
-            }
-            let Some((_, _, pose)) = best else { continue };
+            let search = Approaches {
+                contacts: [a, b],
+                width,
+                open_half,
+                up,
+                major,
+            };
+            // Contacts at the pads' centres first; nearer the finger tips
+            // only where no approach is free so (a palm that would meet
+            // the top of a lying cylinder pinched at its axis).
+            let Some(pose) = [0.0, model.deeper_m]
+                .into_iter()
+                .find_map(|depth| search.best(depth, fused, config, model, obstacles))
+            else {
+                continue;
+            };
             let Some((pose, width, open_half)) =
                 centre_on_extent(&pose, width, fused, config, model, obstacles)
             else {

@@ -195,14 +195,6 @@ impl World {
         self.clear_along(path, self.moving_colliders())
     }
 
-    /// [`World::path_clear`] for the hand and fingers alone: the arm's
-    /// links' capsules touch nothing in physics, so only the hand can push.
-    pub fn hand_path_clear(&self, path: &[[f64; 6]]) -> Result<(), String> {
-        let mut hand = self.moving_colliders();
-        hand.retain(|(what, ..)| *what != "arm");
-        self.clear_along(path, hand)
-    }
-
     fn clear_along(
         &self,
         path: &[[f64; 6]],
