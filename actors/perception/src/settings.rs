@@ -121,6 +121,9 @@ impl GraspConfig {
                     0.0,
                     0.05,
                 ),
+                ("gripper_table_margin_m", g.table_margin_m as f64, 0.0, 0.1),
+                ("gripper_wrist_radius_m", g.wrist_radius_m as f64, 0.0, 0.2),
+                ("gripper_wrist_length_m", g.wrist_length_m as f64, 0.0, 0.5),
                 ("hold_grip_force_n", h.grip_force_n as f64, 0.1, 1000.0),
                 ("hold_friction", h.friction as f64, 0.01, 3.0),
                 ("hold_density_kg_m3", h.density_kg_m3 as f64, 1.0, 20000.0),
@@ -141,6 +144,13 @@ impl GraspConfig {
                 ("hold_min_clearance_m", h.min_clearance_m as f64, 0.0, 0.05),
                 ("hold_palm_margin_m", h.palm_margin_m as f64, 0.0, 0.05),
                 ("hold_max_plans", h.max_plans as f64, 1.0, 1000.0),
+                // At most half the pad: the contacts stay on it.
+                (
+                    "hold_deeper_m",
+                    h.deeper_m as f64,
+                    0.0,
+                    g.finger_depth_m as f64 / 2.0,
+                ),
                 (
                     "hold_max_pairs_planned",
                     h.max_pairs_planned as f64,
