@@ -78,7 +78,8 @@ fn nothing_left(run: &str) {
 #[test]
 fn lockstep_equals_eval_and_survives_kills_and_corruption() {
     let dir = common::temp_dir("loop");
-    // The reference: the in-process evaluator on the same trials (5 objects x 4).
+    // The reference: the in-process evaluator on the same trials (5 objects
+    // x 4; seed 13's have two episodes that explore on for a hold).
     let eval = dir.join("eval");
     ok(&vantage(&[
         "eval",
@@ -87,7 +88,7 @@ fn lockstep_equals_eval_and_survives_kills_and_corruption() {
         "--methods",
         "policy",
         "--seed",
-        "5",
+        "13",
         "--execute",
         "--json",
         "--out",
@@ -108,7 +109,7 @@ fn lockstep_equals_eval_and_survives_kills_and_corruption() {
             "--episodes",
             "20",
             "--seed",
-            "5",
+            "13",
             "--json",
             "--out",
             out_dir.to_str().unwrap(),

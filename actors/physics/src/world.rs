@@ -57,8 +57,9 @@ pub struct MotionConfig {
     /// (default 70: a Franka Hand grasps with up to 70 N continuous, a
     /// Robotiq 2F-85 with 20 to 235 N).
     pub grip_force_n: f64,
-    /// Speed at which the fingers close until they stall on the object, m/s
-    /// (default 0.05, the Franka Hand's 0.05 m/s per finger).
+    /// Speed at which each finger closes until they stall on the object, m/s
+    /// (default 0.075: a Robotiq 2F-85's fastest, 150 mm/s of opening; a
+    /// Franka Hand's fingers move at 0.05 m/s each).
     pub close_speed_m_s: f64,
     /// An approach that ends farther than this from the grasp pose, metres
     /// (default 10 mm), or turned more than `blocked_deg` (default 10), was
@@ -66,20 +67,20 @@ pub struct MotionConfig {
     pub blocked_m: f64,
     /// See `blocked_m`, degrees.
     pub blocked_deg: f64,
-    /// Speed of the lift, m/s (default 0.2): a lift of a few hundredths of a
-    /// second would shake loose what a real lift holds.
+    /// Speed of the lift, m/s (default 0.3): a lift of a few hundredths of a
+    /// second would shake loose what a real lift holds (0.2 held no more).
     pub lift_speed_m_s: f64,
     /// Height above the table the hand crosses over the object at on its
     /// way to the pre-grasp pose, metres (default 0.35: above any object
     /// the 80 mm gripper can take).
     pub transit_height_m: f64,
     /// Speed of the hand along the approach from the pre-grasp pose, m/s
-    /// (default 0.10).
+    /// (default 0.20; 0.10 held no more).
     pub approach_speed_m_s: f64,
     /// Scale of the joints' acceleration limits for the approach and the
-    /// lift, in (0, 1] (default 0.2): as MoveIt's acceleration scaling, a
+    /// lift, in (0, 1] (default 0.5): as MoveIt's acceleration scaling, a
     /// grasp is not made at the arm's full acceleration (it shakes a caged
-    /// object out of the fingers).
+    /// object out of the fingers; 0.2 held no more).
     pub grasp_accel_scale: f64,
     /// How much wider than the planned grasp the fingers open before the
     /// approach, per side, metres (default 15 mm; capped by the 80 mm stroke).
@@ -113,11 +114,11 @@ impl Default for MotionConfig {
             pose_tolerance_deg: 2.0,
             move_timeout_s: 6.0,
             grip_force_n: 70.0,
-            close_speed_m_s: 0.05,
-            approach_speed_m_s: 0.10,
-            grasp_accel_scale: 0.2,
+            close_speed_m_s: 0.075,
+            approach_speed_m_s: 0.20,
+            grasp_accel_scale: 0.5,
             transit_height_m: 0.35,
-            lift_speed_m_s: 0.2,
+            lift_speed_m_s: 0.3,
             blocked_m: 0.010,
             blocked_deg: 10.0,
             preshape_margin_m: 0.015,
