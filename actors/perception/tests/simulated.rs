@@ -40,6 +40,25 @@ fn lying_square_prism() -> (Scene, Renderer, Fusion) {
     )
 }
 
+/// The fused cloud of `views` on a sphere centred 30 mm over the table's
+/// centre, taken in order.
+fn fuse_views(
+    scene: &mut Scene,
+    renderer: &mut Renderer,
+    fusion: &mut Fusion,
+    views: &[View],
+) -> vantage_perception::FusionOutput {
+    let sphere = Viewsphere::new(Point3::new(0.0, 0.0, 0.03), ViewsphereConfig::default());
+    let mut out = None;
+    for v in views {
+        let frame = renderer
+            .render(scene, &sphere.camera_pose(v), &mut Rng::new(0))
+            .unwrap();
+        out = Some(fusion.add(&view(&frame, renderer)).unwrap());
+    }
+    out.expect("at least one view")
+}
+
 fn settled(name: &str, pose: Isometry3<f32>) -> Scene {
     let object = library().into_iter().find(|o| o.name == name).unwrap();
     let mut world = World::new(MotionConfig::default(), Table::default()).unwrap();
@@ -260,19 +279,11 @@ fn an_unchecked_found_grasp_gets_the_grip_margins_a_plan_would_have() {
     // margins a hundredth as large (below the hold margin of 1).
     use vantage_perception::grasp::{plan, plan_unchecked, HoldModel};
     let (mut scene, mut renderer, mut fusion) = lying_square_prism();
-    let sphere = Viewsphere::new(Point3::new(0.0, 0.0, 0.03), ViewsphereConfig::default());
-    let mut out = None;
-    for theta in [0.0, std::f64::consts::PI] {
-        let pose = sphere.camera_pose(&View {
-            theta_rad: theta,
-            phi_rad: 55f64.to_radians(),
-        });
-        let frame = renderer
-            .render(&mut scene, &pose, &mut Rng::new(0))
-            .unwrap();
-        out = Some(fusion.add(&view(&frame, &renderer)).unwrap());
-    }
-    let out = out.unwrap();
+    let views = [0.0, std::f64::consts::PI].map(|theta_rad| View {
+        theta_rad,
+        phi_rad: 55f64.to_radians(),
+    });
+    let out = fuse_views(&mut scene, &mut renderer, &mut fusion, &views);
     let config = GraspConfig::default();
     let model = HoldModel::default();
     let plans = plan(&out, &config, &model).unwrap();
@@ -306,19 +317,11 @@ fn a_lying_cylinder_too_low_for_the_palm_over_it_is_planned_nearer_the_finger_ti
     let mut scene = Scene::new(Table::default(), mesh).unwrap();
     let mut renderer = Renderer::new(CameraConfig::default()).unwrap();
     let mut fusion = Fusion::new(FusionConfig::default());
-    let sphere = Viewsphere::new(Point3::new(0.0, 0.0, 0.03), ViewsphereConfig::default());
-    let mut out = None;
-    for theta in [0.5, 2.0, 3.6, 5.2] {
-        let pose = sphere.camera_pose(&View {
-            theta_rad: theta,
-            phi_rad: 50f64.to_radians(),
-        });
-        let frame = renderer
-            .render(&mut scene, &pose, &mut Rng::new(0))
-            .unwrap();
-        out = Some(fusion.add(&view(&frame, &renderer)).unwrap());
-    }
-    let out = out.unwrap();
+    let views = [0.5, 2.0, 3.6, 5.2].map(|theta_rad| View {
+        theta_rad,
+        phi_rad: 50f64.to_radians(),
+    });
+    let out = fuse_views(&mut scene, &mut renderer, &mut fusion, &views);
     let config = GraspConfig::default();
     let model = HoldModel::default();
     let depth_of = |p: &vantage_perception::grasp::PlannedGrasp| {

@@ -347,15 +347,12 @@ mod tests {
         }
     }
 
-    fn check(
-        pose: &Isometry3<f32>,
-        width: f32,
-        object: &[P3],
-        unexplored: &[P3],
-    ) -> Result<(), Collision> {
+    /// `f` on the obstacles of `object` and `unexplored` points over the
+    /// plane z = 0, with no table points.
+    fn among<R>(object: &[P3], unexplored: &[P3], f: impl FnOnce(&Obstacles) -> R) -> R {
         let (oi, ti, ui) = (Index::new(object), Index::new(&[]), Index::new(unexplored));
         let p = plane();
-        let obstacles = Obstacles {
+        f(&Obstacles {
             object,
             object_index: &oi,
             table: &[],
@@ -363,8 +360,18 @@ mod tests {
             unexplored,
             unexplored_index: &ui,
             plane: &p,
-        };
-        GripperModel::default().check(pose, width, &obstacles)
+        })
+    }
+
+    fn check(
+        pose: &Isometry3<f32>,
+        width: f32,
+        object: &[P3],
+        unexplored: &[P3],
+    ) -> Result<(), Collision> {
+        among(object, unexplored, |o| {
+            GripperModel::default().check(pose, width, o)
+        })
     }
 
     /// Top-down gripper at height `z`: x closing, z approach pointing down.
@@ -425,61 +432,33 @@ mod tests {
             .map(|k| Point3::new(k as f32 * 0.01, 0.0, 0.14))
             .collect();
         let object: Vec<P3> = contacts.iter().chain(&shelf).copied().collect();
-        let (oi, ti, ui) = (Index::new(&object), Index::new(&[]), Index::new(&[]));
-        let p = plane();
-        let obstacles = Obstacles {
-            object: &object,
-            object_index: &oi,
-            table: &[],
-            table_index: &ti,
-            unexplored: &[],
-            unexplored_index: &ui,
-            plane: &p,
-        };
         let g = GripperModel::default();
-        assert_eq!(g.check(&pose, 0.04, &obstacles), Ok(()));
-        assert_eq!(
-            g.check_sweep(&pose, 0.04, 0.035, 0.10, 0.0, &obstacles),
-            Err(Collision::Object)
-        );
-        // Without the shelf the same approach is clear. A shorter approach
-        // that starts below the shelf clears it with the hand, but the
-        // wrist behind the palm still meets it.
-        let (ci, p2) = (Index::new(&contacts), plane());
-        let bare = Obstacles {
-            object: &contacts,
-            object_index: &ci,
-            plane: &p2,
-            ..obstacles
-        };
-        assert_eq!(g.check_sweep(&pose, 0.04, 0.035, 0.10, 0.0, &bare), Ok(()));
         let hand_alone = GripperModel {
             wrist_radius_m: 0.0,
             ..g
         };
-        assert_eq!(
-            hand_alone.check_sweep(&pose, 0.04, 0.035, 0.01, 0.0, &obstacles),
-            Ok(())
-        );
-        assert_eq!(
-            g.check_sweep(&pose, 0.04, 0.035, 0.01, 0.0, &obstacles),
-            Err(Collision::Object)
-        );
+        let sweep = |g: &GripperModel, offset: f32, o: &Obstacles| {
+            g.check_sweep(&pose, 0.04, 0.035, offset, 0.0, o)
+        };
+        among(&object, &[], |shelved| {
+            assert_eq!(g.check(&pose, 0.04, shelved), Ok(()));
+            assert_eq!(sweep(&g, 0.10, shelved), Err(Collision::Object));
+            // A shorter approach that starts below the shelf clears it with
+            // the hand, but the wrist behind the palm still meets it.
+            assert_eq!(sweep(&hand_alone, 0.01, shelved), Ok(()));
+            assert_eq!(sweep(&g, 0.01, shelved), Err(Collision::Object));
+        });
+        // Without the shelf the same approach is clear.
+        among(&contacts, &[], |bare| {
+            assert_eq!(sweep(&g, 0.10, bare), Ok(()))
+        });
         // A point where the open finger passes on its way down, or where a
         // pad travels as it closes, blocks too.
         for extra in [Point3::new(0.04, 0.0, 0.12), Point3::new(0.03, 0.0, 0.08)] {
             let cloud: Vec<P3> = contacts.iter().copied().chain([extra]).collect();
-            let xi = Index::new(&cloud);
-            let with = Obstacles {
-                object: &cloud,
-                object_index: &xi,
-                ..bare
-            };
-            assert_eq!(
-                g.check_sweep(&pose, 0.04, 0.035, 0.10, 0.0, &with),
-                Err(Collision::Object),
-                "{extra:?}"
-            );
+            among(&cloud, &[], |with| {
+                assert_eq!(sweep(&g, 0.10, with), Err(Collision::Object), "{extra:?}")
+            });
         }
     }
 
@@ -511,43 +490,24 @@ mod tests {
                 UnitQuaternion::from_rotation_matrix(&turn),
             )
         };
-        let (oi, ti, ui) = (Index::new(&[]), Index::new(&[]), Index::new(&[]));
-        let p = plane();
-        let empty = Obstacles {
-            object: &[],
-            object_index: &oi,
-            table: &[],
-            table_index: &ti,
-            unexplored: &[],
-            unexplored_index: &ui,
-            plane: &p,
-        };
         let g = GripperModel::default();
-        let sweep =
-            |z: f32, g: &GripperModel| g.check_sweep(&level(z), 0.04, 0.035, 0.10, 0.0, &empty);
         let no_wrist = GripperModel {
             wrist_radius_m: 0.0,
             ..g
         };
-        assert_eq!(sweep(0.025, &no_wrist), Ok(()));
-        assert_eq!(sweep(0.025, &g), Err(Collision::Plane));
-        assert_eq!(sweep(0.038, &g), Err(Collision::Plane));
-        assert_eq!(sweep(0.042, &g), Ok(()));
-        // An object point behind the swept palm, on the wrist's axis, blocks too.
-        let behind = [Point3::new(-0.20, 0.0, 0.10)];
-        let bi = Index::new(&behind);
-        let with = Obstacles {
-            object: &behind,
-            object_index: &bi,
-            ..empty
+        let sweep = |z: f32, g: &GripperModel, o: &Obstacles| {
+            g.check_sweep(&level(z), 0.04, 0.035, 0.10, 0.0, o)
         };
-        assert_eq!(
-            g.check_sweep(&level(0.10), 0.04, 0.035, 0.10, 0.0, &with),
-            Err(Collision::Object)
-        );
-        assert_eq!(
-            no_wrist.check_sweep(&level(0.10), 0.04, 0.035, 0.10, 0.0, &with),
-            Ok(())
-        );
+        among(&[], &[], |empty| {
+            assert_eq!(sweep(0.025, &no_wrist, empty), Ok(()));
+            assert_eq!(sweep(0.025, &g, empty), Err(Collision::Plane));
+            assert_eq!(sweep(0.038, &g, empty), Err(Collision::Plane));
+            assert_eq!(sweep(0.042, &g, empty), Ok(()));
+        });
+        // An object point behind the swept palm, on the wrist's axis, blocks too.
+        among(&[Point3::new(-0.20, 0.0, 0.10)], &[], |behind| {
+            assert_eq!(sweep(0.10, &g, behind), Err(Collision::Object));
+            assert_eq!(sweep(0.10, &no_wrist, behind), Ok(()));
+        });
     }
 }
