@@ -40,7 +40,7 @@ impl MethodArg {
 /// `vantage eval`'s arguments.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Objects: built-in names or mesh files with a scale (default: the test objects).
+    /// Objects, comma-separated: built-in names (see `vantage objects`) or meshes as path.obj@scale or path.stl@scale (default: the test objects).
     #[arg(long, value_delimiter = ',')]
     objects: Option<Vec<String>>,
     #[arg(long, default_value_t = 200)]

@@ -17,7 +17,7 @@ use vantage_schemas::Direction;
 /// `vantage gen-data`'s arguments.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Objects: built-in names or mesh files with a scale (default: the training objects).
+    /// Objects, comma-separated: built-in names (see `vantage objects`) or meshes as path.obj@scale or path.stl@scale (default: the training objects).
     #[arg(long, value_delimiter = ',')]
     objects: Option<Vec<String>>,
     /// Samples per object (default: the paper's 200 square prisms and 50 bowls).

@@ -44,7 +44,7 @@ pub(crate) fn within(
                 core,
                 field,
                 value,
-                allowed: format!("use {lo} to {hi}"),
+                allowed: format!("use {} to {}", shown(lo), shown(hi)),
             });
         }
     }

@@ -183,8 +183,10 @@ impl GripperModel {
     /// capsule's cap ends at the flange, behind the palm.
     fn swept_wrist(&self, offset: f32) -> [f32; 2] {
         let flange = -(self.finger_depth_m + self.palm_m[2]);
-        let r = self.wrist_radius_m;
-        [flange - r, flange - self.wrist_length_m - offset]
+        let front = flange - self.wrist_radius_m;
+        // A wrist shorter than its radius (with a short approach) is a ball
+        // behind the flange: the ends must not cross.
+        [front, (flange - self.wrist_length_m - offset).min(front)]
     }
 
     /// Checks the approach to `pose`: the hand, fingers opened to
@@ -503,6 +505,19 @@ mod tests {
             assert_eq!(sweep(0.025, &g, empty), Err(Collision::Plane));
             assert_eq!(sweep(0.038, &g, empty), Err(Collision::Plane));
             assert_eq!(sweep(0.042, &g, empty), Ok(()));
+        });
+        // A wrist shorter than its radius, with no approach to sweep, is a
+        // ball at the flange: checked, not a panic.
+        let stub = GripperModel {
+            wrist_radius_m: 0.2,
+            wrist_length_m: 0.0,
+            ..g
+        };
+        among(&[], &[], |empty| {
+            let ball = stub.check_sweep(&level(0.30), 0.04, 0.035, 0.0, 0.0, empty);
+            assert_eq!(ball, Ok(()));
+            let low = stub.check_sweep(&level(0.10), 0.04, 0.035, 0.0, 0.0, empty);
+            assert_eq!(low, Err(Collision::Plane));
         });
         // An object point behind the swept palm, on the wrist's axis, blocks too.
         among(&[Point3::new(-0.20, 0.0, 0.10)], &[], |behind| {
