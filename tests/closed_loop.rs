@@ -489,6 +489,11 @@ fn a_frozen_actor_is_named_killed_and_restarted_and_outcomes_do_not_change() {
 #[test]
 fn kills_during_realtime_moves_recover_without_waiting_for_the_move() {
     let dir = common::temp_dir("probe");
+    // Kills 1 s after each recovery: one within a second of a process's
+    // start counts toward a crash loop, whose restart backoff then grows to
+    // 500 ms, and at 400 ms a CI rehearsal slowed by the tests running
+    // beside it resumed one move dozens of times without finishing it
+    // (docs/reliability.md).
     let run = |victim: &str, flag: &str| {
         let out_dir = dir.join(victim);
         std::fs::remove_dir_all(&out_dir).ok();
@@ -500,7 +505,7 @@ fn kills_during_realtime_moves_recover_without_waiting_for_the_move() {
             "4",
             flag,
             "--chaos",
-            &format!("kill={victim},every=400ms"),
+            &format!("kill={victim},every=1s"),
             "--json",
             "--out",
             out_dir.to_str().unwrap(),
@@ -561,7 +566,8 @@ fn a_motion_killed_during_realtime_moves_resumes_them_from_the_arms_state() {
         "4",
         "--no-execute",
         "--chaos",
-        "kill=motion,every=400ms",
+        // 1 s, outside the crash-loop window (see the test above).
+        "kill=motion,every=1s",
         "--json",
         "--out",
         dir.join("run").to_str().unwrap(),
