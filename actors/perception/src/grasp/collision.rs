@@ -137,7 +137,19 @@ impl GripperModel {
     /// The obstacle points within the gripper's reach of `centre`: gathered
     /// once per contact pair and shared by all its approach directions.
     pub fn nearby(&self, centre: &P3, width: f32, obstacles: &Obstacles) -> Nearby {
-        let reach = self.reach(width);
+        self.nearby_shifted(centre, width, 0.0, obstacles)
+    }
+
+    /// [`GripperModel::nearby`] for every gripper origin within `shift` of
+    /// `centre` (a grasp held nearer the finger tips).
+    pub fn nearby_shifted(
+        &self,
+        centre: &P3,
+        width: f32,
+        shift: f32,
+        obstacles: &Obstacles,
+    ) -> Nearby {
+        let reach = self.reach(width) + shift;
         let gather = |cloud: &[P3], index: &Index| {
             index
                 .within(centre, reach)
@@ -182,7 +194,9 @@ impl GripperModel {
     /// approach to the grasp, as its two ends on the gripper's z axis: the
     /// capsule's cap ends at the flange, behind the palm.
     fn swept_wrist(&self, offset: f32) -> [f32; 2] {
-        let flange = -(self.finger_depth_m + self.palm_m[2]);
+        // The gripper's origin is at the pads' centres, half a finger in
+        // front of the palm.
+        let flange = -(self.finger_depth_m / 2.0 + self.palm_m[2]);
         let front = flange - self.wrist_radius_m;
         // A wrist shorter than its radius (with a short approach) is a ball
         // behind the flange: the ends must not cross.

@@ -265,6 +265,8 @@ struct Approaches {
     open_half: f32,
     up: Vector3<f32>,
     major: Vector3<f32>,
+    /// The obstacle points the hand can reach at either depth, gathered once.
+    nearby: super::collision::Nearby,
 }
 
 impl Approaches {
@@ -281,7 +283,7 @@ impl Approaches {
     ) -> Option<nalgebra::Isometry3<f32>> {
         let [a, b] = self.contacts;
         let gripper = &config.gripper;
-        let nearby = gripper.nearby(&nalgebra::center(&a, &b), self.width, obstacles);
+        let nearby = &self.nearby;
         let back = nalgebra::Translation3::new(0.0, 0.0, -depth);
         let mut best: Option<(f32, f32, nalgebra::Isometry3<f32>)> = None;
         for k in 0..config.approach_samples {
@@ -290,7 +292,7 @@ impl Approaches {
             };
             let pose = pose * back;
             let free = gripper
-                .check_nearby(&pose, self.width, &fused.plane, &nearby)
+                .check_nearby(&pose, self.width, &fused.plane, nearby)
                 .is_ok()
                 && gripper
                     .check_sweep(
@@ -344,12 +346,16 @@ pub fn plan(
             if open_half < width / 2.0 + config.gripper.pad_clearance_m {
                 continue; // the stroke is too short to open around it
             }
+            let mid = nalgebra::center(&a, &b);
             let search = Approaches {
                 contacts: [a, b],
                 width,
                 open_half,
                 up,
                 major,
+                nearby: config
+                    .gripper
+                    .nearby_shifted(&mid, width, model.deeper_m, obstacles),
             };
             // Contacts at the pads' centres first; nearer the finger tips
             // only where no approach is free so (a palm that would meet
