@@ -67,20 +67,21 @@ pub struct MotionConfig {
     pub blocked_m: f64,
     /// See `blocked_m`, degrees.
     pub blocked_deg: f64,
-    /// Speed of the lift, m/s (default 0.3): a lift of a few hundredths of a
-    /// second would shake loose what a real lift holds (0.2 held no more).
+    /// Speed of the lift, m/s (default 0.4): a lift of a few hundredths of a
+    /// second would shake loose what a real lift holds (0.3 and 0.2 held no
+    /// more).
     pub lift_speed_m_s: f64,
     /// Height above the table the hand crosses over the object at on its
     /// way to the pre-grasp pose, metres (default 0.35: above any object
     /// the 80 mm gripper can take).
     pub transit_height_m: f64,
     /// Speed of the hand along the approach from the pre-grasp pose, m/s
-    /// (default 0.20; 0.10 held no more).
+    /// (default 0.3; 0.2 and 0.1 held no more, 0.4 held the glass less).
     pub approach_speed_m_s: f64,
     /// Scale of the joints' acceleration limits for the approach and the
-    /// lift, in (0, 1] (default 0.5): as MoveIt's acceleration scaling, a
-    /// grasp is not made at the arm's full acceleration (it shakes a caged
-    /// object out of the fingers; 0.2 held no more).
+    /// lift, in (0, 1], as MoveIt's acceleration scaling (default 1: the
+    /// datasheet's limits; 0.5 and 0.2 held no more, the approach and the
+    /// lift being slow already by their speeds).
     pub grasp_accel_scale: f64,
     /// How much wider than the planned grasp the fingers open before the
     /// approach, per side, metres (default 15 mm; capped by the 80 mm stroke).
@@ -115,10 +116,10 @@ impl Default for MotionConfig {
             move_timeout_s: 6.0,
             grip_force_n: 70.0,
             close_speed_m_s: 0.075,
-            approach_speed_m_s: 0.20,
-            grasp_accel_scale: 0.5,
+            approach_speed_m_s: 0.3,
+            grasp_accel_scale: 1.0,
             transit_height_m: 0.35,
-            lift_speed_m_s: 0.3,
+            lift_speed_m_s: 0.4,
             blocked_m: 0.010,
             blocked_deg: 10.0,
             preshape_margin_m: 0.015,
@@ -313,6 +314,13 @@ pub struct World {
     h: Handles,
     time_s: f64,
 }
+
+/// A move has ended once its profile has and every joint is within this of
+/// the goal, radians (0.11 degrees: the hand within about 1.5 mm, a third
+/// of the camera's pose tolerance). At 1 mrad the joint motors' last
+/// settling took 22 ms a move, 0.5 s of the README's run, for no view or
+/// grasp the run needs.
+const SETTLED_RAD: f64 = 2e-3;
 
 /// A closing that changed the opening by less than this, metres, over the
 /// last `STALL_S` has stalled on the object.
@@ -813,7 +821,7 @@ impl World {
             }
             let now = self.joints();
             let done = s >= duration;
-            if done && span(&now, &goal) < 1e-3 {
+            if done && span(&now, &goal) < SETTLED_RAD {
                 break;
             }
             // Held off the goal by a contact (a finger on the object, the
@@ -1129,9 +1137,9 @@ impl World {
                 let scale = self.config.grasp_accel_scale;
                 // A load the compliant joints sag under keeps them creeping
                 // toward the target; the hold that follows keeps the same
-                // target, so a tenth of a second past the profile is
-                // enough: the hold's judgement says how high it got.
-                let _ = self.drive_path_within(&path, 0.1, min_s, scale);
+                // target, so the lift ends with its profile and the hold
+                // starts there: the hold's judgement says how high it got.
+                let _ = self.drive_path_within(&path, 0.0, min_s, scale);
             }
             Err(e) => {
                 return Ok(outcome(
@@ -1159,8 +1167,10 @@ impl World {
     }
 
     /// A parallel-jaw grasp turned half a turn about its approach is the
-    /// same grasp (the hand is symmetric): of the two, the one whose way in
-    /// the arm drives sooner, with that way in.
+    /// same grasp (the hand is symmetric): of the two, the one the arm
+    /// drives in, approaches and lifts sooner, with its way in. (Near a
+    /// wrist singularity one of them can lift on a joint path many times
+    /// longer than the other's.)
     fn quicker_way_in(
         &self,
         gripper: &Isometry3<f64>,
@@ -1168,18 +1178,21 @@ impl World {
         let half_turn = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI);
         let turned = gripper * half_turn;
         match (self.way_in(gripper), self.way_in(&turned)) {
-            (Ok(a), Ok(b)) if self.legs_duration_s(&b) < self.legs_duration_s(&a) => {
-                Ok((turned, b))
-            }
-            (Ok(a), _) => Ok((*gripper, a)),
-            (Err(_), Ok(b)) => Ok((turned, b)),
+            (Ok((a, a_s)), Ok((b, b_s))) => Ok(if b_s < a_s {
+                (turned, b)
+            } else {
+                (*gripper, a)
+            }),
+            (Ok((a, _)), _) => Ok((*gripper, a)),
+            (Err(_), Ok((b, _))) => Ok((turned, b)),
             (Err(why), Err(_)) => Err(why),
         }
     }
 
     /// The legs to `gripper`'s pre-grasp pose, once the approach and the
-    /// lift from there are known to be solvable.
-    fn way_in(&self, gripper: &Isometry3<f64>) -> Result<Legs, (Failure, String)> {
+    /// lift from there are known to be solvable, and the seconds the legs,
+    /// the approach and the lift take by their profiles.
+    fn way_in(&self, gripper: &Isometry3<f64>) -> Result<(Legs, f64), (Failure, String)> {
         let to_flange = self.design.gripper_in_flange().inverse();
         let approach_dir = gripper.rotation * Vector3::z();
         let pre = Isometry3::from_parts(
@@ -1189,8 +1202,9 @@ impl World {
             gripper.rotation,
         );
         let legs = self.transit_legs(&(pre * to_flange))?;
-        self.approach_and_lift_solvable(&legs, &(*gripper * to_flange))?;
-        Ok(legs)
+        let grasp_s = self.approach_and_lift_s(&legs, &(*gripper * to_flange))?;
+        let transit_s = self.legs_duration_s(&legs);
+        Ok((legs, transit_s + grasp_s))
     }
 
     /// Seconds the profiles of `legs` take, driven from here.
@@ -1328,12 +1342,12 @@ impl World {
     /// finish before the arm moves: every `Unreachable` failure is then a
     /// refusal that touched nothing. (Both are solved again from the arm's
     /// real state when driven; they fail there only if the compliant arm
-    /// ended far from its plan.)
-    fn approach_and_lift_solvable(
+    /// ended far from its plan.) If so, the seconds their profiles take.
+    fn approach_and_lift_s(
         &self,
         legs: &[(&'static str, Leg)],
         grasp_flange: &Isometry3<f64>,
-    ) -> Result<(), (Failure, String)> {
+    ) -> Result<f64, (Failure, String)> {
         let mut at = self.joints();
         for (_, leg) in legs {
             match leg {
@@ -1351,10 +1365,19 @@ impl World {
         let approach = self
             .cartesian_path_from(&at, grasp_flange)
             .map_err(|e| (Failure::Unreachable, format!("approach pose {e}")))?;
-        let at = *approach.last().unwrap_or(&at);
-        self.cartesian_path_from(&at, &self.lifted(grasp_flange))
-            .map(|_| ())
-            .map_err(|e| (Failure::Unreachable, format!("lift pose {e}")))
+        let grasped = *approach.last().unwrap_or(&at);
+        let lift = self
+            .cartesian_path_from(&grasped, &self.lifted(grasp_flange))
+            .map_err(|e| (Failure::Unreachable, format!("lift pose {e}")))?;
+        let c = &self.config;
+        let timed = |from: [f64; 6], path: Vec<[f64; 6]>, min_s: f64| {
+            let points = std::iter::once(from).chain(path).collect();
+            TimedPath::new(&self.design, points, min_s, c.grasp_accel_scale).duration()
+        };
+        Ok(
+            timed(at, approach, c.approach_offset_m / c.approach_speed_m_s)
+                + timed(grasped, lift, c.lift_m / c.lift_speed_m_s),
+        )
     }
 
     /// `pose` raised by the lift, straight up in the world (the gripper's
