@@ -605,7 +605,12 @@ struct Supervise<'a> {
     journal: Journal,
     todo: VecDeque<usize>,
     current: Option<(EpisodeMachine, Instant)>,
+    /// When the last request went out (a re-issue restarts the wait).
     issued: Instant,
+    /// The execution in flight (run, episode, attempt, cycle, execution)
+    /// and when it was first requested: another actor's restart re-issues
+    /// the same request, and `execute` times the grasp from the first.
+    execution_since: Option<((u64, [u32; 4]), Instant)>,
     /// When the death of an actor was seen, CLOCK_MONOTONIC ns, until the
     /// loop answers again.
     died_ns: Option<u64>,
@@ -669,6 +674,7 @@ impl<'a> Supervise<'a> {
                 .collect(),
             current: None,
             issued: Instant::now(),
+            execution_since: None,
             died_ns: None,
             kill_schedule: KillSchedule::new(&p.chaos, names, p.plan.seed, Instant::now()),
             freeze: p.chaos.freeze,
@@ -935,9 +941,17 @@ impl<'a> Supervise<'a> {
                     ports.requests.send(req)?;
                     self.issued = Instant::now();
                     self.executing = req.kind == RequestKind::Execute as u32;
+                    if self.executing {
+                        let t = req.tag;
+                        let key = (t.run, [t.episode, t.attempt, t.cycle, req.execution]);
+                        if self.execution_since.map(|(k, _)| k) != Some(key) {
+                            self.execution_since = Some((key, self.issued));
+                        }
+                    }
                 }
                 Action::Executed => {
-                    let ns = self.issued.elapsed().as_nanos() as u64;
+                    let since = self.execution_since.take().map_or(self.issued, |(_, t)| t);
+                    let ns = since.elapsed().as_nanos() as u64;
                     self.acc.latency.record("execute", ns);
                 }
                 Action::CycleDone { grasp, direction } => {
