@@ -1056,9 +1056,14 @@ fn print_episode(e: &RunEpisode) {
             (false, None) => format!(", not executed: {}", x.stopped.as_deref().unwrap_or("")),
         };
     }
-    // "found after 2, executed after 3": explored on for a grasp expected to hold.
+    // "found after 2, executed after 3": explored on for a grasp expected
+    // to hold; "explored on to 3" when that grasp was never executed.
+    let executed = e.execution.as_ref().is_some_and(|x| !x.attempts.is_empty());
     let moves = match (e.success_after, e.executed_after) {
-        (Some(found), Some(at)) if at > found => format!("{found}, executed after {at},"),
+        (Some(found), Some(at)) if at > found && executed => {
+            format!("{found}, executed after {at},")
+        }
+        (Some(found), Some(at)) if at > found => format!("{found}, explored on to {at},"),
         _ => e.made.len().to_string(),
     };
     eprintln!(
