@@ -316,10 +316,10 @@ pub struct World {
 }
 
 /// A move has ended once its profile has and every joint is within this of
-/// the goal, radians (0.11 degrees: the hand within about 1.5 mm, a third
-/// of the camera's pose tolerance). At 1 mrad the joint motors' last
-/// settling took 22 ms a move, 0.5 s of the README's run, for no view or
-/// grasp the run needs.
+/// the goal, radians (0.11 degrees a joint: the base's alone moves the hand
+/// 1.5 mm, all together a few at worst; a camera move must still end
+/// within its 5 mm pose tolerance, `check_reached`). At 1 mrad the joint
+/// motors' last settling took 22 ms a move, 0.5 s of the README's run.
 const SETTLED_RAD: f64 = 2e-3;
 
 /// A closing that changed the opening by less than this, metres, over the
