@@ -363,6 +363,8 @@ pub struct Descriptor {
     pub actors: Vec<ActorEntry>,
     /// The raw `[chaos]` table, if any, for the fault injector to read.
     pub chaos: BTreeMap<String, ParamValue>,
+    /// The hosts the dataflow spans (`[hosts.NAME]`); empty for one host.
+    pub hosts: Vec<crate::hosts::HostEntry>,
 }
 
 /// A descriptor error, located in its file.
@@ -420,7 +422,10 @@ pub fn suggest<'a>(given: &str, candidates: impl IntoIterator<Item = &'a str>) -
         .map(|(_, c)| c)
 }
 
-fn did_you_mean<'a>(given: &str, candidates: impl IntoIterator<Item = &'a str>) -> String {
+pub(crate) fn did_you_mean<'a>(
+    given: &str,
+    candidates: impl IntoIterator<Item = &'a str>,
+) -> String {
     let candidates: Vec<&str> = candidates.into_iter().collect();
     match suggest(given, candidates.iter().copied()) {
         Some(s) => format!(", did you mean `{s}`?"),
@@ -428,13 +433,13 @@ fn did_you_mean<'a>(given: &str, candidates: impl IntoIterator<Item = &'a str>) 
     }
 }
 
-struct Ctx<'a> {
-    file: &'a Path,
-    text: &'a str,
+pub(crate) struct Ctx<'a> {
+    pub(crate) file: &'a Path,
+    pub(crate) text: &'a str,
 }
 
 impl Ctx<'_> {
-    fn line_of(&self, offset: usize) -> usize {
+    pub(crate) fn line_of(&self, offset: usize) -> usize {
         self.text[..offset.min(self.text.len())]
             .bytes()
             .filter(|&b| b == b'\n')
@@ -442,7 +447,7 @@ impl Ctx<'_> {
             + 1
     }
 
-    fn err(&self, span: std::ops::Range<usize>, message: String) -> DescriptorError {
+    pub(crate) fn err(&self, span: std::ops::Range<usize>, message: String) -> DescriptorError {
         DescriptorError {
             file: self.file.to_path_buf(),
             line: self.line_of(span.start),
@@ -479,7 +484,7 @@ fn value_to_param(v: &DeValue<'_>) -> Option<ParamValue> {
     }
 }
 
-fn type_name(v: &DeValue<'_>) -> &'static str {
+pub(crate) fn type_name(v: &DeValue<'_>) -> &'static str {
     match v {
         DeValue::String(_) => "a string",
         DeValue::Integer(_) => "an integer",
@@ -497,7 +502,7 @@ const RUN_KEYS: [&str; 4] = [
     "stop_timeout_s",
     "heartbeat_timeout_s",
 ];
-const TOP_KEYS: [&str; 3] = ["run", "actors", "chaos"];
+const TOP_KEYS: [&str; 4] = ["run", "actors", "chaos", "hosts"];
 const ACTOR_KEYS: [&str; 9] = [
     "kind",
     "command",
@@ -510,12 +515,12 @@ const ACTOR_KEYS: [&str; 9] = [
     "params",
 ];
 
-type Entry<'i> = (
+pub(crate) type Entry<'i> = (
     &'i Spanned<std::borrow::Cow<'i, str>>,
     &'i Spanned<DeValue<'i>>,
 );
 
-fn as_table<'a, 'i>(
+pub(crate) fn as_table<'a, 'i>(
     ctx: &Ctx,
     v: &'a Spanned<DeValue<'i>>,
     what: &str,
@@ -552,7 +557,11 @@ fn number(ctx: &Ctx, (k, v): Entry, field: &str, lo: f64, hi: f64) -> Result<f64
     Ok(x)
 }
 
-fn string<'a>(ctx: &Ctx, (k, v): Entry<'a>, field: &str) -> Result<&'a str, DescriptorError> {
+pub(crate) fn string<'a>(
+    ctx: &Ctx,
+    (k, v): Entry<'a>,
+    field: &str,
+) -> Result<&'a str, DescriptorError> {
     v.get_ref().as_str().ok_or_else(|| {
         ctx.err(
             v.span(),
@@ -603,6 +612,7 @@ pub fn parse(
         heartbeat_timeout: Duration::from_millis(750),
         actors: Vec::new(),
         chaos: BTreeMap::new(),
+        hosts: Vec::new(),
     };
     let mut actors_seen = false;
     for (key, value) in root.get_ref().iter() {
@@ -658,6 +668,7 @@ pub fn parse(
                     desc.actors.push(parse_actor(&ctx, name, body, catalog)?);
                 }
             }
+            "hosts" => desc.hosts = crate::hosts::parse(&ctx, value)?,
             "chaos" => {
                 for (k, v) in as_table(&ctx, value, "[chaos]")?.iter() {
                     let p = value_to_param(v.get_ref()).ok_or_else(|| {
@@ -690,6 +701,7 @@ pub fn parse(
             message: "no actors: add at least one `[actors.NAME]` table".to_string(),
         });
     }
+    crate::hosts::check(&ctx, &desc.hosts, &desc.actors)?;
     Ok(desc)
 }
 

@@ -34,12 +34,38 @@ impl Descriptor {
         let mut root = Table::new();
         root.insert("run".into(), Value::Table(run));
         root.insert("actors".into(), Value::Table(actors));
+        if !self.hosts.is_empty() {
+            let hosts: Table = self
+                .hosts
+                .iter()
+                .map(|h| (h.name.clone(), Value::Table(host_table(h))))
+                .collect();
+            root.insert("hosts".into(), Value::Table(hosts));
+        }
         let mut text = String::from(
             "# Written by vantage: a dataflow as it was run, every default filled in.\n\n",
         );
         text.push_str(&root.to_string());
         text
     }
+}
+
+fn host_table(h: &crate::hosts::HostEntry) -> Table {
+    let list = |v: &[String]| Value::Array(v.iter().map(|s| Value::String(s.clone())).collect());
+    let supervisor = h.supervisor.then(|| crate::hosts::SUPERVISOR.to_string());
+    let actors: Vec<String> = supervisor
+        .into_iter()
+        .chain(h.actors.iter().cloned())
+        .collect();
+    let mut t = Table::new();
+    t.insert("actors".into(), list(&actors));
+    t.insert("listen".into(), list(&h.listen));
+    t.insert("connect".into(), list(&h.connect));
+    t.insert("scouting".into(), h.scouting.into());
+    if let Some(domain) = &h.domain {
+        t.insert("domain".into(), domain.clone().into());
+    }
+    t
 }
 
 fn actor_table(a: &ActorEntry) -> Table {

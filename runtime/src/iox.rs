@@ -277,7 +277,7 @@ pub fn list_services_in(config: &Config) -> Result<Vec<String>, IoxError> {
     Ok(names)
 }
 
-/// Whether a living process uses a service of `run` (the run is going on).
+/// Whether another living process uses a service of `run` (the run is going on).
 pub fn run_is_live(run: &RunId) -> Result<bool, IoxError> {
     let prefix = format!("{SERVICE_ROOT}/{run}/");
     let mut live = false;
@@ -287,10 +287,20 @@ pub fn run_is_live(run: &RunId) -> Result<bool, IoxError> {
             .name()
             .to_string()
             .starts_with(&prefix);
+        // This process's own nodes do not count: a host's bridge holds
+        // the run's bridged topics before its launcher starts.
+        let me = std::process::id();
+        let others = |n: &NodeState<ipc::Service>| match n {
+            NodeState::Alive(view) => view
+                .details()
+                .as_ref()
+                .is_none_or(|d| d.process_id().value() as u32 != me),
+            _ => false,
+        };
         let used = details
             .dynamic_details
             .as_ref()
-            .is_some_and(|d| d.nodes.iter().any(|n| matches!(n, NodeState::Alive(_))));
+            .is_some_and(|d| d.nodes.iter().any(others));
         live |= ours && used;
         CallbackProgression::Continue
     })

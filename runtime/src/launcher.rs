@@ -105,6 +105,23 @@ pub enum LauncherEvent {
         /// How long it had been starting.
         waited: Duration,
     },
+    /// Another host of the dataflow went silent (its bridge stopped, its
+    /// machine, the network): its actors are out of reach.
+    HostLost {
+        /// The host's name.
+        host: String,
+        /// How long it had been silent.
+        silent: Duration,
+        /// Its actors.
+        actors: Vec<String>,
+    },
+    /// A lost host is heard from again.
+    HostBack {
+        /// The host's name.
+        host: String,
+        /// Its actors.
+        actors: Vec<String>,
+    },
     /// iceoryx2 reported dead nodes whose resources were removed.
     CleanedDeadNodes {
         /// Name and pid of each dead node of this launcher's actors whose
@@ -152,6 +169,14 @@ impl std::fmt::Display for LauncherEvent {
                 "actor `{actor}` not ready {:.1} s after its restart (ready_timeout_s in [run]): killed",
                 waited.as_secs_f64()
             ),
+            LauncherEvent::HostLost { host, silent, actors } => format!(
+                "host `{host}` not heard from for {:.0} ms: its bridge stopped, its machine, or the network between; its actors ({}) are out of reach",
+                silent.as_secs_f64() * 1e3,
+                actors.join(", ")
+            ),
+            LauncherEvent::HostBack { host, .. } => {
+                format!("host `{host}` is heard from again")
+            }
             LauncherEvent::CleanedDeadNodes { nodes, others } => {
                 let list = |v: &[(String, u32)]| -> String {
                     let named: Vec<String> =

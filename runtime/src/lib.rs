@@ -9,11 +9,13 @@
 pub mod descriptor;
 pub mod descriptor_text;
 pub mod event_loop;
+pub mod hosts;
 pub mod iox;
 pub mod latency;
 pub mod launcher;
 pub mod port;
 pub mod private;
+pub mod remote;
 pub mod signal;
 pub mod unfinished;
 

@@ -503,3 +503,133 @@ impl<H: Debug + ZeroCopySend + 'static, P: Debug + ZeroCopySend + 'static> Wakea
         &self.topic
     }
 }
+
+/// One end of a topic that a bridge to another host keeps open on its own
+/// host: it holds the topic's services with the topic's own options (so the
+/// bridge's mirror never creates them with iceoryx2's defaults), wakes the
+/// bridge when a local publisher sends, and re-notifies the local
+/// subscribers once the bridge has delivered a sample from the other host.
+///
+/// The last is needed because a bridge carries a topic's sample and its
+/// notification on separate channels: the notification can arrive first,
+/// wake a subscriber that then finds nothing, and leave the sample unread.
+pub trait Watch: Wakeable {
+    /// Takes every waiting sample and counts those published by `bridge`
+    /// (the bridge's node): they came from the other host and may not
+    /// have been announced after they arrived.
+    fn delivered_by(
+        &self,
+        bridge: &iceoryx2::identifiers::UniqueNodeId,
+    ) -> Result<usize, PortError>;
+    /// Wakes the topic's local subscribers.
+    fn notify(&self) -> Result<(), PortError>;
+}
+
+/// A subscriber and a notifier of one topic: a [`Watch`].
+pub struct Watcher<S> {
+    subscriber: S,
+    notifier: Notifier<ipc::Service>,
+}
+
+fn watch_notifier(
+    node: &Node<ipc::Service>,
+    full: &str,
+) -> Result<Notifier<ipc::Service>, PortError> {
+    Ok(event_service(node, full)?
+        .notifier_builder()
+        .create()
+        .map_err(|e| IoxError::new(format!("creating notifier on `{full}`"), e))?)
+}
+
+impl<T: Debug + ZeroCopySend + Copy + 'static> Watcher<Subscriber<T>> {
+    /// Watches a topic of fixed-size messages.
+    pub fn fixed(
+        node: &Node<ipc::Service>,
+        run: &RunId,
+        topic: &str,
+        opts: TopicOptions,
+    ) -> Result<Self, PortError> {
+        let subscriber = Subscriber::<T>::new(node, run, topic, opts)?;
+        let notifier = watch_notifier(node, &subscriber.topic)?;
+        Ok(Self {
+            subscriber,
+            notifier,
+        })
+    }
+}
+
+impl<H, P> Watcher<SliceSubscriber<H, P>>
+where
+    H: Debug + ZeroCopySend + Copy + 'static,
+    P: Debug + ZeroCopySend + Copy + 'static,
+{
+    /// Watches a topic of slices (clouds).
+    pub fn slices(
+        node: &Node<ipc::Service>,
+        run: &RunId,
+        topic: &str,
+        opts: TopicOptions,
+    ) -> Result<Self, PortError> {
+        let subscriber = SliceSubscriber::<H, P>::new(node, run, topic, opts)?;
+        let notifier = watch_notifier(node, &subscriber.topic)?;
+        Ok(Self {
+            subscriber,
+            notifier,
+        })
+    }
+}
+
+macro_rules! delivered_by {
+    ($self:ident, $bridge:ident) => {{
+        let mut delivered = 0;
+        loop {
+            match $self.subscriber.inner.receive() {
+                Ok(Some(sample)) => delivered += (sample.header().node_id() == *$bridge) as usize,
+                Ok(None) => return Ok(delivered),
+                Err(e) => {
+                    return Err(PortError::Receive {
+                        topic: $self.subscriber.topic.clone(),
+                        source: Box::new(e),
+                    })
+                }
+            }
+        }
+    }};
+}
+
+impl<T: Debug + ZeroCopySend + Copy + 'static> Watch for Watcher<Subscriber<T>> {
+    fn delivered_by(
+        &self,
+        bridge: &iceoryx2::identifiers::UniqueNodeId,
+    ) -> Result<usize, PortError> {
+        delivered_by!(self, bridge)
+    }
+    fn notify(&self) -> Result<(), PortError> {
+        notify(&self.notifier, &self.subscriber.topic)
+    }
+}
+
+impl<H, P> Watch for Watcher<SliceSubscriber<H, P>>
+where
+    H: Debug + ZeroCopySend + Copy + 'static,
+    P: Debug + ZeroCopySend + Copy + 'static,
+{
+    fn delivered_by(
+        &self,
+        bridge: &iceoryx2::identifiers::UniqueNodeId,
+    ) -> Result<usize, PortError> {
+        delivered_by!(self, bridge)
+    }
+    fn notify(&self) -> Result<(), PortError> {
+        notify(&self.notifier, &self.subscriber.topic)
+    }
+}
+
+impl<S: Wakeable> Wakeable for Watcher<S> {
+    fn listener(&self) -> &Listener<ipc::Service> {
+        self.subscriber.listener()
+    }
+    fn topic(&self) -> &str {
+        self.subscriber.topic()
+    }
+}

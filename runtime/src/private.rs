@@ -46,6 +46,31 @@ pub fn root() -> PathBuf {
     }
 }
 
+/// Makes this process, and every process it starts, use the iceoryx2
+/// domain `name` beside this user's own: its files are prefixed
+/// `<prefix><name>_` and kept under `<root>/<name>`. Two hosts of one
+/// multi-host dataflow run on one machine so, each in a domain of its own,
+/// joined only by their bridges. Call it before any thread starts and
+/// before any shared memory is opened: it sets `VANTAGE_IOX_PREFIX` and
+/// `VANTAGE_IOX_ROOT` for this process.
+pub fn enter_domain(name: &str) -> Result<(), String> {
+    if name.is_empty()
+        || name.len() > 16
+        || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-')
+    {
+        return Err(format!(
+            "domain `{name}`: use 1 to 16 letters, digits and `-`"
+        ));
+    }
+    let prefix = format!("{}{name}_", prefix());
+    let root = root().join(name);
+    // SAFETY (std's contract for set_var): the caller runs this before any
+    // other thread exists, so nothing reads the environment meanwhile.
+    std::env::set_var("VANTAGE_IOX_PREFIX", prefix);
+    std::env::set_var("VANTAGE_IOX_ROOT", root);
+    Ok(())
+}
+
 fn refused(what: String) -> IoxError {
     IoxError::new("keeping shared memory private", std::io::Error::other(what))
 }
