@@ -32,6 +32,7 @@ pub fn run(
         explore_for_hold: true,
         record: record.then_some(RecordPlan { raw_stride: 0 }),
         only: None,
+        host: None,
     };
     let report = vantage_supervisor::run(&opts);
     std::fs::remove_dir_all(&out).ok();

@@ -2,6 +2,7 @@
 //! prints its figures (`--json` for one JSON document); docs/benchmarks.md
 //! records them with the command and the machine.
 
+pub mod bridge;
 pub mod cycle;
 pub mod idle;
 pub mod ipc;
@@ -118,6 +119,14 @@ pub enum Bench {
         #[arg(long)]
         python_dir: Option<PathBuf>,
     },
+    /// Clouds to another iceoryx2 system through the Zenoh bridges on loopback, beside zero-copy on this system and a plain TCP copy.
+    Bridge {
+        #[arg(long)]
+        json: bool,
+        /// Clouds per size and transport.
+        #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u64).range(10..=100_000))]
+        iterations: u64,
+    },
     /// Sharded eval and gen-data: N one-thread shards side by side against one alone.
     Shards {
         #[arg(long)]
@@ -168,6 +177,17 @@ pub enum Peer {
         #[arg(long, value_enum, default_value = "block")]
         wait: ipc::Wait,
     },
+    /// The receiving end of `bench bridge`.
+    Bridge {
+        #[arg(long)]
+        run: String,
+        /// The sender's bridge port on loopback (none: the same system).
+        #[arg(long)]
+        connect: Option<u16>,
+        /// The sender's TCP port on loopback for the copies.
+        #[arg(long)]
+        tcp: Option<u16>,
+    },
 }
 
 /// Runs one benchmark.
@@ -216,6 +236,7 @@ pub fn run(what: Bench) -> anyhow::Result<()> {
             episodes,
             replays,
         } => replay::run(episodes as usize, replays as usize, json),
+        Bench::Bridge { json, iterations } => bridge::run(json, iterations as usize),
         Bench::Motion { json, walks, steps } => motion::run(json, walks as usize, steps as usize),
         Bench::Shards {
             json,
@@ -237,5 +258,6 @@ pub fn run(what: Bench) -> anyhow::Result<()> {
 pub fn peer(what: Peer) -> anyhow::Result<()> {
     match what {
         Peer::Ipc { run, socket, wait } => ipc::peer(&run, &socket, wait),
+        Peer::Bridge { run, connect, tcp } => bridge::peer(&run, connect, tcp),
     }
 }

@@ -60,6 +60,7 @@ fn measure(dir: &Path, episodes: usize, replays: usize) -> anyhow::Result<Replay
         explore_for_hold: true,
         record: Some(RecordPlan { raw_stride: 0 }),
         only: None,
+        host: None,
     };
     let started = Instant::now();
     vantage_supervisor::run(&opts)?;

@@ -1,0 +1,347 @@
+//! The link's thread: discovery, propagation, and the wake-ups around it.
+
+use crate::zenoh_config::Endpoints;
+use iceoryx2::prelude::*;
+use iceoryx2_integrations_zenoh_link_carrier::ZenohCarrier;
+use iceoryx2_link::Link;
+use iceoryx2_link_tunnel::Tunnel;
+use std::collections::BTreeSet;
+use std::fmt;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+use vantage_runtime::iox::{self, IoxError, IoxNode};
+use vantage_runtime::port::{PortError, Watch};
+
+/// How often the link looks for services that appeared or went, here and
+/// on the other hosts, while the hosts find each other...
+const DISCOVERY_PERIOD: Duration = Duration::from_millis(20);
+
+/// ... until a sample from another host has arrived and this long after
+/// (the hosts' offers are then known: each announces all of its at
+/// once), and at most [`FAST_DISCOVERY_AT_MOST`]; after that, only every
+/// [`SETTLED_DISCOVERY_PERIOD`]. A discovery lists every service of the
+/// host's iceoryx2 system, about 20 ms with the closed loop's 40, and
+/// samples wait for it: every 20 ms it would cost a cloud 10 ms on
+/// average. The bridged topics' services live as long as the bridge
+/// (it holds them), and their channels find a restarted peer without a
+/// discovery, so once set up the link rarely has anything new to find.
+const FAST_DISCOVERY_FOR: Duration = Duration::from_millis(300);
+
+/// See [`FAST_DISCOVERY_FOR`].
+const FAST_DISCOVERY_AT_MOST: Duration = Duration::from_secs(5);
+
+/// See [`FAST_DISCOVERY_FOR`].
+const SETTLED_DISCOVERY_PERIOD: Duration = Duration::from_secs(10);
+
+/// The longest the link sleeps with nothing to do (it then also looks
+/// whether it was asked to stop).
+const IDLE: Duration = Duration::from_millis(100);
+
+/// Why a bridge could not start.
+#[derive(Debug)]
+pub enum BridgeError {
+    /// The endpoints are malformed.
+    Endpoints(crate::zenoh_config::EndpointError),
+    /// Zenoh refused its configuration or could not open its session (a
+    /// port in use, an address not on this host).
+    Session(String),
+    /// Creating the bridge's nodes or its wake-up failed.
+    Iceoryx(IoxError),
+    /// Opening a bridged topic's services on this host failed.
+    Topic(PortError),
+    /// The bridge's thread ended before it was ready.
+    Ended,
+}
+
+impl fmt::Display for BridgeError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            BridgeError::Endpoints(e) => write!(f, "bridge: {e}"),
+            BridgeError::Session(e) => write!(f, "bridge: the Zenoh session: {e}"),
+            BridgeError::Iceoryx(e) => write!(f, "bridge: {e}"),
+            BridgeError::Topic(e) => write!(f, "bridge: {e}"),
+            BridgeError::Ended => write!(f, "bridge: its thread ended while starting"),
+        }
+    }
+}
+
+impl std::error::Error for BridgeError {}
+
+/// What the bridge has done so far.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct BridgeStats {
+    /// Rounds of propagation.
+    pub rounds: u64,
+    /// Rounds in which a bridge failed to propagate (the link retries).
+    pub failed_rounds: u64,
+    /// Samples from other hosts announced to local subscribers.
+    pub announced: u64,
+}
+
+#[derive(Default)]
+struct Counters {
+    rounds: AtomicU64,
+    failed_rounds: AtomicU64,
+    announced: AtomicU64,
+}
+
+/// Opens this host's ends of the bridged topics (their watchers) on the
+/// bridge's own node.
+pub type OpenWatches = Box<dyn FnOnce(&IoxNode) -> Result<Vec<Box<dyn Watch>>, PortError> + Send>;
+
+/// A running bridge; it stops when dropped.
+pub struct Bridge {
+    stop: Arc<AtomicBool>,
+    counters: Arc<Counters>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl Bridge {
+    /// Starts the link on its own thread: a Zenoh session on `endpoints`
+    /// carrying the services named in `allow` (full service names), whose
+    /// local ends `open` opens. Returns once the session is open and the
+    /// topics are held.
+    pub fn start(
+        endpoints: &Endpoints,
+        allow: BTreeSet<String>,
+        open: OpenWatches,
+    ) -> Result<Self, BridgeError> {
+        endpoints.check().map_err(BridgeError::Endpoints)?;
+        let zenoh = endpoints.zenoh().map_err(BridgeError::Session)?;
+        let stop = Arc::new(AtomicBool::new(false));
+        let counters = Arc::new(Counters::default());
+        let (ready_tx, ready_rx) = crossbeam_channel::bounded(1);
+        let thread = {
+            let (stop, counters) = (stop.clone(), counters.clone());
+            std::thread::Builder::new()
+                .name("bridge".into())
+                .spawn(
+                    move || match Running::new(zenoh, allow, open, stop.clone()) {
+                        Ok(mut running) => {
+                            let _ = ready_tx.send(Ok(()));
+                            running.serve(&stop, &counters);
+                        }
+                        Err(e) => {
+                            let _ = ready_tx.send(Err(e));
+                        }
+                    },
+                )
+                .map_err(|e| BridgeError::Iceoryx(IoxError::new("starting the bridge thread", e)))?
+        };
+        match ready_rx.recv() {
+            Ok(Ok(())) => Ok(Self {
+                stop,
+                counters,
+                thread: Some(thread),
+            }),
+            Ok(Err(e)) => Err(e),
+            Err(_) => Err(BridgeError::Ended),
+        }
+    }
+
+    /// What the bridge has done so far.
+    pub fn stats(&self) -> BridgeStats {
+        BridgeStats {
+            rounds: self.counters.rounds.load(Ordering::Relaxed),
+            failed_rounds: self.counters.failed_rounds.load(Ordering::Relaxed),
+            announced: self.counters.announced.load(Ordering::Relaxed),
+        }
+    }
+
+    /// Stops the link and closes the Zenoh session: the other hosts see
+    /// this host's topics go.
+    pub fn stop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(thread) = self.thread.take() {
+            let _ = thread.join();
+        }
+    }
+}
+
+impl Drop for Bridge {
+    fn drop(&mut self) {
+        self.stop();
+    }
+}
+
+type ZenohLink = Link<ipc::Service, Tunnel<ZenohCarrier>>;
+
+/// The bridge thread's state.
+struct Running {
+    link: ZenohLink,
+    watches: Vec<Box<dyn Watch>>,
+    /// Woken by the carrier's wake-up relay (see `relay_carrier_wakes`).
+    kick: iceoryx2::port::listener::Listener<ipc::Service>,
+    /// Keeps the watchers' services alive beside the link's.
+    _watch_node: IoxNode,
+}
+
+impl Running {
+    fn new(
+        zenoh: zenoh::Config,
+        allow: BTreeSet<String>,
+        open: OpenWatches,
+        stop: Arc<AtomicBool>,
+    ) -> Result<Self, BridgeError> {
+        // The watchers' node is not the link's: the link exports only the
+        // services that some node other than its own holds.
+        let watch_node = iox::node("bridge-topics").map_err(BridgeError::Iceoryx)?;
+        let watches = open(&watch_node).map_err(BridgeError::Topic)?;
+        let node = iox::node("bridge").map_err(BridgeError::Iceoryx)?;
+        let carrier =
+            ZenohCarrier::create(zenoh).map_err(|e| BridgeError::Session(format!("{e:?}")))?;
+        let tunnel = Tunnel::new(carrier, iox::config());
+        let mut link =
+            Link::new(node, tunnel).with_filter(move |name| allow.contains(name.as_str()));
+        let carrier_wakes = link
+            .listener()
+            .map_err(|e| BridgeError::Iceoryx(IoxError::new("creating the link's wake-up", e)))?;
+        let kick = relay_carrier_wakes(&watch_node, carrier_wakes, stop)?;
+        Ok(Self {
+            link,
+            watches,
+            kick,
+            _watch_node: watch_node,
+        })
+    }
+
+    fn serve(&mut self, stop: &AtomicBool, counters: &Counters) {
+        let Running {
+            link,
+            watches,
+            kick,
+            ..
+        } = self;
+        let Ok(waitset) = WaitSetBuilder::new()
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+        else {
+            eprintln!("bridge: cannot create its wait set; the bridge stops");
+            return;
+        };
+        let mut guards = Vec::new();
+        for listener in std::iter::once(&*kick).chain(watches.iter().map(|w| w.listener())) {
+            match waitset.attach_notification(listener) {
+                Ok(guard) => guards.push(guard),
+                Err(e) => eprintln!("bridge: cannot wait on a topic ({e:?}); it is polled instead"),
+            }
+        }
+        let started = Instant::now();
+        let mut heard: Option<Instant> = None;
+        let mut discovered = Instant::now() - DISCOVERY_PERIOD;
+        while !stop.load(Ordering::Relaxed) {
+            let settled = started.elapsed() > FAST_DISCOVERY_AT_MOST
+                || heard.is_some_and(|t| t.elapsed() > FAST_DISCOVERY_FOR);
+            let period = match settled {
+                false => DISCOVERY_PERIOD,
+                true => SETTLED_DISCOVERY_PERIOD,
+            };
+            if discovered.elapsed() >= period {
+                // A failed discovery is retried next period; the link logs why.
+                let _ = link.discover();
+                discovered = Instant::now();
+            }
+            if round(link, watches, counters) > 0 && heard.is_none() {
+                heard = Some(Instant::now());
+            }
+            let _ = waitset.wait_and_process_once_with_timeout(
+                |_| CallbackProgression::Stop,
+                IDLE.min(period),
+            );
+            // Consume the wake-ups: each only means "look again".
+            let _ = kick.try_wait(|_| {});
+            for w in watches.iter() {
+                let _ = w.listener().try_wait(|_| {});
+            }
+        }
+    }
+}
+
+/// Moves every waiting sample across, both ways, then announces to the
+/// local subscribers the samples that arrived.
+/// Returns how many samples arrived.
+fn round(link: &mut ZenohLink, watches: &[Box<dyn Watch>], counters: &Counters) -> usize {
+    counters.rounds.fetch_add(1, Ordering::Relaxed);
+    // A failed bridge is retried next round; the link logs why.
+    if link.propagate().is_err() {
+        counters.failed_rounds.fetch_add(1, Ordering::Relaxed);
+    }
+    let bridge = *link.node().id();
+    let mut arrived = 0;
+    for w in watches {
+        if let Ok(n @ 1..) = w.delivered_by(&bridge) {
+            arrived += n;
+            if w.notify().is_ok() {
+                counters.announced.fetch_add(n as u64, Ordering::Relaxed);
+            }
+        }
+    }
+    arrived
+}
+
+/// The carrier wakes the link through a thread-local iceoryx2 service, which
+/// an inter-process wait set cannot wait on: a small thread waits on it and
+/// passes each wake-up on as an inter-process event the link's thread waits
+/// on beside the topics.
+fn relay_carrier_wakes(
+    node: &IoxNode,
+    carrier_wakes: iceoryx2::port::listener::Listener<iceoryx2::service::local_threadsafe::Service>,
+    stop: Arc<AtomicBool>,
+) -> Result<iceoryx2::port::listener::Listener<ipc::Service>, BridgeError> {
+    let name = format!("{}/bridge-wake/{}", iox::SERVICE_ROOT, std::process::id());
+    let service = node
+        .service_builder(&iox::service_name(&name).map_err(BridgeError::Iceoryx)?)
+        .event()
+        .open_or_create()
+        .map_err(|e| BridgeError::Iceoryx(IoxError::new(format!("creating `{name}`"), e)))?;
+    let kick = service
+        .listener_builder()
+        .create()
+        .map_err(|e| BridgeError::Iceoryx(IoxError::new(format!("listening on `{name}`"), e)))?;
+    let (ready_tx, ready_rx) = crossbeam_channel::bounded(1);
+    std::thread::Builder::new()
+        .name("bridge-wake".into())
+        .spawn(move || {
+            // iceoryx2's inter-process ports stay on the thread that made them.
+            let notifier = iox::node("bridge-wake").and_then(|node| {
+                let service = node
+                    .service_builder(&iox::service_name(&name)?)
+                    .event()
+                    .open_or_create()
+                    .map_err(|e| IoxError::new(format!("opening `{name}`"), e))?;
+                let notifier = service
+                    .notifier_builder()
+                    .create()
+                    .map_err(|e| IoxError::new(format!("notifying on `{name}`"), e))?;
+                Ok((node, notifier))
+            });
+            let (_node, notifier) = match notifier {
+                Ok(made) => {
+                    let _ = ready_tx.send(Ok(()));
+                    made
+                }
+                Err(e) => {
+                    let _ = ready_tx.send(Err(e));
+                    return;
+                }
+            };
+            while !stop.load(Ordering::Relaxed) {
+                match carrier_wakes.timed_wait(|_| {}, IDLE) {
+                    Ok(0) => {}
+                    Ok(_) => {
+                        if notifier.notify().is_err() {
+                            break;
+                        }
+                    }
+                    Err(_) => break,
+                }
+            }
+        })
+        .map_err(|e| BridgeError::Iceoryx(IoxError::new("starting the wake-up relay", e)))?;
+    match ready_rx.recv() {
+        Ok(Ok(())) => Ok(kick),
+        Ok(Err(e)) => Err(BridgeError::Iceoryx(e)),
+        Err(_) => Err(BridgeError::Ended),
+    }
+}
