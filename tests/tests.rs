@@ -17,4 +17,5 @@ mod replay;
 mod run_folder;
 mod shards;
 mod supervision;
+mod two_hosts;
 mod world_cli;

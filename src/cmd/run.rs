@@ -49,6 +49,14 @@ pub struct Args {
     /// Continue the killed run in this folder without repeating finished episodes.
     #[arg(long, conflicts_with_all = ["out", "episodes", "objects", "chaos", "clock", "seed", "launch"])]
     resume: Option<PathBuf>,
+    /// With a descriptor across hosts ([hosts.NAME] tables): run this host's share. The supervisor's host runs the episodes (and takes the other options); every other host serves its actors until the run ends.
+    #[arg(
+        long,
+        value_name = "NAME",
+        requires = "launch",
+        conflicts_with = "resume"
+    )]
+    host: Option<String>,
     /// Print the run's summary as JSON on stdout.
     #[arg(long)]
     json: bool,
@@ -71,8 +79,16 @@ pub struct Args {
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let cycle_timeout = crate::cmd::common::cycle_timeout(args.cycle_timeout)?;
+    let launch = PlanSource::named(args.launch.as_deref(), "default")?;
+    if let Some(host) = &args.host {
+        // Before any thread starts: the host's own shared-memory domain.
+        let share = vantage_supervisor::hosts::enter(&launch, host)?;
+        if !share.host.supervisor {
+            return Ok(vantage_supervisor::hosts::serve_host(&launch, &share)?);
+        }
+    }
     let opts = RunOptions {
-        launch: PlanSource::named(args.launch.as_deref(), "default")?,
+        launch,
         episodes: args.episodes,
         objects: args
             .objects
@@ -89,6 +105,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             raw_stride: args.record_raw.unwrap_or(0) as usize,
         }),
         only: None,
+        host: args.host,
     };
     let (report, stopped) = match vantage_supervisor::run(&opts) {
         Ok(report) => (report, None),

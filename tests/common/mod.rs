@@ -11,7 +11,7 @@ pub mod bounded;
 pub mod python;
 pub mod shm;
 
-pub use bounded::{output_within, Reaped, LIMIT};
+pub use bounded::{output_within, wait_within, Reaped, LIMIT};
 pub use shm::Shm;
 
 pub const EXE: &str = env!("CARGO_BIN_EXE_vantage");

@@ -8,6 +8,7 @@
 //! descriptors built into the binary.
 #![warn(missing_docs)]
 
+pub mod bridged;
 pub mod config_params;
 mod encoder;
 mod error;

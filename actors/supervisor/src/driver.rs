@@ -5,6 +5,8 @@
 
 use crate::chaos::{self, ChaosSpec, KillSchedule};
 use crate::error::write_json;
+use crate::fleet::Fleet;
+use crate::hosts::HOST_LOST_LIMIT;
 use crate::journal::{self, Journal, RunEpisode};
 use crate::lock::RunLock;
 use crate::machine::{Action, EpisodeMachine, EpisodeSpec, Event, MachineConfig, Owed};
@@ -22,6 +24,7 @@ use vantage_runtime::event_loop::{self, Exit, Flow, Wake};
 use vantage_runtime::latency::{ChromeTrace, LatencyRecorder};
 use vantage_runtime::launcher::{LaunchOptions, Launcher, LauncherEvent};
 use vantage_runtime::port::{Publisher, Subscriber, Wakeable};
+use vantage_runtime::remote::RemoteHosts;
 use vantage_runtime::{iox, RunId};
 use vantage_scene::objects::{self, Split};
 use vantage_schemas::{
@@ -82,6 +85,8 @@ pub struct RunOptions {
     /// Run only these episodes of the plan (None: all). A replay runs the
     /// episodes its recording holds whole.
     pub only: Option<BTreeSet<usize>>,
+    /// With a descriptor across hosts: this host, the supervisor's.
+    pub host: Option<String>,
 }
 
 /// A finished run: its summary and the latencies behind it.
@@ -149,18 +154,56 @@ fn wanted(episodes: usize, only: Option<&BTreeSet<usize>>) -> impl Iterator<Item
 /// Runs the closed loop: launches the descriptor's actors, runs every
 /// planned episode not yet in the journal, shuts the actors down.
 pub fn run(opts: &RunOptions) -> Result<RunReport, SupervisorError> {
-    let run = RunId::generate();
-    let p = prepare(opts, &run)?;
+    let p = prepare(opts, &RunId::generate())?;
+    let share = match &opts.host {
+        Some(host) => Some(crate::hosts::share(&p.desc, host)?),
+        None if !p.desc.hosts.is_empty() => {
+            let names: Vec<&str> = p.desc.hosts.iter().map(|h| h.name.as_str()).collect();
+            return Err(SupervisorError::Hosts(format!(
+                "{} spans hosts ({}): run it with --host NAME on each",
+                p.desc.path.display(),
+                names.join(", ")
+            )));
+        }
+        None => None,
+    };
+    if let Some(share) = share.as_ref().filter(|s| !s.host.supervisor) {
+        return Err(SupervisorError::Hosts(format!(
+            "host `{}` runs no supervisor: serve it with `crate::hosts::serve_host`",
+            share.host.name
+        )));
+    }
+    let run = share
+        .as_ref()
+        .map_or_else(RunId::generate, |s| s.run.clone());
+    let bridge = share.as_ref().map(crate::hosts::start_bridge).transpose()?;
+    let local = match &share {
+        Some(share) => crate::hosts::local_part(&p.desc, share),
+        None => p.desc.clone(),
+    };
     let exe = std::env::current_exe().map_err(SupervisorError::Executable)?;
     let started = Instant::now();
-    let mut launcher = Launcher::start(
-        p.desc.clone(),
+    let launcher = Launcher::start(
+        local,
         LaunchOptions {
             exe,
             run: run.clone(),
             extra_args: Vec::new(),
         },
     )?;
+    // The node outlives its ports (they are dropped first, in reverse order).
+    let node = iox::node("supervisor")?;
+    let mut fleet = match (share, bridge) {
+        (Some(share), Some(bridge)) => {
+            let link = crate::hosts::LINK_TIMEOUT;
+            let mut remote = RemoteHosts::open(&node, &run, &share.others, link)?;
+            remote
+                .wait_ready(p.desc.ready_timeout)
+                .map_err(SupervisorError::Hosts)?;
+            Fleet::across(launcher, remote, bridge)
+        }
+        _ => Fleet::local(launcher),
+    };
     eprintln!(
         "run {run}: {} actors ready after {:.0} ms; {} episodes ({} done before), {} clock, method {}, journal {}",
         p.desc.actors.len(),
@@ -171,13 +214,11 @@ pub fn run(opts: &RunOptions) -> Result<RunReport, SupervisorError> {
         p.method,
         Journal::path_in(&p.out).display()
     );
-    // The node outlives its ports (they are dropped first, in reverse order).
-    let node = iox::node("supervisor")?;
     let result = Ports::open(&node, &run).and_then(|ports| {
-        Ok(Supervise::new(&mut launcher, &run, &p, opts.cycle_timeout)?.run_all(&ports))
+        Ok(Supervise::new(&mut fleet, &run, &p, opts.cycle_timeout)?.run_all(&ports))
     });
-    let restarts: BTreeMap<String, u32> = launcher.restarts().into_iter().collect();
-    launcher.shutdown();
+    let restarts: BTreeMap<String, u32> = fleet.restarts().into_iter().collect();
+    fleet.shutdown();
     let (mut acc, ended) = result?;
     acc.episodes.sort_by_key(|e| e.index);
     let mut report = acc.report(&p, &run, restarts, started.elapsed().as_secs_f64());
@@ -242,8 +283,13 @@ fn prepare(opts: &RunOptions, run: &RunId) -> Result<Prepared, SupervisorError> 
             });
         }
     }
-    if let Some(record) = plan.record {
-        add_recorder(&mut desc, record);
+    match plan.record {
+        // Its clouds would all cross the link to the supervisor's host.
+        Some(_) if !desc.hosts.is_empty() => {
+            eprintln!("a dataflow across hosts is not recorded (the fused clouds would cross the link each cycle): no recording.mcap")
+        }
+        Some(record) => add_recorder(&mut desc, record),
+        None => {}
     }
     let names: Vec<String> = desc.actors.iter().map(|a| a.name.clone()).collect();
     let chaos = match &plan.chaos {
@@ -597,7 +643,7 @@ impl Accum {
 
 /// The run in progress.
 struct Supervise<'a> {
-    launcher: &'a mut Launcher,
+    fleet: &'a mut Fleet,
     p: &'a Prepared,
     machine_config: MachineConfig,
     /// Actors whose restart loses episode state.
@@ -634,7 +680,7 @@ struct Supervise<'a> {
 
 impl<'a> Supervise<'a> {
     fn new(
-        launcher: &'a mut Launcher,
+        fleet: &'a mut Fleet,
         run: &RunId,
         p: &'a Prepared,
         cycle_timeout: Duration,
@@ -656,7 +702,7 @@ impl<'a> Supervise<'a> {
             .map(|a| a.name.clone())
             .collect();
         Ok(Supervise {
-            launcher,
+            fleet,
             machine_config: MachineConfig {
                 run: run.as_u64(),
                 max_steps: p.plan.max_steps,
@@ -792,7 +838,7 @@ impl<'a> Supervise<'a> {
                 true => (libc::SIGSTOP, "SIGSTOP"),
                 false => (libc::SIGKILL, "SIGKILL"),
             };
-            if let Some(pid) = self.launcher.signal(&target, signal) {
+            if let Some(pid) = self.fleet.signal(&target, signal) {
                 self.acc.kills += 1;
                 // Recovery is timed from the fault itself: for a freeze that
                 // includes the heartbeat's detection (the recorder's is no
@@ -802,48 +848,43 @@ impl<'a> Supervise<'a> {
                     self.fault_ns.get_or_insert(now);
                     self.faults.insert(target.clone(), now);
                 }
-                eprintln!("chaos: {name} to `{target}` (pid {pid})");
+                match pid {
+                    // Another host's launcher was asked to signal it.
+                    0 => eprintln!("chaos: {name} to `{target}` (on its host)"),
+                    _ => eprintln!("chaos: {name} to `{target}` (pid {pid})"),
+                }
             }
         }
-        for event in self.launcher.poll(Duration::ZERO) {
-            eprintln!("run {}: {}", self.launcher.run_id(), event);
+        if let Some((host, silent, actors)) = self.fleet.lost_longer_than(HOST_LOST_LIMIT) {
+            return Err(SupervisorError::HostLost {
+                host,
+                silent_s: silent.as_secs_f64(),
+                actors: actors.join(", "),
+            });
+        }
+        for event in self.fleet.poll() {
+            eprintln!("run {}: {}", self.fleet.run_id(), event);
             // The recorder answers nothing: its death and restart leave
             // the loop alone (the launcher restarts it into a new file).
             let recorder = |a: &str| self.kinds.get(a) == Some(&ActorKind::Recorder);
             match event {
                 LauncherEvent::Died { actor, .. } | LauncherEvent::Restarted { actor, .. }
                     if recorder(&actor) => {}
-                LauncherEvent::Died { actor, .. } => {
-                    let now = monotonic_ns();
-                    self.died_ns.get_or_insert(now);
-                    // Each actor's recovery from its own fault: another's
-                    // earlier death may still await the loop's answer.
-                    let since = self.faults.remove(&actor).unwrap_or(now);
-                    let kind = self.kinds.get(&actor).copied();
-                    self.recoveries.died(&actor, kind, since);
-                    self.feed(Event::Died { actor }, ports)?;
+                LauncherEvent::Died { actor, .. } => self.on_died(actor, ports)?,
+                LauncherEvent::Restarted { actor, .. } => self.on_restarted(actor, ports)?,
+                // Out of reach is as good as dead to the loop; back, they
+                // are as restarted: the episode replays what they missed.
+                LauncherEvent::HostLost { actors, .. } => {
+                    let actors: Vec<String> = actors.into_iter().filter(|a| !recorder(a)).collect();
+                    for actor in actors {
+                        self.on_died(actor, ports)?;
+                    }
                 }
-                LauncherEvent::Restarted { actor, .. } => {
-                    // Fault to ready again: detection, clean-up, spawn, handshake.
-                    if let Some(ns) = self.recoveries.since(&actor, monotonic_ns()) {
-                        self.acc.latency.record("restart", ns);
+                LauncherEvent::HostBack { actors, .. } => {
+                    let actors: Vec<String> = actors.into_iter().filter(|a| !recorder(a)).collect();
+                    for actor in actors {
+                        self.on_restarted(actor, ports)?;
                     }
-                    // Fusion's cloud is not needed while a grasp executes: a
-                    // look after a failed grasp starts fusion afresh.
-                    let executing = self.current.as_ref().is_some_and(|(m, _)| m.in_execution());
-                    let fusion = self.kinds.get(&actor) == Some(&ActorKind::Fusion);
-                    let stateful = self.stateful.contains(&actor) && !(fusion && executing);
-                    // An actor with no state to rebuild is whole once its loop
-                    // runs: probe it now rather than wait for the loop to need
-                    // it. A stateful one recovers by the replay its answers
-                    // then show.
-                    match self.recoveries.awaited(&actor) {
-                        Some(stage) if !stateful => ports
-                            .probes
-                            .send(Probe::to(self.machine_config.run, stage))?,
-                        _ => {}
-                    }
-                    self.feed(Event::Restarted { actor, stateful }, ports)?;
                 }
                 LauncherEvent::GaveUp { actor, reason } => {
                     return Err(SupervisorError::GaveUp { actor, reason })
@@ -872,6 +913,44 @@ impl<'a> Supervise<'a> {
         Ok(())
     }
 
+    /// An actor died (or its host is out of reach).
+    fn on_died(&mut self, actor: String, ports: &Ports) -> Result<(), SupervisorError> {
+        let now = monotonic_ns();
+        self.died_ns.get_or_insert(now);
+        // Each actor's recovery from its own fault: another's
+        // earlier death may still await the loop's answer.
+        let since = self.faults.remove(&actor).unwrap_or(now);
+        let kind = self.kinds.get(&actor).copied();
+        self.recoveries.died(&actor, kind, since);
+        self.feed(Event::Died { actor }, ports)?;
+        Ok(())
+    }
+
+    /// An actor is ready again (or its host is back).
+    fn on_restarted(&mut self, actor: String, ports: &Ports) -> Result<(), SupervisorError> {
+        // Fault to ready again: detection, clean-up, spawn, handshake.
+        if let Some(ns) = self.recoveries.since(&actor, monotonic_ns()) {
+            self.acc.latency.record("restart", ns);
+        }
+        // Fusion's cloud is not needed while a grasp executes: a
+        // look after a failed grasp starts fusion afresh.
+        let executing = self.current.as_ref().is_some_and(|(m, _)| m.in_execution());
+        let fusion = self.kinds.get(&actor) == Some(&ActorKind::Fusion);
+        let stateful = self.stateful.contains(&actor) && !(fusion && executing);
+        // An actor with no state to rebuild is whole once its loop
+        // runs: probe it now rather than wait for the loop to need
+        // it. A stateful one recovers by the replay its answers
+        // then show.
+        match self.recoveries.awaited(&actor) {
+            Some(stage) if !stateful => ports
+                .probes
+                .send(Probe::to(self.machine_config.run, stage))?,
+            _ => {}
+        }
+        self.feed(Event::Restarted { actor, stateful }, ports)?;
+        Ok(())
+    }
+
     /// After a second timeout in a row at one cycle, restarts the parts that
     /// owe the answer: a handler that hangs keeps its heartbeat (it comes
     /// from a thread), so only this finds it. A third timeout ends the run.
@@ -896,7 +975,7 @@ impl<'a> Supervise<'a> {
         };
         for (name, kind) in &self.kinds {
             if parts.contains(kind) {
-                if let Some(pid) = self.launcher.signal(name, libc::SIGKILL) {
+                if let Some(pid) = self.fleet.signal(name, libc::SIGKILL) {
                     eprintln!(
                         "cycle: no answer twice; restarting `{name}` (pid {pid}), which owes it"
                     );

@@ -6,6 +6,20 @@ use std::path::PathBuf;
 /// the journal whatever happened.
 #[derive(Debug, thiserror::Error)]
 pub enum SupervisorError {
+    /// A dataflow across hosts could not start or go on: the message names
+    /// the host and what failed.
+    #[error("{0}")]
+    Hosts(String),
+    /// Another host was not heard from for too long.
+    #[error("host `{host}` not heard from for {silent_s:.1} s: the run stops (its actors: {actors}); the finished episodes are in the journal")]
+    HostLost {
+        /// The host.
+        host: String,
+        /// How long it had been silent.
+        silent_s: f64,
+        /// Its actors.
+        actors: String,
+    },
     /// A recording to replay could not be read, or lacks what replay needs.
     #[error(transparent)]
     Recording(#[from] vantage_recording::ReadError),

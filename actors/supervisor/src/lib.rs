@@ -15,6 +15,8 @@
 pub mod chaos;
 pub mod driver;
 mod error;
+mod fleet;
+pub mod hosts;
 pub mod journal;
 pub mod lock;
 pub mod machine;

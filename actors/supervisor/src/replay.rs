@@ -130,6 +130,7 @@ pub fn replay(opts: &ReplayOptions) -> Result<ReplayReport, SupervisorError> {
         explore_for_hold: recorded.explore_for_hold,
         record: None,
         only: Some(whole.clone()),
+        host: None,
     };
     let report = match run(&run_opts) {
         Ok(report) => report,
