@@ -84,6 +84,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         // Before any thread starts: the host's own shared-memory domain.
         let share = vantage_supervisor::hosts::enter(&launch, host)?;
         if !share.host.supervisor {
+            let given = given_run_options(&args);
+            if !given.is_empty() {
+                let robot = share
+                    .others
+                    .iter()
+                    .find(|h| h.supervisor)
+                    .map_or("", |h| h.name.as_str());
+                eprintln!(
+                    "host `{host}` runs no supervisor: {} ignored here; give them on host `{robot}`",
+                    given.join(", ")
+                );
+            }
             return Ok(vantage_supervisor::hosts::serve_host(&launch, &share)?);
         }
     }
@@ -122,6 +134,29 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Some(cause) => Err(cause.into()),
         None => Ok(()),
     }
+}
+
+/// The options of a run that a host without the supervisor does not use.
+fn given_run_options(args: &Args) -> Vec<&'static str> {
+    let given = [
+        ("--episodes", args.episodes.is_some()),
+        ("--objects", args.objects.is_some()),
+        ("--seed", args.seed != 0),
+        ("--clock", args.clock.is_some()),
+        ("--chaos", args.chaos.is_some()),
+        ("--out", args.out.is_some()),
+        ("--json", args.json),
+        ("--cycle-timeout", args.cycle_timeout != 20.0),
+        ("--no-execute", args.no_execute),
+        ("--execute-at-found", args.execute_at_found),
+        ("--no-record", args.no_record),
+        ("--record-raw", args.record_raw.is_some()),
+    ];
+    given
+        .into_iter()
+        .filter(|(_, set)| *set)
+        .map(|(name, _)| name)
+        .collect()
 }
 
 pub fn print_report(report: &RunReport) {

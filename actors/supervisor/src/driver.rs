@@ -976,8 +976,13 @@ impl<'a> Supervise<'a> {
         for (name, kind) in &self.kinds {
             if parts.contains(kind) {
                 if let Some(pid) = self.fleet.signal(name, libc::SIGKILL) {
+                    // Pid 0: another host's launcher was asked to.
+                    let whose = match pid {
+                        0 => "on its host".to_string(),
+                        _ => format!("pid {pid}"),
+                    };
                     eprintln!(
-                        "cycle: no answer twice; restarting `{name}` (pid {pid}), which owes it"
+                        "cycle: no answer twice; restarting `{name}` ({whose}), which owes it"
                     );
                 }
             }

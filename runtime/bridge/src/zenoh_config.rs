@@ -33,7 +33,8 @@ impl fmt::Display for EndpointError {
 
 impl std::error::Error for EndpointError {}
 
-/// The protocols vantage's bridge is built and tested for.
+/// The protocols the bridge accepts (its carrier's Zenoh is built with
+/// them); only `tcp` is exercised by vantage's tests.
 const PROTOCOLS: [&str; 3] = ["tcp", "udp", "quic"];
 
 impl Endpoints {
