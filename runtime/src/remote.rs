@@ -205,7 +205,6 @@ struct Remote {
     ready: bool,
     lost: bool,
     last_seq: u64,
-    pids: BTreeMap<String, u32>,
     restarts: BTreeMap<String, u32>,
 }
 
@@ -241,7 +240,6 @@ impl RemoteHosts {
                     ready: false,
                     lost: false,
                     last_seq: 0,
-                    pids: BTreeMap::new(),
                     restarts: BTreeMap::new(),
                 })
                 .collect(),
@@ -388,7 +386,6 @@ impl RemoteHosts {
                 });
             }
             k if k == WordKind::Restarted as u32 && known => {
-                h.pids.insert(actor.clone(), w.pid);
                 h.restarts.insert(actor.clone(), w.count);
                 events.push(LauncherEvent::Restarted {
                     actor,

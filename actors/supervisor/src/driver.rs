@@ -154,7 +154,9 @@ fn wanted(episodes: usize, only: Option<&BTreeSet<usize>>) -> impl Iterator<Item
 /// Runs the closed loop: launches the descriptor's actors, runs every
 /// planned episode not yet in the journal, shuts the actors down.
 pub fn run(opts: &RunOptions) -> Result<RunReport, SupervisorError> {
-    let p = prepare(opts, &RunId::generate())?;
+    // One id names the run's folder and, on one host, its services.
+    let generated = RunId::generate();
+    let p = prepare(opts, &generated)?;
     let share = match &opts.host {
         Some(host) => Some(crate::hosts::share(&p.desc, host)?),
         None if !p.desc.hosts.is_empty() => {
@@ -173,9 +175,7 @@ pub fn run(opts: &RunOptions) -> Result<RunReport, SupervisorError> {
             share.host.name
         )));
     }
-    let run = share
-        .as_ref()
-        .map_or_else(RunId::generate, |s| s.run.clone());
+    let run = share.as_ref().map_or(generated, |s| s.run.clone());
     let bridge = share.as_ref().map(crate::hosts::start_bridge).transpose()?;
     let local = match &share {
         Some(share) => crate::hosts::local_part(&p.desc, share),
