@@ -222,7 +222,11 @@ fn an_external_policy_runs_the_closed_loop_with_the_built_in_policy_s_outcomes()
     assert_eq!(run("external", Some(&desc), None), built_in);
     // Killed in turn, the external policy is restarted and nothing changes.
     assert_eq!(
-        run("killed", Some(&desc), Some("kill=policy,every=300ms")),
+        run(
+            "killed",
+            Some(&desc),
+            Some("kill=policy,every=300ms,times=3")
+        ),
         built_in
     );
     // A role that is no part of the loop is refused by name.

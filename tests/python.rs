@@ -68,7 +68,7 @@ fn the_python_policy_runs_the_closed_loop_with_the_rust_policy_s_outcomes_also_w
     let killed = lockstep_journal(
         &dir.join("killed"),
         Some(&launch),
-        Some("kill=policy,every=300ms"),
+        Some("kill=policy,every=300ms,times=3"),
         &env,
     );
     assert_eq!(killed, rust);

@@ -143,7 +143,10 @@ fn two_hosts_in_lockstep_equal_one_host_and_recover_a_remote_kill() {
 
     // Plain, then with the supervisor asking the other host to SIGKILL
     // fusion and then grasp mid-run.
-    for (tag, chaos) in [("plain", None), ("killed", Some("kill=fusion,every=500ms"))] {
+    for (tag, chaos) in [
+        ("plain", None),
+        ("killed", Some("kill=fusion,every=500ms,times=3")),
+    ] {
         let shm = Shm::private(&format!("h{tag}"));
         let desc = descriptor(&dir, &format!("two_{tag}.toml"));
         let mut compute = Compute::start(&desc, &shm);

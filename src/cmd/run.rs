@@ -40,7 +40,7 @@ pub struct Args {
     /// Default: the descriptor's [run] clock.
     #[arg(long, value_enum)]
     clock: Option<ClockArg>,
-    /// Fault injection, e.g. `kill=random,every=1s`, `kill=fusion,at=3s`, `corrupt=sensor,rate=0.1`.
+    /// Fault injection, e.g. `kill=random,every=1s`, `kill=fusion,every=1s,times=3`, `kill=fusion,at=3s`, `corrupt=sensor,rate=0.1`.
     #[arg(long)]
     chaos: Option<String>,
     /// The run's folder (default: runs/run-ID).

@@ -1,7 +1,7 @@
 //! Fault injection: the `--chaos` spec and its kill schedule.
 //!
-//! `kill=NAME|random|each,every=DUR|at=DUR[,signal=kill|stop]` and
-//! `corrupt=sensor,rate=R`, clauses separated by `;`. Kills go through the
+//! `kill=NAME|random|each,every=DUR|at=DUR[,times=N][,signal=kill|stop]`
+//! and `corrupt=sensor,rate=R`, clauses separated by `;`. Kills go through the
 //! launcher, which then sees the death as it sees any other; `signal=stop`
 //! freezes the actor instead (SIGSTOP), which the launcher notices by its
 //! silent heartbeat.
@@ -36,6 +36,10 @@ pub struct ChaosSpec {
     pub corrupt_rate: f64,
     /// Freeze the actor (SIGSTOP) instead of killing it.
     pub freeze: bool,
+    /// At most this many kills (none: no limit). A bounded number lets a
+    /// run with long episodes finish however slow the machine: a killed
+    /// actor's episode is replayed from its start.
+    pub times: Option<u32>,
 }
 
 /// A chaos clause that cannot be read.
@@ -69,8 +73,11 @@ pub enum ChaosError {
     /// `signal=` other than kill or stop.
     #[error("chaos signal={0}: use kill (SIGKILL) or stop (SIGSTOP, a freeze)")]
     Signal(String),
+    /// `times=` is not a whole number from 1 to [`MAX_TIMES`].
+    #[error("chaos times={0}: use a whole number of kills from 1 to 1000000")]
+    Times(String),
     /// A key chaos does not have.
-    #[error("chaos: unknown key `{0}` (kill, every, at, signal, corrupt, rate)")]
+    #[error("chaos: unknown key `{0}` (kill, every, at, times, signal, corrupt, rate)")]
     UnknownKey(String),
     /// A kill without a time.
     #[error("chaos `{0}`: kill needs every=DUR or at=DUR")]
@@ -79,6 +86,9 @@ pub enum ChaosError {
     #[error("chaos `{0}`: needs kill=... or corrupt=...")]
     NothingToDo(String),
 }
+
+/// The most kills `times=` takes.
+pub const MAX_TIMES: u32 = 1_000_000;
 
 /// The longest duration a chaos clause takes: a day.
 pub const MAX_DURATION_S: f64 = 86_400.0;
@@ -151,6 +161,13 @@ impl ChaosSpec {
                     }
                 }
                 "at" => self.at = Some(when("at")?),
+                "times" => {
+                    let n = v
+                        .parse::<u32>()
+                        .ok()
+                        .filter(|n| (1..=MAX_TIMES).contains(n));
+                    self.times = Some(n.ok_or_else(|| ChaosError::Times(v.to_string()))?);
+                }
                 "rate" => {
                     let r = v.parse::<f64>().ok().filter(|r| (0.0..=1.0).contains(r));
                     self.corrupt_rate = r.ok_or_else(|| ChaosError::Rate(v.to_string()))?;
@@ -221,6 +238,10 @@ impl KillSchedule {
         if self.next.is_none_or(|t| now < t) || self.actors.is_empty() {
             return None;
         }
+        if self.spec.times.is_some_and(|n| self.kills >= n as usize) {
+            self.next = None;
+            return None;
+        }
         self.next = None;
         self.awaiting_recovery = self.spec.every.is_some();
         self.kills += 1;
@@ -269,6 +290,14 @@ mod tests {
             ),
             ("kill=fusion,every=nans", "not a duration"),
             ("kil=sensor", "unknown key `kil`"),
+            (
+                "kill=fusion,every=1s,times=0",
+                "times=0: use a whole number",
+            ),
+            (
+                "kill=fusion,every=1s,times=2.5",
+                "times=2.5: use a whole number",
+            ),
             ("every=1s", "needs kill=... or corrupt=..."),
         ] {
             let e = ChaosSpec::parse(spec, &actors()).unwrap_err().to_string();
@@ -288,6 +317,21 @@ mod tests {
         s.progressed(t1 + Duration::from_secs(1));
         let t2 = t1 + Duration::from_millis(1010);
         assert_eq!(s.due(t2).as_deref(), Some("sensor"));
+    }
+
+    #[test]
+    fn times_bounds_the_number_of_kills() {
+        let spec = ChaosSpec::parse("kill=fusion,every=10ms,times=2", &actors()).unwrap();
+        let t0 = Instant::now();
+        let mut s = KillSchedule::new(&spec, actors(), 1, t0);
+        let mut t = t0;
+        let mut kills = 0;
+        for _ in 0..10 {
+            t += Duration::from_millis(20);
+            kills += usize::from(s.due(t).is_some());
+            s.progressed(t);
+        }
+        assert_eq!(kills, 2);
     }
 
     #[test]
