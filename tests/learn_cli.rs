@@ -85,6 +85,42 @@ fn gen_data_then_train_is_reproducible_and_the_policy_drives_eval() {
     );
     let v: serde_json::Value = serde_json::from_slice(&ok_out(&out)).unwrap();
     assert_eq!(v["objective"], "regress");
+    // The camera-aligned state: the policy file says which frame it was
+    // fitted on, and eval encodes the policy's states so.
+    let c = dir.join("c.json");
+    let out = vantage(
+        &["train", "--frame", "camera", "--seed", "1", "--data"],
+        &[&a, Path::new("--out"), &c],
+    );
+    ok(&out);
+    let file: serde_json::Value = serde_json::from_slice(&std::fs::read(&c).unwrap()).unwrap();
+    assert_eq!(file["haf"]["frame"], "camera", "{file}");
+    assert_ne!(std::fs::read(&c).unwrap(), std::fs::read(&p).unwrap());
+    let out = vantage(
+        &[
+            "eval",
+            "--objects",
+            "glass",
+            "--trials",
+            "2",
+            "--methods",
+            "policy",
+            "--json",
+            "--policy",
+        ],
+        &[&c],
+    );
+    let v: serde_json::Value = serde_json::from_slice(&ok_out(&out)).unwrap();
+    assert!(v["methods"]["policy"]["objects"]["glass"]["success_at"].is_array());
+    let out = vantage(
+        &["train", "--frame", "camra", "--data"],
+        &[&a, Path::new("--out"), &c],
+    );
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && e.contains("camra") && e.contains("camera"),
+        "{e}"
+    );
 
     let out = vantage(
         &[

@@ -148,7 +148,7 @@ pub fn messages() -> Vec<MessageLayout> {
         }),
         layout!(StateMsg {
             tag: Tag => "The fused cloud's tag, with the Encoder stamp added",
-            values: [f32; STATE_LEN] => "The HAF values (docs/method.md section 7), all finite: 25 object then 25 unexplored cell heights (5 x 5 grids, index row * 5 + column, x along a row), then delta theta in (-pi, pi] and delta phi, radians",
+            values: [f32; STATE_LEN] => "The HAF values (docs/method.md section 7), all finite: 25 object then 25 unexplored cell heights (5 x 5 grids, index row * 5 + column; along a row world x, or the camera's right with the encoder's `frame = camera`), then delta theta in (-pi, pi] and delta phi, radians",
         }),
         layout!(DirectionReport {
             tag: Tag => "The state's tag, with the Policy stamp added",

@@ -99,6 +99,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     let mut config = EpisodeConfig::new();
     config.max_steps = args.max_steps;
+    if let Some(path) = &args.policy {
+        // In process no encoder is configured apart from the policy: its
+        // states are encoded as the policy file says it was fitted.
+        config.haf = vantage_episode::Policy::load(path)?.haf;
+    }
     let set = MethodSet::new(
         &methods,
         args.policy.as_deref(),

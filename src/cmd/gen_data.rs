@@ -62,14 +62,15 @@ fn paper_count(name: &str) -> usize {
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let objects = objects_or(args.objects.as_deref(), Split::Train)?;
-    let config = EpisodeConfig::new();
+    let mut config = EpisodeConfig::new();
     if !(0.0..=1.0).contains(&args.epsilon) {
         anyhow::bail!("--epsilon {}: use 0 to 1", args.epsilon);
     }
     let walk_policy = match &args.walk_policy {
         Some(p) => {
             let policy = Policy::load(p)?;
-            policy.check_encoder(&config.haf, &p.display().to_string())?;
+            // The walks encode their states as the policy was fitted.
+            config.haf = policy.haf;
             Some(Arc::new(policy))
         }
         None => None,

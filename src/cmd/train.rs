@@ -5,6 +5,7 @@ use std::time::Instant;
 use vantage_experiments::dataset;
 use vantage_experiments::learn::fit_dataset;
 use vantage_experiments::EpisodeConfig;
+use vantage_perception::HafFrame;
 
 /// `vantage train`'s arguments.
 #[derive(clap::Args)]
@@ -24,6 +25,17 @@ pub struct Args {
     /// Beyond the paper: regress each direction's cost instead of classifying the label.
     #[arg(long)]
     regress: bool,
+    /// The HAF grids' axes the states are encoded on: `world` (the paper's)
+    /// or `camera` (turned with the camera's azimuth). Default: the encoder's.
+    #[arg(long, value_enum)]
+    frame: Option<FrameArg>,
+}
+
+/// `--frame`'s values.
+#[derive(Clone, Copy, clap::ValueEnum)]
+pub enum FrameArg {
+    World,
+    Camera,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -36,9 +48,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             samples.len()
         );
     }
-    let config = EpisodeConfig::new();
+    let mut haf = EpisodeConfig::new().haf;
+    if let Some(frame) = args.frame {
+        haf.frame = match frame {
+            FrameArg::World => HafFrame::World,
+            FrameArg::Camera => HafFrame::Camera,
+        };
+    }
     let started = Instant::now();
-    let policy = fit_dataset(&samples, config.haf, args.regress, args.seed)?;
+    let policy = fit_dataset(&samples, haf, args.regress, args.seed)?;
     let r = &policy.report;
     eprintln!(
         "{} samples of {} (seed {}); PCA kept {} components ({:.1}% of the variance), LDA {} dimensions",

@@ -118,7 +118,7 @@ impl Sample {
             first_centroid: Point3::from(r.first_centroid),
             frames: 0,
         };
-        encode(&fused, r.view[0] - r.start[0], r.view[1] - r.start[1], haf)
+        encode(&fused, r.view, r.start, haf)
     }
 }
 

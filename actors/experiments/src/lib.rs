@@ -201,12 +201,8 @@ impl Explorer {
 
     /// The 52-number state of `fused` seen from the current view.
     pub fn state(&self, fused: &FusionOutput, config: &EpisodeConfig) -> Vec<f32> {
-        encode(
-            fused,
-            self.view.theta_rad - self.start.theta_rad,
-            self.view.phi_rad - self.start.phi_rad,
-            &config.haf,
-        )
+        let angles = |v: &View| [v.theta_rad, v.phi_rad];
+        encode(fused, angles(&self.view), angles(&self.start), &config.haf)
     }
 }
 

@@ -4,6 +4,35 @@ use crate::fusion::FusionOutput;
 use crate::P3;
 use serde::{Deserialize, Serialize};
 
+/// The axes of the height grids on the table.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum HafFrame {
+    /// World x and y, as in the paper. The moves are the camera's own
+    /// (east is camera-right), so with a world-aligned grid the same scene
+    /// asks for different moves from different azimuths, and the state
+    /// does not say which azimuth it was seen from.
+    #[default]
+    World,
+    /// Turned with the camera's azimuth: columns run to the camera's right,
+    /// rows away from it, so that a region on the camera's right is in the
+    /// same cells whichever side of the object the camera is on.
+    ///
+    /// The last number is then the camera's polar angle itself, not its
+    /// change since the start: the table is what a view's elevation is
+    /// measured from, and over the top of an object (the workspace's
+    /// 5-degree limit) only it says where the camera is.
+    Camera,
+}
+
+impl HafFrame {
+    /// A policy file written before the frame existed was fitted on
+    /// world-aligned grids.
+    fn legacy() -> Self {
+        HafFrame::World
+    }
+}
+
 /// Encoder settings.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -12,6 +41,9 @@ pub struct HafConfig {
     pub cells: usize,
     /// The unexplored grid's side relative to the object grid's.
     pub unexplored_scale: f32,
+    /// The grids' axes: `world` (the paper's) or `camera`.
+    #[serde(default = "HafFrame::legacy")]
+    pub frame: HafFrame,
 }
 
 impl Default for HafConfig {
@@ -19,17 +51,38 @@ impl Default for HafConfig {
         Self {
             cells: 5,
             unexplored_scale: 1.5,
+            frame: HafFrame::default(),
         }
     }
 }
 
+/// The grid's two axes on the table, unit xy vectors: columns, rows.
+fn axes(frame: HafFrame, theta_rad: f64) -> ([f32; 2], [f32; 2]) {
+    match frame {
+        HafFrame::World => ([1.0, 0.0], [0.0, 1.0]),
+        HafFrame::Camera => {
+            // The camera sits at azimuth theta and looks at the centre:
+            // away from it is -(cos, sin), its right (away x up) (-sin, cos).
+            let (st, ct) = (theta_rad.sin() as f32, theta_rad.cos() as f32);
+            ([-st, ct], [-ct, -st])
+        }
+    }
+}
+
+/// A point's coordinates along the grid's axes. World axes give x and y
+/// exactly (so world-aligned states are what they always were).
+fn project(x: f32, y: f32, (cols, rows): ([f32; 2], [f32; 2])) -> [f32; 2] {
+    [x * cols[0] + y * cols[1], x * rows[0] + y * rows[1]]
+}
+
 /// Largest height above the table per cell of a `cells` x `cells` grid of
-/// side `side` centred on (cx, cy), divided by the side.
+/// side `side` centred on `centre`, divided by the side; `uv` holds the
+/// points' coordinates along the grid's axes, as `centre` is.
 fn grid(
     points: &[P3],
+    uv: &[[f32; 2]],
     fused: &FusionOutput,
-    cx: f32,
-    cy: f32,
+    centre: [f32; 2],
     side: f32,
     cells: usize,
 ) -> Vec<f32> {
@@ -38,9 +91,9 @@ fn grid(
         return out;
     }
     let cell = side / cells as f32;
-    for p in points {
-        let u = ((p.x - (cx - side / 2.0)) / cell).floor();
-        let v = ((p.y - (cy - side / 2.0)) / cell).floor();
+    for (p, [pu, pv]) in points.iter().zip(uv) {
+        let u = ((pu - (centre[0] - side / 2.0)) / cell).floor();
+        let v = ((pv - (centre[1] - side / 2.0)) / cell).floor();
         if u < 0.0 || v < 0.0 || u >= cells as f32 || v >= cells as f32 {
             continue;
         }
@@ -53,11 +106,13 @@ fn grid(
 
 /// The 52-number state: 25 object heights, 25 unexplored heights, then the
 /// camera's displacement on the viewsphere since the episode's start
-/// (delta theta wrapped into (-pi, pi], delta phi), radians.
+/// (delta theta wrapped into (-pi, pi], delta phi; in the camera frame phi
+/// itself), radians. `view` and
+/// `start` are (theta, phi) of the current and the first view.
 pub fn encode(
     fused: &FusionOutput,
-    delta_theta_rad: f64,
-    delta_phi_rad: f64,
+    view: [f64; 2],
+    start: [f64; 2],
     config: &HafConfig,
 ) -> Vec<f32> {
     let n = config.cells;
@@ -73,27 +128,39 @@ pub fn encode(
             (s.1 / obj.len() as f64) as f32,
         )
     };
+    let axes = axes(config.frame, view[0]);
+    let centre = project(cx, cy, axes);
+    let uv = |points: &[P3]| -> Vec<[f32; 2]> {
+        points.iter().map(|p| project(p.x, p.y, axes)).collect()
+    };
+    let obj_uv = uv(obj);
     // The smallest square centred on the centroid that covers the object cloud
     // (slightly enlarged so the farthest point falls inside its cell).
-    let half = obj
+    let half = obj_uv
         .iter()
-        .map(|p| (p.x - cx).abs().max((p.y - cy).abs()))
+        .map(|[u, v]| (u - centre[0]).abs().max((v - centre[1]).abs()))
         .fold(0.0f32, f32::max)
         * (1.0 + 1e-4);
     let side = 2.0 * half;
-    let mut state = grid(obj, fused, cx, cy, side, n);
+    let mut state = grid(obj, &obj_uv, fused, centre, side, n);
+    let unexplored = &fused.unexplored;
+    let scale = config.unexplored_scale;
     state.extend(grid(
-        &fused.unexplored,
+        unexplored,
+        &uv(unexplored),
         fused,
-        cx,
-        cy,
-        side * config.unexplored_scale,
+        centre,
+        side * scale,
         n,
     ));
-    let wrapped = (delta_theta_rad + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+    let delta_theta = view[0] - start[0];
+    let wrapped = (delta_theta + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
         - std::f64::consts::PI;
     state.push(wrapped as f32);
-    state.push(delta_phi_rad as f32);
+    state.push(match config.frame {
+        HafFrame::World => (view[1] - start[1]) as f32,
+        HafFrame::Camera => view[1] as f32,
+    });
     state
 }
 
@@ -139,7 +206,7 @@ mod tests {
         // The top face of a 10 x 10 cm box, 5 cm tall, centred at (0.2, -0.1):
         // the grid's side is 10 cm, every cell holds 0.05 / 0.10 = 0.5.
         let f = fused(box_cloud(0.2, -0.1, 0.1, 0.1, 0.05, 0.005), vec![]);
-        let s = encode(&f, 0.3, -0.2, &HafConfig::default());
+        let s = encode(&f, [0.3, -0.2], [0.0, 0.0], &HafConfig::default());
         assert_eq!(s.len(), 52);
         for (k, v) in s[..25].iter().enumerate() {
             assert!((v - 0.5).abs() < 1e-4, "cell {k}: {v}");
@@ -152,8 +219,8 @@ mod tests {
         tall.extend(box_cloud(0.225, -0.1, 0.05, 0.1, 0.10, 0.005));
         let s2 = encode(
             &fused(tall.clone(), vec![]),
-            0.0,
-            0.0,
+            [0.0, 0.0],
+            [0.0, 0.0],
             &HafConfig::default(),
         );
         // The taller half's cells hold twice what the shorter half's do.
@@ -165,7 +232,12 @@ mod tests {
         );
         // Scaling the whole scene by 3 leaves the state unchanged.
         let scaled: Vec<P3> = tall.iter().map(|p| Point3::from(p.coords * 3.0)).collect();
-        let s3 = encode(&fused(scaled, vec![]), 0.0, 0.0, &HafConfig::default());
+        let s3 = encode(
+            &fused(scaled, vec![]),
+            [0.0, 0.0],
+            [0.0, 0.0],
+            &HafConfig::default(),
+        );
         for (a, b) in s2.iter().zip(&s3) {
             assert!((a - b).abs() < 1e-4, "{a} vs {b}");
         }
@@ -176,8 +248,8 @@ mod tests {
         let f = fused(box_cloud(0.0, 0.0, 0.05, 0.05, 0.02, 0.005), vec![]);
         let s = encode(
             &f,
-            1.5 * std::f64::consts::TAU + 0.1,
-            0.0,
+            [1.5 * std::f64::consts::TAU + 0.1, 0.0],
+            [0.0, 0.0],
             &HafConfig::default(),
         );
         // 3 pi + 0.1 is the same azimuth as -pi + 0.1.
@@ -187,7 +259,67 @@ mod tests {
             s[50]
         );
         // A small negative change stays as it is.
-        let s = encode(&f, -0.3, 0.2, &HafConfig::default());
+        let s = encode(&f, [-0.3, 0.2], [0.0, 0.0], &HafConfig::default());
         assert!((s[50] + 0.3).abs() < 1e-6 && (s[51] - 0.2).abs() < 1e-6);
+    }
+
+    #[test]
+    fn a_camera_frame_state_turns_with_the_camera() {
+        // An L of two boxes, one taller, seen from azimuth 0.3; then the
+        // whole scene and the camera turned together by 1.1 rad about the
+        // vertical through the origin.
+        let mut scene = box_cloud(0.03, 0.01, 0.06, 0.02, 0.04, 0.0033);
+        scene.extend(box_cloud(0.0, 0.04, 0.02, 0.06, 0.09, 0.0033));
+        let turn = |points: &[P3], a: f32| -> Vec<P3> {
+            let (s, c) = a.sin_cos();
+            let turned = points
+                .iter()
+                .map(|p| Point3::new(c * p.x - s * p.y, s * p.x + c * p.y, p.z));
+            turned.collect()
+        };
+        let hole = box_cloud(-0.04, 0.0, 0.02, 0.02, 0.03, 0.0033);
+        let (t0, a) = (0.3, 1.1f32);
+        let camera = HafConfig {
+            frame: HafFrame::Camera,
+            ..HafConfig::default()
+        };
+        let before = encode(
+            &fused(scene.clone(), hole.clone()),
+            [t0, 0.8],
+            [t0, 0.8],
+            &camera,
+        );
+        let after_fused = fused(turn(&scene, a), turn(&hole, a));
+        let after = encode(
+            &after_fused,
+            [t0 + a as f64, 0.8],
+            [t0 + a as f64, 0.8],
+            &camera,
+        );
+        assert!(before[..25].iter().any(|&v| v > 0.0) && before[25..50].iter().any(|&v| v > 0.0));
+        for (k, (b, t)) in before.iter().zip(&after).enumerate() {
+            assert!((b - t).abs() < 1e-4, "cell {k}: {b} vs {t}");
+        }
+        // World-aligned grids see the turned scene differently.
+        let world = HafConfig::default();
+        let w0 = encode(&fused(scene, hole), [t0, 0.8], [t0, 0.8], &world);
+        let w1 = encode(
+            &after_fused,
+            [t0 + a as f64, 0.8],
+            [t0 + a as f64, 0.8],
+            &world,
+        );
+        assert!(w0.iter().zip(&w1).any(|(b, t)| (b - t).abs() > 1e-2));
+    }
+
+    #[test]
+    fn a_policy_file_without_a_frame_was_fitted_on_world_grids() {
+        let old: HafConfig =
+            serde_json::from_str(r#"{"cells": 5, "unexplored_scale": 1.5}"#).unwrap();
+        assert_eq!(old.frame, HafFrame::World);
+        let cam: HafConfig = serde_json::from_str(r#"{"frame": "camera"}"#).unwrap();
+        assert_eq!(cam.frame, HafFrame::Camera);
+        let bad = serde_json::from_str::<HafConfig>(r#"{"frame": "camra"}"#).unwrap_err();
+        assert!(bad.to_string().contains("unknown variant `camra`"), "{bad}");
     }
 }

@@ -13,7 +13,7 @@ mod hash;
 mod kdtree;
 mod settings;
 
-pub use encoder::{encode, HafConfig};
+pub use encoder::{encode, HafConfig, HafFrame};
 pub use fusion::{Fusion, FusionConfig, FusionError, FusionOutput, Plane};
 pub use grasp::{synthesize, Grasp, GraspConfig, GraspError};
 pub use settings::SettingError;

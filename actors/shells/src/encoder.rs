@@ -41,12 +41,7 @@ impl Actor for Encoder {
     fn handle(&mut self, cloud: Cloud<'_, FusedHeader>) -> Result<(), ShellError> {
         let c = &cloud.header().camera;
         // The view relative to the episode's start: the state the policy learned on.
-        let values = encode(
-            &fused_output(&cloud),
-            c.view_rad[0] - c.start_rad[0],
-            c.view_rad[1] - c.start_rad[1],
-            &self.config,
-        );
+        let values = encode(&fused_output(&cloud), c.view_rad, c.start_rad, &self.config);
         let mut msg = StateMsg {
             tag: cloud.header().tag,
             ..Default::default()
