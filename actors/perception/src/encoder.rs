@@ -5,14 +5,13 @@ use crate::P3;
 use serde::{Deserialize, Serialize};
 
 /// The axes of the height grids on the table.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum HafFrame {
     /// World x and y, as in the paper. The moves are the camera's own
     /// (east is camera-right), so with a world-aligned grid the same scene
     /// asks for different moves from different azimuths, and the state
     /// does not say which azimuth it was seen from.
-    #[default]
     World,
     /// Turned with the camera's azimuth: columns run to the camera's right,
     /// rows away from it, so that a region on the camera's right is in the
@@ -51,7 +50,9 @@ impl Default for HafConfig {
         Self {
             cells: 5,
             unexplored_scale: 1.5,
-            frame: HafFrame::default(),
+            // The shipped policy's (docs/results.md, "A state in the
+            // camera's frame").
+            frame: HafFrame::Camera,
         }
     }
 }
@@ -185,6 +186,14 @@ mod tests {
         pts
     }
 
+    /// The paper's world-aligned grids (the default is the camera's frame).
+    fn world() -> HafConfig {
+        HafConfig {
+            frame: HafFrame::World,
+            ..HafConfig::default()
+        }
+    }
+
     fn fused(object: Vec<P3>, unexplored: Vec<P3>) -> FusionOutput {
         FusionOutput {
             object_normals: vec![nalgebra::Vector3::z(); object.len()],
@@ -206,7 +215,7 @@ mod tests {
         // The top face of a 10 x 10 cm box, 5 cm tall, centred at (0.2, -0.1):
         // the grid's side is 10 cm, every cell holds 0.05 / 0.10 = 0.5.
         let f = fused(box_cloud(0.2, -0.1, 0.1, 0.1, 0.05, 0.005), vec![]);
-        let s = encode(&f, [0.3, -0.2], [0.0, 0.0], &HafConfig::default());
+        let s = encode(&f, [0.3, -0.2], [0.0, 0.0], &world());
         assert_eq!(s.len(), 52);
         for (k, v) in s[..25].iter().enumerate() {
             assert!((v - 0.5).abs() < 1e-4, "cell {k}: {v}");
@@ -221,7 +230,7 @@ mod tests {
             &fused(tall.clone(), vec![]),
             [0.0, 0.0],
             [0.0, 0.0],
-            &HafConfig::default(),
+            &world(),
         );
         // The taller half's cells hold twice what the shorter half's do.
         assert!(
@@ -232,12 +241,7 @@ mod tests {
         );
         // Scaling the whole scene by 3 leaves the state unchanged.
         let scaled: Vec<P3> = tall.iter().map(|p| Point3::from(p.coords * 3.0)).collect();
-        let s3 = encode(
-            &fused(scaled, vec![]),
-            [0.0, 0.0],
-            [0.0, 0.0],
-            &HafConfig::default(),
-        );
+        let s3 = encode(&fused(scaled, vec![]), [0.0, 0.0], [0.0, 0.0], &world());
         for (a, b) in s2.iter().zip(&s3) {
             assert!((a - b).abs() < 1e-4, "{a} vs {b}");
         }
@@ -250,7 +254,7 @@ mod tests {
             &f,
             [1.5 * std::f64::consts::TAU + 0.1, 0.0],
             [0.0, 0.0],
-            &HafConfig::default(),
+            &world(),
         );
         // 3 pi + 0.1 is the same azimuth as -pi + 0.1.
         assert!(
@@ -259,7 +263,7 @@ mod tests {
             s[50]
         );
         // A small negative change stays as it is.
-        let s = encode(&f, [-0.3, 0.2], [0.0, 0.0], &HafConfig::default());
+        let s = encode(&f, [-0.3, 0.2], [0.0, 0.0], &world());
         assert!((s[50] + 0.3).abs() < 1e-6 && (s[51] - 0.2).abs() < 1e-6);
     }
 
@@ -301,14 +305,9 @@ mod tests {
             assert!((b - t).abs() < 1e-4, "cell {k}: {b} vs {t}");
         }
         // World-aligned grids see the turned scene differently.
-        let world = HafConfig::default();
-        let w0 = encode(&fused(scene, hole), [t0, 0.8], [t0, 0.8], &world);
-        let w1 = encode(
-            &after_fused,
-            [t0 + a as f64, 0.8],
-            [t0 + a as f64, 0.8],
-            &world,
-        );
+        let w = world();
+        let w0 = encode(&fused(scene, hole), [t0, 0.8], [t0, 0.8], &w);
+        let w1 = encode(&after_fused, [t0 + a as f64, 0.8], [t0 + a as f64, 0.8], &w);
         assert!(w0.iter().zip(&w1).any(|(b, t)| (b - t).abs() > 1e-2));
     }
 
