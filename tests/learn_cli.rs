@@ -85,36 +85,24 @@ fn gen_data_then_train_is_reproducible_and_the_policy_drives_eval() {
     );
     let v: serde_json::Value = serde_json::from_slice(&ok_out(&out)).unwrap();
     assert_eq!(v["objective"], "regress");
-    // The camera-aligned state: the policy file says which frame it was
-    // fitted on, and eval encodes the policy's states so.
-    let c = dir.join("c.json");
+    // The state's frame: the policy file says which it was fitted on (the
+    // camera's by default), and eval encodes the policy's states so.
+    let w = dir.join("w.json");
     let out = vantage(
-        &["train", "--frame", "camera", "--seed", "1", "--data"],
-        &[&a, Path::new("--out"), &c],
+        &["train", "--frame", "world", "--seed", "1", "--data"],
+        &[&a, Path::new("--out"), &w],
     );
     ok(&out);
-    let file: serde_json::Value = serde_json::from_slice(&std::fs::read(&c).unwrap()).unwrap();
-    assert_eq!(file["haf"]["frame"], "camera", "{file}");
-    assert_ne!(std::fs::read(&c).unwrap(), std::fs::read(&p).unwrap());
-    let out = vantage(
-        &[
-            "eval",
-            "--objects",
-            "glass",
-            "--trials",
-            "2",
-            "--methods",
-            "policy",
-            "--json",
-            "--policy",
-        ],
-        &[&c],
-    );
-    let v: serde_json::Value = serde_json::from_slice(&ok_out(&out)).unwrap();
-    assert!(v["methods"]["policy"]["objects"]["glass"]["success_at"].is_array());
+    let frame = |policy: &Path| {
+        let file: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(policy).unwrap()).unwrap();
+        file["haf"]["frame"].clone()
+    };
+    assert_eq!((frame(&w), frame(&p)), ("world".into(), "camera".into()));
+    assert_ne!(std::fs::read(&w).unwrap(), std::fs::read(&p).unwrap());
     let out = vantage(
         &["train", "--frame", "camra", "--data"],
-        &[&a, Path::new("--out"), &c],
+        &[&a, Path::new("--out"), &w],
     );
     let e = String::from_utf8_lossy(&out.stderr);
     assert!(
@@ -122,23 +110,24 @@ fn gen_data_then_train_is_reproducible_and_the_policy_drives_eval() {
         "{e}"
     );
 
-    let out = vantage(
-        &[
-            "eval",
-            "--objects",
-            "glass",
-            "--trials",
-            "2",
-            "--methods",
-            "policy,infogain",
-            "--json",
-            "--policy",
-        ],
-        &[&p],
-    );
-    ok(&out);
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert!(v["methods"]["policy"]["objects"]["glass"]["success_at"].is_array());
+    for policy in [&p, &w] {
+        let out = vantage(
+            &[
+                "eval",
+                "--objects",
+                "glass",
+                "--trials",
+                "2",
+                "--methods",
+                "policy,infogain",
+                "--json",
+                "--policy",
+            ],
+            &[policy.as_path()],
+        );
+        let v: serde_json::Value = serde_json::from_slice(&ok_out(&out)).unwrap();
+        assert!(v["methods"]["policy"]["objects"]["glass"]["success_at"].is_array());
+    }
 
     // A dataset torn in its last sample (a killed gen-data) keeps the whole
     // samples before it; a damaged one, and a missing policy, name the file
