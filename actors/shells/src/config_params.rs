@@ -114,21 +114,41 @@ fn shortest(x: f64) -> f64 {
 
 /// Config `T` with every parameter of `params` that names one of its fields applied.
 pub fn config<T: Serialize + DeserializeOwned + Default>(params: &Params) -> Result<T, ShellError> {
-    let mut v = serde_json::to_value(T::default()).map_err(ShellError::Config)?;
-    for (name, path, _) in flatten::<T>() {
-        let Some(value) = params.0.get(&name) else {
-            continue;
-        };
-        let mut slot = &mut v;
-        for part in &path {
-            slot = match part {
-                PathPart::Key(k) => &mut slot[k.as_str()],
-                PathPart::Index(i) => &mut slot[*i],
-            };
-        }
-        *slot = serde_json::to_value(value).map_err(ShellError::Config)?;
+    let defaults = serde_json::to_value(T::default()).map_err(ShellError::Config)?;
+    let mut v = defaults.clone();
+    let given: Vec<_> = flatten::<T>()
+        .into_iter()
+        .filter_map(|(name, path, _)| params.0.get(&name).map(|value| (name, path, value)))
+        .collect();
+    for (_, path, value) in &given {
+        set(&mut v, path, value)?;
     }
-    serde_json::from_value(v).map_err(ShellError::Config)
+    serde_json::from_value(v).map_err(|e| {
+        // Name the parameter: the first that does not fit on its own.
+        let culprit = given.iter().find_map(|(name, path, value)| {
+            let mut alone = defaults.clone();
+            set(&mut alone, path, value).ok()?;
+            let source = serde_json::from_value::<T>(alone).err()?;
+            Some(ShellError::ConfigParam {
+                name: name.clone(),
+                value: serde_json::to_string(value).unwrap_or_default(),
+                source,
+            })
+        });
+        culprit.unwrap_or(ShellError::Config(e))
+    })
+}
+
+fn set(v: &mut Value, path: &[PathPart], value: &ParamValue) -> Result<(), ShellError> {
+    let mut slot = v;
+    for part in path {
+        slot = match part {
+            PathPart::Key(k) => &mut slot[k.as_str()],
+            PathPart::Index(i) => &mut slot[*i],
+        };
+    }
+    *slot = serde_json::to_value(value).map_err(ShellError::Config)?;
+    Ok(())
 }
 
 #[cfg(test)]
@@ -168,5 +188,22 @@ mod tests {
         assert_eq!(c.gripper.finger_width_m, 0.03);
         assert_eq!(c.min_width_m, GraspConfig::default().min_width_m);
         assert!(Params::from_json(&spec, r#"{"quality_treshold_deg": 1}"#).is_err());
+    }
+
+    #[test]
+    fn a_value_outside_an_enum_names_its_parameter_and_the_choices() {
+        let spec = ActorSpec {
+            kind: "encoder",
+            doc: "",
+            params: specs::<vantage_perception::HafConfig>("HAF"),
+        };
+        let params = Params::from_json(&spec, r#"{"frame": "wrld", "cells": 5}"#).unwrap();
+        let e = config::<vantage_perception::HafConfig>(&params)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("parameter `frame` = \"wrld\"") && e.contains("`world` or `camera`"),
+            "{e}"
+        );
     }
 }

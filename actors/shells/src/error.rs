@@ -28,6 +28,18 @@ pub enum ShellError {
     /// The parameters do not form the core's configuration.
     #[error("configuration: {0}")]
     Config(#[source] serde_json::Error),
+    /// One parameter's value does not fit its field of the core's
+    /// configuration (such as a name outside an enum's set).
+    #[error("parameter `{name}` = {value}: {source}")]
+    ConfigParam {
+        /// The parameter.
+        name: String,
+        /// Its value, as the descriptor gave it.
+        value: String,
+        /// What the configuration's field says of it.
+        #[source]
+        source: serde_json::Error,
+    },
     /// A parameter holds a value outside its closed set.
     #[error("parameter `{name}`: `{value}` is not one of {allowed}")]
     Choice {
@@ -106,6 +118,7 @@ impl ShellError {
             ShellError::UnknownKind { .. }
                 | ShellError::Param(_)
                 | ShellError::Config(_)
+                | ShellError::ConfigParam { .. }
                 | ShellError::Choice { .. }
                 | ShellError::Iox(_)
                 | ShellError::Port(_)
