@@ -82,6 +82,9 @@ pub enum ChaosError {
     /// A kill without a time.
     #[error("chaos `{0}`: kill needs every=DUR or at=DUR")]
     KillWithoutTime(String),
+    /// `times=` in a clause that kills nothing.
+    #[error("chaos `{0}`: times=N counts kills, and the clause has no kill=...")]
+    TimesWithoutKill(String),
     /// A clause that neither kills nor corrupts.
     #[error("chaos `{0}`: needs kill=... or corrupt=...")]
     NothingToDo(String),
@@ -180,6 +183,12 @@ impl ChaosSpec {
         }
         if !kills && !corrupts {
             return Err(ChaosError::NothingToDo(clause.to_string()));
+        }
+        let times_given = clause
+            .split(',')
+            .any(|kv| kv.split('=').next().map(str::trim) == Some("times"));
+        if times_given && !kills {
+            return Err(ChaosError::TimesWithoutKill(clause.to_string()));
         }
         if corrupts && self.corrupt_rate == 0.0 {
             // Without a rate the clause would corrupt nothing.
