@@ -124,7 +124,7 @@ impl ChaosSpec {
     }
 
     fn clause(&mut self, clause: &str, actors: &[String]) -> Result<(), ChaosError> {
-        let (mut kills, mut corrupts) = (false, false);
+        let (mut kills, mut corrupts, mut counts) = (false, false, false);
         for kv in clause.split(',') {
             let (k, v) = kv
                 .split_once('=')
@@ -165,6 +165,7 @@ impl ChaosSpec {
                 }
                 "at" => self.at = Some(when("at")?),
                 "times" => {
+                    counts = true;
                     let n = v
                         .parse::<u32>()
                         .ok()
@@ -184,10 +185,7 @@ impl ChaosSpec {
         if !kills && !corrupts {
             return Err(ChaosError::NothingToDo(clause.to_string()));
         }
-        let times_given = clause
-            .split(',')
-            .any(|kv| kv.split('=').next().map(str::trim) == Some("times"));
-        if times_given && !kills {
+        if counts && !kills {
             return Err(ChaosError::TimesWithoutKill(clause.to_string()));
         }
         if corrupts && self.corrupt_rate == 0.0 {
