@@ -1,7 +1,7 @@
 //! The Python actors (python/): the package's own unit tests, the Python
 //! policy in the closed loop against the Rust one, a killed Python actor,
-//! a Python mirror whose layout differs, and a 300k-point cloud read in
-//! place by numpy. The interpreter comes from `common::python`, which sets
+//! a Python mirror whose layout differs, and a 300k-point cloud and a
+//! depth image read in place by numpy. The interpreter comes from `common::python`, which sets
 //! up a virtual environment the first time; nothing here is skipped.
 
 use crate::common;
@@ -13,7 +13,7 @@ use std::time::Duration;
 use vantage_runtime::launcher::external_environment;
 use vantage_runtime::port::{SlicePublisher, TopicOptions};
 use vantage_runtime::{iox, private, RunId};
-use vantage_schemas::{pattern_point, CloudHeader, Point};
+use vantage_schemas::{pattern_point, CameraState, Cloud, CloudHeader, FrameHeader, Point};
 
 /// `python ARGS` with the environment an external actor of `run` gets.
 fn python(run: &RunId, args: &[&str]) -> Command {
@@ -148,6 +148,92 @@ fn numpy_reads_a_300k_point_cloud_in_place_from_shared_memory() {
         mapping.starts_with("/dev/shm/") && mapping.contains(&private::prefix()),
         "{seen}"
     );
+}
+
+#[test]
+fn numpy_reads_a_depth_frame_in_place_and_makes_the_points_rust_makes() {
+    let run = RunId::new(&common::run_id("pyfr")).unwrap();
+    let node = iox::node("py-frame-test").unwrap();
+    let (width, height) = (8usize, 6usize);
+    let frames: SlicePublisher<FrameHeader, f32> = SlicePublisher::new(
+        &node,
+        &run,
+        "fr/frame",
+        width * height,
+        TopicOptions::default(),
+    )
+    .unwrap();
+    let script = package_dir().join("tests/receive_frame.py");
+    let mut child = python(&run, &[])
+        .arg(script)
+        .arg("fr/frame")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let stdout = child.stdout.take().unwrap();
+    let mut child = common::Reaped(child);
+    let mut lines = std::io::BufRead::lines(std::io::BufReader::new(stdout));
+    let ready = lines.next().and_then(Result::ok).unwrap_or_default();
+    assert_eq!(ready, vantage_runtime::READY_LINE);
+    // Every third pixel has no return; the others lie between 0.3 and 1.3 m.
+    let depth: Vec<f32> = (0..width * height)
+        .map(|i| {
+            if i % 3 == 0 {
+                0.0
+            } else {
+                0.3 + i as f32 / 48.0
+            }
+        })
+        .collect();
+    let header = FrameHeader {
+        width: width as u32,
+        height: height as u32,
+        pixel_count: (width * height) as u32,
+        fx: 5.5,
+        fy: 5.25,
+        cx: 3.9,
+        cy: 3.1,
+        min_range_m: 0.2,
+        max_range_m: 3.0,
+        camera: CameraState {
+            object_pose: vantage_schemas::Pose::IDENTITY,
+            camera_pose: vantage_schemas::Pose::IDENTITY,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    frames
+        .send_from_fn(depth.len(), |i| depth[i], |h| *h = header)
+        .unwrap();
+    let report = lines
+        .map_while(Result::ok)
+        .find(|l| l.starts_with('{'))
+        .expect("the receiver reports the frame");
+    let status = common::bounded::wait_within(&mut child.0, Duration::from_secs(30));
+    assert!(status.is_some_and(|s| s.success()), "{status:?}");
+    let seen: serde_json::Value = serde_json::from_str(&report).unwrap();
+    assert_eq!(seen["shape"], serde_json::json!([height, width]), "{seen}");
+    assert_eq!(seen["same_address"], true, "{seen}");
+    assert_eq!(seen["owndata"], false, "{seen}");
+    // The same f32 arithmetic on both sides: the points are equal, bit for bit.
+    let rust: Vec<[f32; 3]> = Cloud::check(header, &depth)
+        .unwrap()
+        .camera_points()
+        .filter(|p| p.z > 0.0)
+        .map(|p| [p.x, p.y, p.z])
+        .collect();
+    let python: Vec<[f32; 3]> = seen["points"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| {
+            let c = |k: usize| p[k].as_f64().unwrap() as f32;
+            [c(0), c(1), c(2)]
+        })
+        .collect();
+    assert_eq!(python.len(), 32);
+    assert_eq!(python, rust);
 }
 
 /// `python_policy.toml` with its command running `script` (a path).

@@ -2,7 +2,8 @@
 is the shared-memory sample the sender wrote.
 
     cloud_view.py                 the sensor's `frame` topic of a closed loop:
-                                  one line per frame (points, returns, centroid)
+                                  one line per depth image (pixels, returns,
+                                  the returns' centroid as points)
     cloud_view.py --bench         the receiving end of `vantage bench python`:
                                   clouds of the IPC benchmark, each checked
                                   against its test pattern, answered with a
@@ -33,25 +34,53 @@ BENCH_TOPIC = vantage.TopicOptions(2, 0, 1, 1)
 END = 2**64 - 1
 
 
-def points_view(sample) -> np.ndarray:
-    """The sample's points as an (n, 3) float32 array over shared memory,
-    valid while the sample is held.
+def in_place(sample, n: int, width: int) -> np.ndarray:
+    """The sample's first n * width float32 numbers as an (n, width) array
+    over shared memory, valid while the sample is held.
 
     iceoryx2 0.10's Python `Slice.len()` counts bytes, not elements, so the
     element count comes from the sample's header, checked against it.
     """
-    n = sample.header.number_of_elements
     payload_bytes = sample.payload().len()
-    if n * ctypes.sizeof(m.Point) > payload_bytes:
-        raise vantage.Rejected(f"{n} points do not fit the sample's {payload_bytes} bytes")
+    if n * width * ctypes.sizeof(ctypes.c_float) > payload_bytes:
+        raise vantage.Rejected(f"{n} elements do not fit the sample's {payload_bytes} bytes")
     if n == 0:
-        return np.empty((0, 3), dtype=np.float32)
+        return np.empty((0, width), dtype=np.float32)
     address = sample.payload_ptr
-    floats = ctypes.cast(address, ctypes.POINTER(ctypes.c_float))
-    view = np.ctypeslib.as_array(floats, shape=(n, 3))
+    numbers = ctypes.cast(address, ctypes.POINTER(ctypes.c_float))
+    view = np.ctypeslib.as_array(numbers, shape=(n, width))
     if view.ctypes.data != address or view.flags.owndata:
         raise vantage.ActorError("the numpy view is not over the sample's memory: a copy was made")
     return view
+
+
+def points_view(sample) -> np.ndarray:
+    """The sample's points as an (n, 3) float32 array over shared memory."""
+    return in_place(sample, sample.header.number_of_elements, 3)
+
+
+def depth_view(sample, header) -> np.ndarray:
+    """A `frame`'s depths as a (height, width) float32 array over shared
+    memory, metres, 0 where there is no return."""
+    n = sample.header.number_of_elements
+    if n != header.pixel_count or n != header.width * header.height:
+        raise vantage.Rejected(
+            f"header says {header.width}x{header.height} ({header.pixel_count}) pixels, "
+            f"the payload holds {n}"
+        )
+    return in_place(sample, n, 1).reshape(header.height, header.width)
+
+
+def camera_points(depth: np.ndarray, header) -> np.ndarray:
+    """The returns of a depth image as (k, 3) camera-frame points: pixel
+    (u, v) at depth d is ((u + 0.5 - cx) / fx * d, (v + 0.5 - cy) / fy * d, d),
+    in float32 as the sensor's renderer computes its rays."""
+    v, u = np.nonzero(depth > 0)
+    d = depth[v, u]
+    f32 = np.float32
+    x = (u.astype(f32) + f32(0.5) - f32(header.cx)) / f32(header.fx) * d
+    y = (v.astype(f32) + f32(0.5) - f32(header.cy)) / f32(header.fy) * d
+    return np.stack([x, y, d], axis=1)
 
 
 def pattern(sequence: int, n: int) -> np.ndarray:
@@ -67,22 +96,20 @@ def pattern(sequence: int, n: int) -> np.ndarray:
 def serve_frames(actor: vantage.Actor) -> None:
     def on_frame(sample) -> None:
         header = sample.user_header().contents
-        points = points_view(sample)
-        if points.shape[0] != header.point_count:
-            raise vantage.Rejected(
-                f"header says {header.point_count} points, the payload holds {points.shape[0]}"
-            )
-        returns = points[np.any(points != 0, axis=1)]
+        depth = depth_view(sample, header)
+        if not np.isfinite(depth).all() or (depth < 0).any():
+            raise vantage.Rejected("a depth is negative or not finite")
+        returns = camera_points(depth, header)
         centre = returns.mean(axis=0) if returns.size else np.zeros(3)
         tag = header.tag
         actor.say(
-            f"episode {tag.episode} cycle {tag.cycle}: {points.shape[0]} points in place at "
-            f"{points.ctypes.data:#x}, {returns.shape[0]} returns, centroid "
+            f"episode {tag.episode} cycle {tag.cycle}: {depth.size} depths in place at "
+            f"{depth.ctypes.data:#x}, {returns.shape[0]} returns, centroid "
             f"({centre[0]:.3f}, {centre[1]:.3f}, {centre[2]:.3f}) m in the camera frame"
         )
 
     actor.subscribe(
-        "frame", iox2.Slice[m.Point], on_frame, options=vantage.CLOUD, header=m.FrameHeader
+        "frame", iox2.Slice[ctypes.c_float], on_frame, options=vantage.CLOUD, header=m.FrameHeader
     )
     actor.run_loop()
 

@@ -399,14 +399,14 @@ class CameraState(ctypes.Structure):
 
 
 class FrameHeader(ctypes.Structure):
-    """`vantage.FrameHeader.v2`: 472 bytes, align 8 (docs/schemas.md)."""
+    """`vantage.FrameHeader.v3`: 472 bytes, align 8 (docs/schemas.md)."""
 
     _fields_ = [
         ("tag", Tag),
         ("camera", CameraState),
         ("width", ctypes.c_uint32),
         ("height", ctypes.c_uint32),
-        ("point_count", ctypes.c_uint32),
+        ("pixel_count", ctypes.c_uint32),
         ("_pad", ctypes.c_uint32),
         ("fx", ctypes.c_float),
         ("fy", ctypes.c_float),
@@ -421,7 +421,7 @@ class FrameHeader(ctypes.Structure):
         ("camera", 128, 304),
         ("width", 432, 4),
         ("height", 436, 4),
-        ("point_count", 440, 4),
+        ("pixel_count", 440, 4),
         ("_pad", 444, 4),
         ("fx", 448, 4),
         ("fy", 452, 4),
@@ -434,7 +434,7 @@ class FrameHeader(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The cross-language type name iceoryx2 matches."""
-        return "vantage.FrameHeader.v2"
+        return "vantage.FrameHeader.v3"
 
 
 class FusedHeader(ctypes.Structure):

@@ -1,55 +1,82 @@
-//! Checked views of slice messages: a header and the points that follow it.
+//! Checked views of slice messages: a header and the elements that follow it.
 //!
-//! A receiver never reads a cloud's points through its raw header: it asks
-//! [`Cloud::check`] for a view, which exists only once the header's own fields
-//! are valid and the payload holds exactly the points the header declares,
-//! all finite. The view's accessors (the fused cloud's object, table and
-//! unexplored slices, for example) therefore cannot index out of bounds.
+//! A receiver never reads a cloud's points (or a frame's depths) through its
+//! raw header: it asks [`Cloud::check`] for a view, which exists only once
+//! the header's own fields are valid and the payload holds exactly the
+//! elements the header declares, all finite. The view's accessors (the fused
+//! cloud's object, table and unexplored slices, for example) therefore cannot
+//! index out of bounds.
 
 use crate::cycle::{FrameHeader, FusedHeader};
 use crate::geometry::{CloudHeader, Point};
 use crate::validate::{finite, Validate, ValidationError};
+use iceoryx2::prelude::ZeroCopySend;
+use std::fmt::Debug;
 
-/// A header whose message carries a slice of points.
+/// One element of a slice message's payload.
+pub trait Element: Copy + Debug + ZeroCopySend + 'static {
+    /// Whether every number in it is finite (no NaN, no infinity).
+    fn is_finite(&self) -> bool;
+}
+
+impl Element for Point {
+    fn is_finite(&self) -> bool {
+        Point::is_finite(self)
+    }
+}
+
+impl Element for f32 {
+    fn is_finite(&self) -> bool {
+        f32::is_finite(*self)
+    }
+}
+
+/// A header whose message carries a slice of elements.
 pub trait CloudMessage: Copy {
-    /// Checks the header's own fields and returns how many points its
+    /// What the payload is a slice of: points, or a frame's depths.
+    type Element: Element;
+
+    /// The payload's name in a refusal.
+    const PAYLOAD: &'static str = "points";
+
+    /// Checks the header's own fields and returns how many elements its
     /// payload must hold.
     fn declared_points(&self) -> Result<usize, ValidationError>;
 
-    /// Checks what the payload's points mean, once they are known to be
+    /// Checks what the payload's elements mean, once they are known to be
     /// as many as declared and finite (none to check by default).
-    fn check_payload(&self, _points: &[Point]) -> Result<(), ValidationError> {
+    fn check_payload(&self, _payload: &[Self::Element]) -> Result<(), ValidationError> {
         Ok(())
     }
 }
 
-/// A received cloud whose header and payload agree and whose points are all
-/// finite. Built only by [`Cloud::check`].
+/// A received cloud whose header and payload agree and whose elements are
+/// all finite. Built only by [`Cloud::check`].
 #[derive(Debug, Clone, Copy)]
-pub struct Cloud<'a, H> {
+pub struct Cloud<'a, H: CloudMessage> {
     header: H,
-    points: &'a [Point],
+    payload: &'a [H::Element],
 }
 
 impl<'a, H: CloudMessage> Cloud<'a, H> {
-    /// The view of `points` under `header`, or why they do not form one.
-    pub fn check(header: H, points: &'a [Point]) -> Result<Self, ValidationError> {
+    /// The view of `payload` under `header`, or why they do not form one.
+    pub fn check(header: H, payload: &'a [H::Element]) -> Result<Self, ValidationError> {
         let declared = header.declared_points()?;
-        if points.len() != declared {
+        if payload.len() != declared {
             return Err(ValidationError::LengthMismatch {
-                field: "points",
+                field: H::PAYLOAD,
                 declared,
-                actual: points.len(),
+                actual: payload.len(),
             });
         }
-        if let Some(index) = points.iter().position(|p| !p.is_finite()) {
+        if let Some(index) = payload.iter().position(|p| !p.is_finite()) {
             return Err(ValidationError::NotFinite {
-                field: "points",
+                field: H::PAYLOAD,
                 index,
             });
         }
-        header.check_payload(points)?;
-        Ok(Self { header, points })
+        header.check_payload(payload)?;
+        Ok(Self { header, payload })
     }
 
     /// The checked header.
@@ -57,9 +84,35 @@ impl<'a, H: CloudMessage> Cloud<'a, H> {
         &self.header
     }
 
+    /// Every element of the payload.
+    pub fn payload(&self) -> &'a [H::Element] {
+        self.payload
+    }
+}
+
+impl<'a, H: CloudMessage<Element = Point>> Cloud<'a, H> {
     /// Every point of the payload.
     pub fn points(&self) -> &'a [Point] {
-        self.points
+        self.payload
+    }
+}
+
+impl<'a> Cloud<'a, FrameHeader> {
+    /// Each pixel's depth, metres, row by row (0: no return).
+    pub fn depth_m(&self) -> &'a [f32] {
+        self.payload
+    }
+
+    /// The frame as camera-frame points, one a pixel in row order
+    /// ((0, 0, 0) where there is no return): the sensor's pinhole model
+    /// in the same f32 arithmetic as its renderer's rays.
+    pub fn camera_points(&self) -> impl Iterator<Item = Point> + 'a {
+        let h = self.header;
+        let w = h.width.max(1) as usize;
+        self.payload.iter().enumerate().map(move |(i, &d)| {
+            let (u, v) = ((i % w) as f32, (i / w) as f32);
+            Point::new((u + 0.5 - h.cx) / h.fx * d, (v + 0.5 - h.cy) / h.fy * d, d)
+        })
     }
 }
 
@@ -70,29 +123,31 @@ impl Cloud<'_, FusedHeader> {
 
     /// The object's points, world frame.
     pub fn object(&self) -> &[Point] {
-        &self.points[..self.counts().0]
+        &self.payload[..self.counts().0]
     }
 
     /// For each object point, its unit surface normal.
     pub fn object_normals(&self) -> &[Point] {
         let (o, _) = self.counts();
-        &self.points[o..2 * o]
+        &self.payload[o..2 * o]
     }
 
     /// The table's points.
     pub fn table(&self) -> &[Point] {
         let (o, t) = self.counts();
-        &self.points[2 * o..2 * o + t]
+        &self.payload[2 * o..2 * o + t]
     }
 
     /// The unexplored region's points.
     pub fn unexplored(&self) -> &[Point] {
         let (o, t) = self.counts();
-        &self.points[2 * o + t..]
+        &self.payload[2 * o + t..]
     }
 }
 
 impl CloudMessage for CloudHeader {
+    type Element = Point;
+
     fn declared_points(&self) -> Result<usize, ValidationError> {
         self.validate()?;
         Ok(self.point_count as usize)
@@ -100,25 +155,53 @@ impl CloudMessage for CloudHeader {
 }
 
 impl CloudMessage for FrameHeader {
+    type Element = f32;
+    const PAYLOAD: &'static str = "depth_m";
+
     fn declared_points(&self) -> Result<usize, ValidationError> {
         self.camera.validate()?;
         let intrinsics = [self.fx, self.fy, self.cx, self.cy];
         finite("intrinsics", &intrinsics.map(f64::from))?;
+        // A zero focal length would put every pixel at infinity.
+        for (field, f) in [("fx", self.fx), ("fy", self.fy)] {
+            if f <= 0.0 {
+                return Err(ValidationError::OutOfRange {
+                    field,
+                    value: f as f64,
+                    min: f32::MIN_POSITIVE as f64,
+                    max: f32::MAX as f64,
+                });
+            }
+        }
         let range = [self.min_range_m, self.max_range_m];
         finite("range", &range.map(f64::from))?;
         let pixels = self.width as usize * self.height as usize;
-        if self.point_count as usize != pixels {
+        if self.pixel_count as usize != pixels {
             return Err(ValidationError::LengthMismatch {
-                field: "point_count",
-                declared: self.point_count as usize,
+                field: "pixel_count",
+                declared: self.pixel_count as usize,
                 actual: pixels,
             });
         }
         Ok(pixels)
     }
+
+    /// A depth is a distance in front of the camera, or 0 for no return.
+    fn check_payload(&self, depth_m: &[f32]) -> Result<(), ValidationError> {
+        match depth_m.iter().position(|&d| d < 0.0) {
+            Some(index) => Err(ValidationError::Negative {
+                field: "depth_m",
+                index,
+                value: depth_m[index] as f64,
+            }),
+            None => Ok(()),
+        }
+    }
 }
 
 impl CloudMessage for FusedHeader {
+    type Element = Point;
+
     fn declared_points(&self) -> Result<usize, ValidationError> {
         self.camera.validate()?;
         finite("plane", &self.plane.map(f64::from))?;
@@ -229,21 +312,61 @@ mod tests {
         ));
     }
 
+    fn frame(width: u32, height: u32, pixels: u32) -> FrameHeader {
+        FrameHeader {
+            width,
+            height,
+            pixel_count: pixels,
+            fx: 2.0,
+            fy: 4.0,
+            cx: 1.0,
+            cy: 0.5,
+            ..Default::default()
+        }
+    }
+
     #[test]
     fn frame_must_declare_every_pixel() {
-        let header = FrameHeader {
-            width: 4,
-            height: 2,
-            point_count: 7,
-            ..Default::default()
-        };
-        let err = Cloud::check(header, &[Point::default(); 7]).unwrap_err();
+        let err = Cloud::check(frame(4, 2, 7), &[0.0; 7]).unwrap_err();
         assert!(matches!(
             err,
             ValidationError::LengthMismatch {
-                field: "point_count",
+                field: "pixel_count",
                 ..
             }
         ));
+    }
+
+    #[test]
+    fn a_negative_depth_or_a_zero_focal_length_is_refused_by_name() {
+        let mut depth = [0.0, 1.0, 2.0, 0.5];
+        depth[2] = -0.25;
+        let err = Cloud::check(frame(2, 2, 4), &depth).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "field `depth_m` element 2 is -0.25, a negative number"
+        );
+        let mut flat = frame(2, 2, 4);
+        flat.fy = 0.0;
+        let err = Cloud::check(flat, &[0.0; 4]).unwrap_err();
+        assert!(err.to_string().contains("field `fy` = 0"), "{err}");
+    }
+
+    #[test]
+    fn a_frame_becomes_the_points_its_depths_stand_for() {
+        // Pixel (u, v) at depth d: ((u + 0.5 - cx) / fx * d, (v + 0.5 - cy) / fy * d, d).
+        let depth = [2.0, 0.0, 1.0, 4.0];
+        let view = Cloud::check(frame(2, 2, 4), &depth).unwrap();
+        let points: Vec<Point> = view.camera_points().collect();
+        assert_eq!(view.depth_m(), &depth);
+        assert_eq!(
+            points,
+            [
+                Point::new(-0.5, 0.0, 2.0),
+                Point::new(0.0, 0.0, 0.0),
+                Point::new(-0.25, 0.25, 1.0),
+                Point::new(1.0, 1.0, 4.0),
+            ]
+        );
     }
 }

@@ -192,11 +192,15 @@ impl Validate for CameraState {
     }
 }
 
-/// Sensor to fusion: the header of an organised depth cloud (camera frame;
-/// a pixel without a return holds (0, 0, 0)). The points follow as the
-/// sample's slice payload, written in place.
+/// Sensor to fusion: the header of a depth image, camera frame. The payload
+/// follows as the sample's slice of `f32`, written in place: row by row,
+/// each pixel's depth along the optical axis in metres, 0 where there is no
+/// return. Pixel (u, v) at depth d is the point ((u + 0.5 - cx) / fx * d,
+/// (v + 0.5 - cy) / fy * d, d). (v2 carried each pixel's x, y, z point: three
+/// times the bytes for what the intrinsics already say, which told across
+/// hosts.)
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("vantage.FrameHeader.v2")]
+#[type_name("vantage.FrameHeader.v3")]
 #[repr(C)]
 pub struct FrameHeader {
     /// The cycle's tag, with the Capture and SensorSend stamps added.
@@ -207,8 +211,8 @@ pub struct FrameHeader {
     pub width: u32,
     /// Image height in pixels.
     pub height: u32,
-    /// Points in the payload (`width * height`), so a reader can check for truncation.
-    pub point_count: u32,
+    /// Depths in the payload (`width * height`), so a reader can check for truncation.
+    pub pixel_count: u32,
     /// Explicit padding, so the layout has no hidden bytes; senders write 0.
     pub _pad: u32,
     /// Horizontal focal length, pixels.

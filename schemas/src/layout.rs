@@ -111,7 +111,7 @@ pub fn messages() -> Vec<MessageLayout> {
             camera: CameraState => "The camera state the frame was rendered for",
             width: u32 => "Image width in pixels",
             height: u32 => "Image height in pixels",
-            point_count: u32 => "Points in the payload (`width * height`), so a reader can check for truncation",
+            pixel_count: u32 => "Depths in the payload (`width * height`), so a reader can check for truncation",
             _pad: u32 => "Explicit padding, so the layout has no hidden bytes; senders write 0",
             fx: f32 => "Horizontal focal length, pixels",
             fy: f32 => "Vertical focal length, pixels",
@@ -256,11 +256,12 @@ pub fn markdown(messages: &[MessageLayout]) -> String {
          padding (`_pad`, written 0), little-endian (x86-64 and aarch64), and is\n\
          published on iceoryx2 services named `vantage/RUN/TOPIC` under its type\n\
          name. A cloud is a slice of `vantage.Point.v1` (12 bytes, align 4) with\n\
-         a header as iceoryx2's user header: `CloudHeader` (the probe's clouds),\n\
-         `FrameHeader` (`frame`, the sensor's organised cloud: point\n\
-         `v * width + u` is pixel (u, v), (0, 0, 0) where there is no return) or\n\
-         `FusedHeader` (`fused`: object points, then one unit normal per object\n\
-         point, then table, then unexplored points). Another language's mirror\n\
+         a header as iceoryx2's user header: `CloudHeader` (the probe's clouds)\n\
+         or `FusedHeader` (`fused`: object points, then one unit normal per\n\
+         object point, then table, then unexplored points). The sensor's\n\
+         `frame` is a depth image, a slice of `f32` with `FrameHeader`: element\n\
+         `v * width + u` is pixel (u, v)'s depth in metres, 0 where there is no\n\
+         return, and the header's intrinsics turn it into a point. Another language's mirror\n\
          of a message must match its type name, size, alignment and every\n\
          offset, or iceoryx2 refuses to open the service.\n",
     );

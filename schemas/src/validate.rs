@@ -37,13 +37,22 @@ pub enum ValidationError {
         /// Its length.
         length: f64,
     },
+    /// An element that must not be negative is.
+    Negative {
+        /// Name of the offending field.
+        field: &'static str,
+        /// Index of the first such element in the field.
+        index: usize,
+        /// Its value.
+        value: f64,
+    },
     /// A count that a header declares disagrees with what was received.
     LengthMismatch {
-        /// Name of the declaring field (`points`, `point_count`, `width * height`).
+        /// Name of the declaring field (`points`, `pixel_count`, `point_count`, `width * height`).
         field: &'static str,
         /// The count the field declares.
         declared: usize,
-        /// The count checked against it: the payload's length; for `point_count`, width x height;
+        /// The count checked against it: the payload's length; for `pixel_count`, width x height;
         /// for `width * height`, the point count.
         actual: usize,
     },
@@ -68,6 +77,14 @@ impl fmt::Display for ValidationError {
             } => write!(
                 f,
                 "field `{field}` element {index} has length {length}, not 1 (a unit vector)"
+            ),
+            ValidationError::Negative {
+                field,
+                index,
+                value,
+            } => write!(
+                f,
+                "field `{field}` element {index} is {value}, a negative number"
             ),
             ValidationError::LengthMismatch {
                 field,

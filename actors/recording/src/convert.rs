@@ -47,7 +47,7 @@ pub fn transform(child: &str, p: &Pose, unix_ns: u64) -> FrameTransform {
 pub const POINT_STRIDE: usize = 12;
 
 /// `points` (those `keep` accepts) as a cloud in `frame`.
-pub fn cloud<'a>(frame: &str, unix_ns: u64, points: impl Iterator<Item = &'a Point>) -> PointCloud {
+pub fn cloud(frame: &str, unix_ns: u64, points: impl Iterator<Item = Point>) -> PointCloud {
     let mut data = Vec::new();
     for p in points {
         for c in [p.x, p.y, p.z] {
@@ -147,7 +147,7 @@ mod tests {
     #[test]
     fn a_cloud_reads_back_as_written() {
         let pts = [Point::new(1.0, -2.0, 3.5), Point::new(0.0, 0.25, -1.0)];
-        let c = cloud("camera", 5, pts.iter());
+        let c = cloud("camera", 5, pts.iter().copied());
         assert_eq!(c.data.len(), 2 * POINT_STRIDE);
         let back = cloud_points(&c).unwrap();
         assert_eq!(back, vec![[1.0, -2.0, 3.5], [0.0, 0.25, -1.0]]);

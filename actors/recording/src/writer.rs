@@ -261,7 +261,7 @@ impl Recorder {
         let h = f.header();
         let t = self.unix_ns(h.tag.stamps_ns[Stage::Capture as usize]);
         let (lo, hi) = (h.min_range_m, h.max_range_m);
-        let valid = f.points().iter().filter(|p| p.z >= lo && p.z <= hi);
+        let valid = f.camera_points().filter(|p| p.z >= lo && p.z <= hi);
         let cloud = convert::cloud(CAMERA_FRAME, t, valid.step_by(stride));
         self.write(RAW_CLOUD, t, &cloud)
     }
@@ -273,13 +273,17 @@ impl Recorder {
         self.write(
             OBJECT_CLOUD,
             t,
-            &convert::cloud(WORLD, t, f.object().iter()),
+            &convert::cloud(WORLD, t, f.object().iter().copied()),
         )?;
-        self.write(TABLE_CLOUD, t, &convert::cloud(WORLD, t, f.table().iter()))?;
+        self.write(
+            TABLE_CLOUD,
+            t,
+            &convert::cloud(WORLD, t, f.table().iter().copied()),
+        )?;
         self.write(
             UNEXPLORED_CLOUD,
             t,
-            &convert::cloud(WORLD, t, f.unexplored().iter()),
+            &convert::cloud(WORLD, t, f.unexplored().iter().copied()),
         )?;
         let plane = plane_entity(&h, t);
         self.write(

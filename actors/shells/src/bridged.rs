@@ -130,7 +130,7 @@ pub fn open_watches(
             PROBE | PROBED => Box::new(Watcher::<Subscriber<Probe>>::fixed(
                 node, run, name, probes,
             )?),
-            FRAME => Box::new(Watcher::<SliceSubscriber<FrameHeader, Point>>::slices(
+            FRAME => Box::new(Watcher::<SliceSubscriber<FrameHeader, f32>>::slices(
                 node, run, name, clouds,
             )?),
             FUSED => Box::new(Watcher::<SliceSubscriber<FusedHeader, Point>>::slices(

@@ -1,6 +1,6 @@
-//! The fusion actor: fuses each depth cloud into the episode's object,
+//! The fusion actor: fuses each depth image into the episode's object,
 //! table and unexplored clouds, read in place from shared memory, and tells
-//! the supervisor (a notice) about any cloud it could not fuse.
+//! the supervisor (a notice) about any frame it could not fuse.
 
 use crate::config_params;
 use crate::shell::{say, Actor, Ports, Rejected};
@@ -21,12 +21,11 @@ pub struct Fusion {
     core: Option<((u64, u32, u32), Core)>,
     /// The last frame fused and the answer sent for it (a repeat gets it again).
     last: Option<(Tag, FusionOutput)>,
-    depth: Vec<f32>,
 }
 
 impl Actor for Fusion {
     const KIND: ActorKind = ActorKind::Fusion;
-    type Inbox = SliceSubscriber<FrameHeader, Point>;
+    type Inbox = SliceSubscriber<FrameHeader, f32>;
 
     fn describe() -> (&'static str, Vec<ParamSpec>) {
         (
@@ -49,7 +48,6 @@ impl Actor for Fusion {
             notices: ports.publisher(topics::NOTICE, topics::small_topic())?,
             core: None,
             last: None,
-            depth: Vec::new(),
         };
         Ok((frames, fusion))
     }
@@ -108,9 +106,7 @@ impl Fusion {
             Some((k, core)) if *k == key => core,
             _ => return Err(ShellError::NotStarted),
         };
-        // Read in place: the depth of each pixel is its point's z.
-        self.depth.clear();
-        self.depth.extend(frame.points().iter().map(|p| p.z));
+        // Read in place, from shared memory.
         let view = DepthView {
             width: h.width,
             height: h.height,
@@ -118,7 +114,7 @@ impl Fusion {
             fy: h.fy,
             cx: h.cx,
             cy: h.cy,
-            depth: &self.depth,
+            depth: frame.depth_m(),
             camera_pose: from_pose(&h.camera.camera_pose),
             min_range_m: h.min_range_m,
             max_range_m: h.max_range_m,

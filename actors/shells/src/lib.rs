@@ -40,7 +40,7 @@ pub enum ActorKind {
     CloudSink,
     /// Owns the physics world; moves the camera.
     Motion,
-    /// Renders the depth cloud of each camera pose.
+    /// Renders the depth image of each camera pose.
     Sensor,
     /// Fuses the episode's clouds.
     Fusion,

@@ -103,7 +103,7 @@ pub struct RecorderInbox {
     request: Subscriber<CycleRequest>,
     camera: Subscriber<CameraState>,
     arm: Subscriber<ArmState>,
-    frame: Option<SliceSubscriber<FrameHeader, Point>>,
+    frame: Option<SliceSubscriber<FrameHeader, f32>>,
     fused: SliceSubscriber<FusedHeader, Point>,
     grasp: Subscriber<GraspReport>,
     direction: Subscriber<DirectionReport>,

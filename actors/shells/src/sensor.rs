@@ -1,4 +1,4 @@
-//! The sensor actor: renders the depth cloud of each camera pose and writes
+//! The sensor actor: renders the depth image of each camera pose and writes
 //! it in place into a loaned shared-memory sample for fusion.
 
 use crate::config_params::{self, param};
@@ -10,11 +10,11 @@ use vantage_runtime::descriptor::{ParamKind, ParamSpec, ParamValue, Params};
 use vantage_runtime::port::{SlicePublisher, Subscriber};
 use vantage_scene::camera::{CameraConfig, DepthFrame, Renderer, Scene};
 use vantage_scene::rng::Rng;
-use vantage_schemas::{CameraState, FrameHeader, Point, Stage, Tag};
+use vantage_schemas::{CameraState, FrameHeader, Stage, Tag};
 
 /// The sensor actor.
 pub struct Sensor {
-    frames: SlicePublisher<FrameHeader, Point>,
+    frames: SlicePublisher<FrameHeader, f32>,
     camera: CameraConfig,
     renderer: Renderer,
     corrupt_rate: f64,
@@ -47,10 +47,10 @@ impl Actor for Sensor {
             ParamKind::Float,
             ParamValue::Float(0.0),
             Some((0.0, 1.0)),
-            "fault injection: share of clouds sent corrupt (NaN points or truncated)",
+            "fault injection: share of frames sent corrupt (a NaN depth, or truncated)",
         ));
         (
-            "renders the depth cloud of each camera pose, zero-copy to fusion",
+            "renders the depth image of each camera pose, zero-copy to fusion",
             params,
         )
     }
@@ -108,8 +108,9 @@ impl Sensor {
         }
     }
 
-    /// Writes the frame's points in place into a loaned sample: no copy,
-    /// no serialisation.
+    /// Writes the frame's depths in place into a loaned sample: no copy,
+    /// no serialisation. A depth image rather than x, y, z points: fusion
+    /// reads only the depths, and across hosts the frame is a third the bytes.
     fn send(
         &self,
         frame: &DepthFrame,
@@ -118,7 +119,7 @@ impl Sensor {
         spoil: Spoil,
     ) -> Result<(), ShellError> {
         let intr = self.renderer.intrinsics();
-        let (w, depth) = (frame.width as usize, &frame.depth_m);
+        let depth = &frame.depth_m;
         let n = depth.len();
         let len = if matches!(spoil, Spoil::Truncate) {
             n / 2
@@ -130,18 +131,7 @@ impl Sensor {
             _ => usize::MAX,
         };
         let (min_range_m, max_range_m) = (self.camera.min_range_m, self.camera.max_range_m);
-        let point = |i: usize| {
-            let d = depth[i];
-            if i == nan_at {
-                return Point::new(f32::NAN, 0.0, d);
-            }
-            let (u, v) = ((i % w) as f32, (i / w) as f32);
-            Point::new(
-                (u + 0.5 - intr.cx) / intr.fx * d,
-                (v + 0.5 - intr.cy) / intr.fy * d,
-                d,
-            )
-        };
+        let depth_at = |i: usize| if i == nan_at { f32::NAN } else { depth[i] };
         let header = |h: &mut FrameHeader| {
             tag.stamp(Stage::SensorSend);
             *h = FrameHeader {
@@ -149,7 +139,7 @@ impl Sensor {
                 camera: cam,
                 width: frame.width,
                 height: frame.height,
-                point_count: n as u32,
+                pixel_count: n as u32,
                 _pad: 0,
                 fx: intr.fx,
                 fy: intr.fy,
@@ -159,7 +149,7 @@ impl Sensor {
                 max_range_m,
             }
         };
-        Ok(self.frames.send_from_fn(len, point, header)?)
+        Ok(self.frames.send_from_fn(len, depth_at, header)?)
     }
 }
 

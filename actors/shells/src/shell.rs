@@ -21,7 +21,7 @@ use vantage_runtime::port::{
 use vantage_runtime::RunId;
 use vantage_schemas::{
     ArmState, CameraState, Cloud, CloudHeader, CloudMessage, CycleRequest, DirectionReport,
-    ExecutionReport, FrameHeader, FusedHeader, GraspReport, Point, Probe, Stage, StateMsg, Tag,
+    Element, ExecutionReport, FrameHeader, FusedHeader, GraspReport, Probe, Stage, StateMsg, Tag,
     Validate, ValidationError, ZeroCopySend,
 };
 
@@ -218,15 +218,16 @@ impl Ports<'_> {
         Ok(Publisher::new(self.node, self.run, topic, options)?)
     }
 
-    /// A publisher of clouds of at most `capacity` points.
-    pub fn cloud_publisher<H>(
+    /// A publisher of clouds (or frames) of at most `capacity` elements.
+    pub fn cloud_publisher<H, P>(
         &self,
         topic: &str,
         capacity: usize,
         options: TopicOptions,
-    ) -> Result<SlicePublisher<H, Point>, ShellError>
+    ) -> Result<SlicePublisher<H, P>, ShellError>
     where
         H: fmt::Debug + ZeroCopySend + Copy + Default + 'static,
+        P: Element,
     {
         Ok(SlicePublisher::new(
             self.node, self.run, topic, capacity, options,
@@ -246,13 +247,14 @@ impl Ports<'_> {
     }
 
     /// A subscriber of clouds.
-    pub fn cloud_subscriber<H>(
+    pub fn cloud_subscriber<H, P>(
         &self,
         topic: &str,
         options: TopicOptions,
-    ) -> Result<SliceSubscriber<H, Point>, ShellError>
+    ) -> Result<SliceSubscriber<H, P>, ShellError>
     where
         H: fmt::Debug + ZeroCopySend + Copy + 'static,
+        P: Element,
     {
         Ok(SliceSubscriber::new(self.node, self.run, topic, options)?)
     }
@@ -325,7 +327,7 @@ where
     }
 }
 
-impl<H> Inbox for SliceSubscriber<H, Point>
+impl<H> Inbox for SliceSubscriber<H, H::Element>
 where
     H: CloudMessage + Labelled + fmt::Debug + ZeroCopySend + 'static,
 {
@@ -353,7 +355,7 @@ where
 }
 
 /// A received cloud as its checked view, or why it has none.
-pub fn check_cloud<H>(sample: &SliceSample<H, Point>) -> Result<Cloud<'_, H>, Rejected<H>>
+pub fn check_cloud<H>(sample: &SliceSample<H, H::Element>) -> Result<Cloud<'_, H>, Rejected<H>>
 where
     H: CloudMessage + fmt::Debug + ZeroCopySend + 'static,
 {

@@ -1,9 +1,9 @@
 //! The closed loop's topics and their queue sizes, shared by the shells and
 //! the supervisor (every end of a topic must agree on its options).
 //!
-//! Data path: motion -> `camera` -> sensor -> `frame` (an organised cloud of
-//! width x height points, written in place into a loaned sample) -> fusion,
-//! which reads the points where they lie -> `fused` -> grasp (-> `grasp`,
+//! Data path: motion -> `camera` -> sensor -> `frame` (a depth image of
+//! width x height pixels, written in place into a loaned sample) -> fusion,
+//! which reads the depths where they lie -> `fused` -> grasp (-> `grasp`,
 //! to the supervisor) and encoder (-> `state`) -> policy (-> `direction`, to
 //! the supervisor). Fusion also sends `notice`s; motion answers a request to
 //! execute a grasp on `executed`.
@@ -14,7 +14,7 @@ use vantage_runtime::port::TopicOptions;
 pub const REQUEST: &str = "request";
 /// Motion to sensor: where camera and object are.
 pub const CAMERA: &str = "camera";
-/// Sensor to fusion: the depth cloud.
+/// Sensor to fusion: the depth image.
 pub const FRAME: &str = "frame";
 /// Fusion to grasp and encoder: the fused episode.
 pub const FUSED: &str = "fused";
