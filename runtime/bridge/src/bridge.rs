@@ -1,5 +1,6 @@
 //! The link's thread: discovery, propagation, and the wake-ups around it.
 
+use crate::pacing::Pacing;
 use crate::zenoh_config::Endpoints;
 use iceoryx2::prelude::*;
 use iceoryx2_integrations_zenoh_link_carrier::ZenohCarrier;
@@ -12,27 +13,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 use vantage_runtime::iox::{self, IoxError, IoxNode};
 use vantage_runtime::port::{PortError, Watch};
-
-/// How often the link looks for services that appeared or went, here and
-/// on the other hosts, while the hosts find each other...
-const DISCOVERY_PERIOD: Duration = Duration::from_millis(20);
-
-/// ... until a sample from another host has arrived and this long after
-/// (the hosts' offers are then known: each announces all of its at
-/// once), and at most [`FAST_DISCOVERY_AT_MOST`]; after that, only every
-/// [`SETTLED_DISCOVERY_PERIOD`]. A discovery lists every service of the
-/// host's iceoryx2 system, about 20 ms with the closed loop's 40, and
-/// samples wait for it: every 20 ms it would cost a cloud 10 ms on
-/// average. The bridged topics' services live as long as the bridge
-/// (it holds them), and their channels find a restarted peer without a
-/// discovery, so once set up the link rarely has anything new to find.
-const FAST_DISCOVERY_FOR: Duration = Duration::from_millis(300);
-
-/// See [`FAST_DISCOVERY_FOR`].
-const FAST_DISCOVERY_AT_MOST: Duration = Duration::from_secs(5);
-
-/// See [`FAST_DISCOVERY_FOR`].
-const SETTLED_DISCOVERY_PERIOD: Duration = Duration::from_secs(10);
+use vantage_runtime::remote;
 
 /// The longest the link sleeps with nothing to do (it then also looks
 /// whether it was asked to stop).
@@ -227,27 +208,18 @@ impl Running {
                 Err(e) => eprintln!("bridge: cannot wait on a topic ({e:?}); it is polled instead"),
             }
         }
-        let started = Instant::now();
-        let mut heard: Option<Instant> = None;
-        let mut discovered = Instant::now() - DISCOVERY_PERIOD;
+        let mut pacing = Pacing::new(Instant::now());
         while !stop.load(Ordering::Relaxed) {
-            let settled = started.elapsed() > FAST_DISCOVERY_AT_MOST
-                || heard.is_some_and(|t| t.elapsed() > FAST_DISCOVERY_FOR);
-            let period = match settled {
-                false => DISCOVERY_PERIOD,
-                true => SETTLED_DISCOVERY_PERIOD,
-            };
-            if discovered.elapsed() >= period {
+            if pacing.should_discover(Instant::now()) {
                 // A failed discovery is retried next period; the link logs why.
                 let _ = link.discover();
-                discovered = Instant::now();
+                pacing.discovered(Instant::now());
             }
-            if round(link, watches, counters) > 0 && heard.is_none() {
-                heard = Some(Instant::now());
-            }
+            let arrived = round(link, watches, counters);
+            pacing.arrived(Instant::now(), arrived.any, arrived.dataflow);
             let _ = waitset.wait_and_process_once_with_timeout(
                 |_| CallbackProgression::Stop,
-                IDLE.min(period),
+                IDLE.min(pacing.wait(Instant::now())),
             );
             // Consume the wake-ups: each only means "look again".
             let _ = kick.try_wait(|_| {});
@@ -258,20 +230,38 @@ impl Running {
     }
 }
 
+/// The samples one round saw arrive from the other host.
+struct Arrived {
+    /// Every one.
+    any: usize,
+    /// Those of the dataflow: all but the hosts' heartbeats and orders,
+    /// which come every 100 ms whatever the dataflow does.
+    dataflow: usize,
+}
+
+fn is_heartbeat(topic: &str) -> bool {
+    topic.ends_with(remote::WORD_TOPIC) || topic.ends_with(remote::ORDER_TOPIC)
+}
+
 /// Moves every waiting sample across, both ways, then announces to the
 /// local subscribers the samples that arrived.
-/// Returns how many samples arrived.
-fn round(link: &mut ZenohLink, watches: &[Box<dyn Watch>], counters: &Counters) -> usize {
+fn round(link: &mut ZenohLink, watches: &[Box<dyn Watch>], counters: &Counters) -> Arrived {
     counters.rounds.fetch_add(1, Ordering::Relaxed);
     // A failed bridge is retried next round; the link logs why.
     if link.propagate().is_err() {
         counters.failed_rounds.fetch_add(1, Ordering::Relaxed);
     }
     let bridge = *link.node().id();
-    let mut arrived = 0;
+    let mut arrived = Arrived {
+        any: 0,
+        dataflow: 0,
+    };
     for w in watches {
         if let Ok(n @ 1..) = w.delivered_by(&bridge) {
-            arrived += n;
+            arrived.any += n;
+            if !is_heartbeat(w.topic()) {
+                arrived.dataflow += n;
+            }
             if w.notify().is_ok() {
                 counters.announced.fetch_add(n as u64, Ordering::Relaxed);
             }

@@ -20,6 +20,7 @@
 #![warn(missing_docs)]
 
 pub mod bridge;
+mod pacing;
 pub mod zenoh_config;
 
 pub use bridge::{Bridge, BridgeError, BridgeStats};
