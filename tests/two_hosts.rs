@@ -2,8 +2,9 @@
 //! systems on this machine, each its own domain, joined only by their
 //! bridges over Zenoh on loopback. Lockstep equals the one-host run, a
 //! killed remote actor is restarted by its own host and the episode
-//! replayed, and a host that goes silent is reported, waited for, and
-//! either taken back or, for good, ends the run naming it.
+//! replayed, a host that goes silent is reported, waited for, and either
+//! taken back or, for good, ends the run naming it, and a killed
+//! supervisor's run resumes across the hosts.
 
 use crate::common::{self, Reaped, Shm, EXE};
 use serde_json::Value;
@@ -183,6 +184,63 @@ fn two_hosts_in_lockstep_equal_one_host_and_recover_a_remote_kill() {
             assert!(remote_restart, "no remote restart reported:\n{err}");
         }
     }
+}
+
+#[test]
+fn a_run_across_hosts_whose_supervisor_was_killed_resumes_on_the_same_other_host() {
+    let dir = common::temp_dir("hostresume");
+    let one = dir.join("one");
+    let args = lockstep(&one);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let single = common::vantage(&[&["run"], &args[..]].concat());
+    assert!(
+        single.status.success(),
+        "{}",
+        String::from_utf8_lossy(&single.stderr)
+    );
+
+    let shm = Shm::private("hresume");
+    let desc = descriptor(&dir, "two_resumed.toml");
+    let mut compute = Compute::start(&desc, &shm);
+    let out = dir.join("resumed");
+    let mut cmd = Command::new(EXE);
+    shm.apply(&mut cmd);
+    cmd.args(["run", "--launch"])
+        .arg(&desc)
+        .args(["--host", "robot"])
+        .args(lockstep(&out));
+    // SIGKILL: the supervisor's host and its actors die; the compute host
+    // and its actors wait for a supervisor.
+    let before = common::kill_after(&mut cmd, &out, 2);
+    assert!(before < 5, "finished before the kill; nothing to resume");
+    let mut cmd = Command::new(EXE);
+    shm.apply(&mut cmd);
+    cmd.args(["run", "--resume"])
+        .arg(&out)
+        .args(["--host", "robot", "--json"]);
+    let run = common::output_within(&mut cmd, common::LIMIT);
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        run.status.success(),
+        "robot: {err}\ncompute: {}",
+        compute.log()
+    );
+    assert!(err.contains(&format!("({before} done before)")), "{err}");
+    let status = compute.ended(Duration::from_secs(20));
+    assert!(
+        status.is_some_and(|s| s.success()),
+        "the compute host did not end with the resumed run: {status:?}\n{}",
+        compute.log()
+    );
+    let mut resumed = journal(&out);
+    resumed.sort_by_key(|e| e["index"].as_u64());
+    let indices: Vec<u64> = resumed
+        .iter()
+        .map(|e| e["index"].as_u64().unwrap())
+        .collect();
+    assert_eq!(indices, [0, 1, 2, 3, 4], "every episode exactly once");
+    same_outcomes(&journal(&one), &resumed);
+    std::fs::remove_dir_all(dir).ok();
 }
 
 #[test]

@@ -49,13 +49,8 @@ pub struct Args {
     /// Continue the killed run in this folder without repeating finished episodes.
     #[arg(long, conflicts_with_all = ["out", "episodes", "objects", "chaos", "clock", "seed", "launch"])]
     resume: Option<PathBuf>,
-    /// With a descriptor across hosts ([hosts.NAME] tables): run this host's share. The supervisor's host runs the episodes (and takes the other options); every other host serves its actors until the run ends.
-    #[arg(
-        long,
-        value_name = "NAME",
-        requires = "launch",
-        conflicts_with = "resume"
-    )]
+    /// With a descriptor across hosts ([hosts.NAME] tables, given by --launch, or by the run folder of --resume on the supervisor's host): run this host's share. The supervisor's host runs the episodes (and takes the other options); every other host serves its actors until the run ends.
+    #[arg(long, value_name = "NAME")]
     host: Option<String>,
     /// Print the run's summary as JSON on stdout.
     #[arg(long)]
@@ -79,7 +74,14 @@ pub struct Args {
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let cycle_timeout = crate::cmd::common::cycle_timeout(args.cycle_timeout)?;
-    let launch = PlanSource::named(args.launch.as_deref(), "default")?;
+    let launch = match (&args.host, &args.resume, &args.launch) {
+        // A resumed run across hosts is of the descriptor its folder names.
+        (Some(_), Some(dir), _) => vantage_supervisor::plan::Plan::load(dir)?.launch,
+        (Some(host), None, None) => anyhow::bail!(
+            "--host {host}: give the descriptor across hosts with --launch FILE (or, on the supervisor's host, the run folder to continue with --resume DIR)"
+        ),
+        _ => PlanSource::named(args.launch.as_deref(), "default")?,
+    };
     if let Some(host) = &args.host {
         // Before any thread starts: the host's own shared-memory domain.
         let share = vantage_supervisor::hosts::enter(&launch, host)?;
@@ -151,6 +153,7 @@ fn given_run_options(args: &Args) -> Vec<&'static str> {
         ("--execute-at-found", args.execute_at_found),
         ("--no-record", args.no_record),
         ("--record-raw", args.record_raw.is_some()),
+        ("--resume", args.resume.is_some()),
     ];
     given
         .into_iter()

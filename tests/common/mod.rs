@@ -51,14 +51,18 @@ pub fn journal_without_timings(run: &Path) -> Vec<serde_json::Value> {
 /// `episodes` lines, and returns how many it holds then (a run that got
 /// further than asked leaves less to resume: the caller checks).
 pub fn run_killed_after(args: &[&str], out: &Path, episodes: usize) -> usize {
+    let mut cmd = Command::new(EXE);
+    cmd.args(args).arg("--out").arg(out);
+    kill_after(&mut cmd, out, episodes)
+}
+
+/// Starts `cmd` (a run into folder `out`), SIGKILLs it once its journal
+/// holds `episodes` episodes, and returns how many it holds then.
+pub fn kill_after(cmd: &mut Command, out: &Path, episodes: usize) -> usize {
     let lines =
         || std::fs::read_to_string(out.join("episodes.jsonl")).map_or(0, |t| t.lines().count());
     let mut child = Reaped(
-        Command::new(EXE)
-            .args(args)
-            .arg("--out")
-            .arg(out)
-            .stdout(Stdio::null())
+        cmd.stdout(Stdio::null())
             .stderr(Stdio::null())
             .spawn()
             .expect("start vantage run"),
