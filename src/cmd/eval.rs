@@ -99,17 +99,20 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     let mut config = EpisodeConfig::new();
     config.max_steps = args.max_steps;
-    if let Some(path) = &args.policy {
+    // Read once: the policy run, its encoder and its fingerprint are of
+    // the same bytes.
+    let policy_file = match &args.policy {
+        Some(path) => Some((vantage_episode::Policy::read(path)?, path.display())),
+        None => None,
+    };
+    let identity = policy_identity(&methods, policy_file.as_ref().map(|((_, t), _)| t));
+    if let Some(((policy, _), _)) = &policy_file {
         // In process no encoder is configured apart from the policy: its
         // states are encoded as the policy file says it was fitted.
-        config.haf = vantage_episode::Policy::load(path)?.haf;
+        config.haf = policy.haf;
     }
-    let set = MethodSet::new(
-        &methods,
-        args.policy.as_deref(),
-        args.oracle_depth,
-        &config.haf,
-    )?;
+    let given = policy_file.map(|((policy, _), path)| (policy, path.to_string()));
+    let set = MethodSet::new(&methods, given, args.oracle_depth, &config.haf)?;
     let threads = threads(args.threads);
     let shard = shard(args.shard.as_deref())?;
     let started = Instant::now();
@@ -166,7 +169,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             objects: names.clone(),
             methods: methods.clone(),
             object_identities: objects.iter().map(object_identity).collect(),
-            policy: policy_identity(&methods, args.policy.as_deref())?,
+            policy: identity.clone(),
         });
         eprintln!("shard {s}: these figures are over this shard's trials only");
     }
@@ -187,17 +190,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 /// What a merge compares to tell that every shard used the same policy:
 /// the bytes of the file (the shipped one's without `--policy`), or
 /// `unused` when no method is the policy.
-fn policy_identity(methods: &[String], path: Option<&Path>) -> anyhow::Result<String> {
+fn policy_identity(methods: &[String], text: Option<&String>) -> String {
     if !methods.iter().any(|m| m == "policy") {
-        return Ok("unused".to_string());
+        return "unused".to_string();
     }
-    match path {
-        None => Ok(fingerprint(vantage_episode::policy::SHIPPED.as_bytes())),
-        Some(p) => {
-            let bytes =
-                std::fs::read(p).map_err(|e| anyhow::anyhow!("--policy {}: {e}", p.display()))?;
-            Ok(fingerprint(&bytes))
-        }
+    match text {
+        None => fingerprint(vantage_episode::policy::SHIPPED.as_bytes()),
+        Some(text) => fingerprint(text.as_bytes()),
     }
 }
 

@@ -66,14 +66,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if !(0.0..=1.0).contains(&args.epsilon) {
         anyhow::bail!("--epsilon {}: use 0 to 1", args.epsilon);
     }
-    let walk_policy = match &args.walk_policy {
+    // Read once: the walks' policy and its fingerprint are of the same bytes.
+    let (walk_policy, walk_policy_text) = match &args.walk_policy {
         Some(p) => {
-            let policy = Policy::load(p)?;
+            let (policy, text) = Policy::read(p)?;
             // The walks encode their states as the policy was fitted.
             config.haf = policy.haf;
-            Some(Arc::new(policy))
+            (Some(Arc::new(policy)), Some(text))
         }
-        None => None,
+        None => (None, None),
     };
     let lc = LabelConfig {
         random_searches: args.random_searches,
@@ -87,12 +88,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .map(|o| args.per_object.unwrap_or_else(|| paper_count(&o.name)))
         .collect();
     let shard = shard(args.shard.as_deref())?;
-    let walk_policy_bytes = match &args.walk_policy {
-        Some(p) => Some(
-            std::fs::read(p).map_err(|e| anyhow::anyhow!("--walk-policy {}: {e}", p.display()))?,
-        ),
-        None => None,
-    };
     let shown = |p: &PathBuf| p.display().to_string();
     let header = Header {
         seed: args.seed,
@@ -108,7 +103,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             count: s.count,
             per_object: counts.clone(),
             object_identities: objects.iter().map(object_identity).collect(),
-            walk_policy: walk_policy_bytes.as_deref().map(fingerprint),
+            walk_policy: walk_policy_text
+                .as_deref()
+                .map(|t| fingerprint(t.as_bytes())),
         }),
     };
     let writer = Writer::create(&args.out, &header)?;

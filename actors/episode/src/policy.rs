@@ -248,6 +248,12 @@ impl Policy {
 
     /// Loads and checks a policy file.
     pub fn load(path: &Path) -> Result<Policy, PolicyError> {
+        Self::read(path).map(|(policy, _)| policy)
+    }
+
+    /// Loads and checks a policy file, with the text it was parsed from
+    /// (to fingerprint the very bytes that were used).
+    pub fn read(path: &Path) -> Result<(Policy, String), PolicyError> {
         // A device or a pipe (/dev/zero) would be read for ever.
         if std::fs::metadata(path).is_ok_and(|m| !m.is_file()) {
             return Err(PolicyError::Read {
@@ -259,7 +265,8 @@ impl Policy {
             path: path.to_path_buf(),
             source,
         })?;
-        Self::from_json(&text, &path.display().to_string())
+        let policy = Self::from_json(&text, &path.display().to_string())?;
+        Ok((policy, text))
     }
 
     /// The policy that ships with vantage (built into the binary).

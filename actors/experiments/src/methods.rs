@@ -169,10 +169,11 @@ pub struct MethodSet {
 pub const METHODS: [&str; 5] = ["policy", "random", "heuristic", "infogain", "oracle"];
 
 impl MethodSet {
-    /// Checks the names; loads the policy file when "policy" is among them.
+    /// Checks the names; method "policy" uses `policy`, a loaded policy
+    /// with the file it came from, or else the shipped one.
     pub fn new(
         names: &[String],
-        policy: Option<&std::path::Path>,
+        policy: Option<(Policy, String)>,
         oracle_depth: usize,
         haf: &vantage_perception::HafConfig,
     ) -> Result<MethodSet, ExperimentError> {
@@ -187,7 +188,7 @@ impl MethodSet {
         let policy = if names.iter().any(|n| n == "policy") {
             // Without a file, the policy that ships inside the binary.
             let (loaded, origin) = match policy {
-                Some(path) => (Policy::load(path)?, path.display().to_string()),
+                Some(given) => given,
                 None => (Policy::shipped()?, "(shipped)".to_string()),
             };
             loaded.check_encoder(haf, &origin)?;
