@@ -127,13 +127,18 @@ pub enum Bench {
         #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u64).range(10..=100_000))]
         iterations: u64,
     },
-    /// Sharded eval and gen-data: N one-thread shards side by side against one alone.
+    /// Sharded eval and gen-data: N one-thread shards, S at a time, against one alone.
     Shards {
         #[arg(long)]
         json: bool,
-        /// Shards run side by side (default: one per core).
-        #[arg(long)]
-        shards: Option<usize>,
+        /// Shards the work is split into (default: one per slot).
+        #[arg(long, value_parser = clap::value_parser!(u64).range(2..=1_000))]
+        shards: Option<u64>,
+        /// Shards run at a time, the rest queued as an Indexed Job's
+        /// parallelism or a Slurm array's %N throttle queues them (default:
+        /// one per core).
+        #[arg(long, value_parser = clap::value_parser!(u64).range(2..=1_000))]
+        slots: Option<u64>,
         /// Eval trials per test object (policy, random, heuristic; no execution).
         #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u64).range(1..=100_000))]
         trials: u64,
@@ -241,12 +246,13 @@ pub fn run(what: Bench) -> anyhow::Result<()> {
         Bench::Shards {
             json,
             shards: n,
+            slots,
             trials,
             samples,
             rounds,
         } => shards::run(
             json,
-            crate::cmd::common::threads(n),
+            shards::Split::new(n, slots)?,
             trials as usize,
             samples as usize,
             rounds as usize,

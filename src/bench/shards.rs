@@ -1,13 +1,43 @@
-//! `vantage bench shards`: N shards of `eval` and of `gen-data` side by side
-//! on N cores, as separate `vantage` processes of one thread each (as a
-//! cluster runs them), against the same work unsharded in one process of
-//! one thread: the throughput of the N over N times the throughput of one.
-//! The shards are merged and the merge compared with the unsharded result,
-//! so a figure comes only from shards that gave the whole run.
+//! `vantage bench shards`: N shards of `eval` and of `gen-data`, S of them
+//! at a time on S cores, as separate `vantage` processes of one thread each
+//! (as a cluster runs them), against the same work unsharded in one process
+//! of one thread: the throughput of the S slots over S times the throughput
+//! of one. With more shards than slots the rest wait in a queue, as an
+//! Indexed Job with `parallelism` below `completions` or a Slurm array with
+//! a `%S` throttle runs them: a slot that ends early takes the next shard,
+//! which evens out jobs of uneven cost that a static split of N alone
+//! cannot. The shards are merged and the merge compared with the unsharded
+//! result, so a figure comes only from shards that gave the whole run.
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
 use std::time::Instant;
+
+/// How a bench splits the work: `shards` shards, `slots` of them at a time.
+#[derive(Debug, Clone, Copy, serde::Serialize)]
+pub struct Split {
+    pub shards: usize,
+    pub slots: usize,
+}
+
+impl Split {
+    /// Slots default to one per core and shards to one per slot.
+    pub fn new(shards: Option<u64>, slots: Option<u64>) -> anyhow::Result<Self> {
+        let slots = match slots {
+            Some(s) => s as usize,
+            None => crate::cmd::common::threads(None),
+        };
+        let shards = shards.map_or(slots, |n| n as usize);
+        if slots < 2 || shards < slots {
+            anyhow::bail!(
+                "--shards {shards} --slots {slots}: use at least 2 slots and at least as many shards as slots"
+            );
+        }
+        Ok(Self { shards, slots })
+    }
+}
 
 /// One round of one workload.
 #[derive(serde::Serialize)]
@@ -16,12 +46,12 @@ struct Round {
     jobs: usize,
     /// Seconds of the unsharded run on one thread.
     one_s: f64,
-    /// Seconds from starting the shards until the last one ended.
+    /// Seconds from starting the first shard until the last one ended.
     shards_s: f64,
-    /// Each shard's own seconds, start to exit: their spread is the
-    /// static split's imbalance (the side-by-side time is the slowest's).
+    /// Each shard's own seconds, start to exit, in shard order: their
+    /// spread is the static split's imbalance.
     shard_s: Vec<f64>,
-    /// one_s / (shards * shards_s): 1 is perfect scaling.
+    /// one_s / (slots * shards_s): 1 is perfect scaling.
     scaling: f64,
     /// The merged shards equal the unsharded run (results.json figures
     /// for eval, the bytes for gen-data).
@@ -31,6 +61,7 @@ struct Round {
 #[derive(serde::Serialize)]
 struct ShardBench {
     shards: usize,
+    slots: usize,
     eval_trials_per_object: usize,
     gen_data_per_object: usize,
     eval: Vec<Round>,
@@ -42,8 +73,8 @@ struct ShardBench {
 struct Workload<'a> {
     name: &'a str,
     jobs: usize,
-    args: &'a dyn Fn(&Path) -> Vec<String>,
-    same: &'a dyn Fn(&Path, &Path) -> anyhow::Result<bool>,
+    args: &'a (dyn Fn(&Path) -> Vec<String> + Sync),
+    same: &'a (dyn Fn(&Path, &Path) -> anyhow::Result<bool> + Sync),
 }
 
 /// results.json without what differs between equal evaluations.
@@ -59,16 +90,13 @@ fn figures(dir: &Path) -> anyhow::Result<serde_json::Value> {
 
 pub fn run(
     json: bool,
-    shards: usize,
+    split: Split,
     trials: usize,
     samples: usize,
     rounds: usize,
 ) -> anyhow::Result<()> {
-    if shards < 2 {
-        anyhow::bail!("--shards {shards}: use at least 2");
-    }
     let dir = std::env::temp_dir().join(format!("vantage-bench-shards-{}", std::process::id()));
-    let result = measure(&dir, shards, trials, samples, rounds);
+    let result = measure(&dir, split, trials, samples, rounds);
     std::fs::remove_dir_all(&dir).ok();
     let bench = result?;
     if json {
@@ -79,7 +107,7 @@ pub fn run(
 
 fn measure(
     dir: &Path,
-    shards: usize,
+    split: Split,
     trials: usize,
     samples: usize,
     rounds: usize,
@@ -110,15 +138,16 @@ fn measure(
         same: &same_bytes,
     };
     let mut bench = ShardBench {
-        shards,
+        shards: split.shards,
+        slots: split.slots,
         eval_trials_per_object: trials,
         gen_data_per_object: samples,
         eval: Vec::new(),
         gen_data: Vec::new(),
     };
     for round in 0..rounds {
-        bench.eval.push(time_round(dir, &eval, shards, round)?);
-        bench.gen_data.push(time_round(dir, &data, shards, round)?);
+        bench.eval.push(time_round(dir, &eval, split, round)?);
+        bench.gen_data.push(time_round(dir, &data, split, round)?);
     }
     Ok(bench)
 }
@@ -157,47 +186,38 @@ fn finish(child: Child, what: &str) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn time_round(dir: &Path, work: &Workload<'_>, n: usize, round: usize) -> anyhow::Result<Round> {
+fn time_round(
+    dir: &Path,
+    work: &Workload<'_>,
+    split: Split,
+    round: usize,
+) -> anyhow::Result<Round> {
     let out = |tag: &str| dir.join(format!("{}-{round}-{tag}", work.name));
     let started = Instant::now();
     finish(command(work, &out("one"), None)?.spawn()?, work.name)?;
     let one_s = started.elapsed().as_secs_f64();
     let started = Instant::now();
-    // Each shard is waited for on its own thread, so that its own end is timed.
-    let shard_s = std::thread::scope(|scope| {
-        let waits: Vec<_> = (0..n)
-            .map(|i| {
-                let child = command(work, &out(&format!("shard-{i}")), Some((i, n)))
-                    .and_then(|mut c| Ok(c.spawn()?));
-                let name = work.name;
-                scope.spawn(move || -> anyhow::Result<f64> {
-                    finish(child?, name)?;
-                    Ok(started.elapsed().as_secs_f64())
-                })
-            })
-            .collect();
-        waits
-            .into_iter()
-            .map(|w| {
-                w.join()
-                    .map_err(|_| anyhow::anyhow!("a waiting thread panicked"))?
-            })
-            .collect::<anyhow::Result<Vec<f64>>>()
+    let shard_s = run_queued(split, |i| {
+        command(work, &out(&format!("shard-{i}")), Some((i, split.shards)))
     })?;
-    let shards_s = shard_s.iter().cloned().fold(0.0, f64::max);
+    let shards_s = started.elapsed().as_secs_f64();
     let merged = out("merged");
     merge(
-        (0..n).map(|i| out(&format!("shard-{i}"))).collect(),
+        (0..split.shards)
+            .map(|i| out(&format!("shard-{i}")))
+            .collect(),
         &merged,
         work.name,
     )?;
     let identical = (work.same)(&out("one"), &merged)?;
-    let scaling = one_s / (n as f64 * shards_s);
+    let scaling = one_s / (split.slots as f64 * shards_s);
     eprintln!(
-        "{} round {}: {} jobs unsharded on one thread {one_s:.1} s; as {n} shards side by side {shards_s:.1} s (each {}); scaling {scaling:.3}; merge identical: {identical}",
+        "{} round {}: {} jobs unsharded on one thread {one_s:.1} s; as {} shards {} at a time {shards_s:.1} s (each {}); scaling {scaling:.3}; merge identical: {identical}",
         work.name,
         round + 1,
         work.jobs,
+        split.shards,
+        split.slots,
         shard_s.iter().map(|s| format!("{s:.1}")).collect::<Vec<_>>().join(", "),
     );
     Ok(Round {
@@ -208,6 +228,51 @@ fn time_round(dir: &Path, work: &Workload<'_>, n: usize, round: usize) -> anyhow
         scaling,
         identical,
     })
+}
+
+/// Runs shards 0 to N - 1 through `split.slots` slots, each slot taking the
+/// lowest shard not yet started when its last one ends (as a scheduler's
+/// queue does), and returns each shard's own seconds in shard order.
+fn run_queued(
+    split: Split,
+    command: impl Fn(usize) -> anyhow::Result<Command> + Sync,
+) -> anyhow::Result<Vec<f64>> {
+    let next = AtomicUsize::new(0);
+    let seconds = Mutex::new(vec![0.0; split.shards]);
+    std::thread::scope(|scope| {
+        let slots: Vec<_> = (0..split.slots)
+            .map(|_| {
+                scope.spawn(|| -> anyhow::Result<()> {
+                    loop {
+                        let i = next.fetch_add(1, Ordering::Relaxed);
+                        if i >= split.shards {
+                            return Ok(());
+                        }
+                        let began = Instant::now();
+                        let ran = command(i)
+                            .and_then(|mut c| Ok(c.spawn()?))
+                            .and_then(|child| finish(child, &format!("shard {i}")));
+                        if ran.is_err() {
+                            // The others start nothing more: the round has failed.
+                            next.store(split.shards, Ordering::Relaxed);
+                        }
+                        ran?;
+                        let own = began.elapsed().as_secs_f64();
+                        if let Ok(mut s) = seconds.lock() {
+                            s[i] = own;
+                        }
+                    }
+                })
+            })
+            .collect();
+        slots.into_iter().try_for_each(|slot| {
+            slot.join()
+                .map_err(|_| anyhow::anyhow!("a slot's thread panicked"))?
+        })
+    })?;
+    seconds
+        .into_inner()
+        .map_err(|_| anyhow::anyhow!("a slot's thread panicked"))
 }
 
 /// Merges a round's shards into `target`.
@@ -226,4 +291,48 @@ fn merge(parts: Vec<PathBuf>, target: &Path, name: &str) -> anyhow::Result<()> {
         );
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_split_needs_two_slots_and_a_shard_for_each() {
+        let split = Split::new(Some(8), Some(2)).unwrap();
+        assert_eq!((split.shards, split.slots), (8, 2));
+        assert_eq!(Split::new(None, Some(3)).unwrap().shards, 3);
+        let err = Split::new(Some(3), Some(4)).unwrap_err().to_string();
+        assert!(err.contains("--shards 3 --slots 4"), "{err}");
+    }
+
+    #[test]
+    fn the_queue_runs_every_shard_once_and_stops_at_a_failure() {
+        let dir = std::env::temp_dir().join(format!("vantage-queue-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let split = Split::new(Some(5), Some(2)).unwrap();
+        let touch = |i: usize| {
+            let mut c = Command::new("sh");
+            c.args(["-c", &format!("echo {i} >> '{}/ran'", dir.display())]);
+            Ok(c)
+        };
+        let seconds = run_queued(split, touch).unwrap();
+        assert_eq!(seconds.len(), 5);
+        let mut ran: Vec<usize> = std::fs::read_to_string(dir.join("ran"))
+            .unwrap()
+            .lines()
+            .map(|l| l.parse().unwrap())
+            .collect();
+        ran.sort();
+        assert_eq!(ran, [0, 1, 2, 3, 4]);
+        let fail = |i: usize| {
+            let mut c = Command::new("sh");
+            c.args(["-c", &format!("echo shard {i} broke >&2; exit 3")])
+                .stderr(Stdio::piped());
+            Ok(c)
+        };
+        let err = run_queued(split, fail).unwrap_err().to_string();
+        assert!(err.contains("broke"), "{err}");
+        std::fs::remove_dir_all(dir).ok();
+    }
 }
