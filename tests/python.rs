@@ -99,6 +99,46 @@ fn a_python_actor_whose_message_layout_differs_is_refused_naming_the_type() {
     assert!(!text(&out.stdout).contains("vantage-actor-ready"));
 }
 
+/// A Python receiver script of python/tests, started on `topic` of `run`
+/// and ready (it has printed the ready line).
+struct Receiver {
+    child: common::Reaped,
+    lines: std::io::Lines<std::io::BufReader<std::process::ChildStdout>>,
+}
+
+impl Receiver {
+    fn start(run: &RunId, script: &str, topic: &str) -> Self {
+        let mut child = python(run, &[])
+            .arg(package_dir().join("tests").join(script))
+            .arg(topic)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let stdout = child.stdout.take().unwrap();
+        let mut lines = std::io::BufRead::lines(std::io::BufReader::new(stdout));
+        let ready = lines.next().and_then(Result::ok).unwrap_or_default();
+        assert_eq!(ready, vantage_runtime::READY_LINE);
+        Self {
+            child: common::Reaped(child),
+            lines,
+        }
+    }
+
+    /// The JSON line it reports, once it has exited successfully.
+    fn report(mut self) -> serde_json::Value {
+        let report = self
+            .lines
+            .by_ref()
+            .map_while(Result::ok)
+            .find(|l| l.starts_with('{'))
+            .expect("the receiver reports what it read");
+        let status = common::bounded::wait_within(&mut self.child.0, Duration::from_secs(30));
+        assert!(status.is_some_and(|s| s.success()), "{status:?}");
+        serde_json::from_str(&report).unwrap()
+    }
+}
+
 #[test]
 fn numpy_reads_a_300k_point_cloud_in_place_from_shared_memory() {
     let run = RunId::new(&common::run_id("pyzc")).unwrap();
@@ -106,19 +146,7 @@ fn numpy_reads_a_300k_point_cloud_in_place_from_shared_memory() {
     let n = 300_000;
     let clouds: SlicePublisher<CloudHeader, Point> =
         SlicePublisher::new(&node, &run, "zc/cloud", n, TopicOptions::default()).unwrap();
-    let script = package_dir().join("tests/receive_cloud.py");
-    let mut child = python(&run, &[])
-        .arg(script)
-        .arg("zc/cloud")
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    let stdout = child.stdout.take().unwrap();
-    let mut child = common::Reaped(child);
-    let mut lines = std::io::BufRead::lines(std::io::BufReader::new(stdout));
-    let ready = lines.next().and_then(Result::ok).unwrap_or_default();
-    assert_eq!(ready, vantage_runtime::READY_LINE);
+    let receiver = Receiver::start(&run, "receive_cloud.py", "zc/cloud");
     let sequence = 7;
     clouds
         .send_from_fn(
@@ -130,13 +158,7 @@ fn numpy_reads_a_300k_point_cloud_in_place_from_shared_memory() {
             },
         )
         .unwrap();
-    let report = lines
-        .map_while(Result::ok)
-        .find(|l| l.starts_with('{'))
-        .expect("the receiver reports the cloud");
-    let status = common::bounded::wait_within(&mut child.0, Duration::from_secs(30));
-    assert!(status.is_some_and(|s| s.success()), "{status:?}");
-    let seen: serde_json::Value = serde_json::from_str(&report).unwrap();
+    let seen = receiver.report();
     assert_eq!(seen["points"], n as u64, "{seen}");
     assert_eq!(seen["equal"], true, "{seen}");
     // The array starts at the sample's address, owns nothing, and that
@@ -163,19 +185,7 @@ fn numpy_reads_a_depth_frame_in_place_and_makes_the_points_rust_makes() {
         TopicOptions::default(),
     )
     .unwrap();
-    let script = package_dir().join("tests/receive_frame.py");
-    let mut child = python(&run, &[])
-        .arg(script)
-        .arg("fr/frame")
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    let stdout = child.stdout.take().unwrap();
-    let mut child = common::Reaped(child);
-    let mut lines = std::io::BufRead::lines(std::io::BufReader::new(stdout));
-    let ready = lines.next().and_then(Result::ok).unwrap_or_default();
-    assert_eq!(ready, vantage_runtime::READY_LINE);
+    let receiver = Receiver::start(&run, "receive_frame.py", "fr/frame");
     // Every third pixel has no return; the others lie between 0.3 and 1.3 m.
     let depth: Vec<f32> = (0..width * height)
         .map(|i| {
@@ -206,13 +216,7 @@ fn numpy_reads_a_depth_frame_in_place_and_makes_the_points_rust_makes() {
     frames
         .send_from_fn(depth.len(), |i| depth[i], |h| *h = header)
         .unwrap();
-    let report = lines
-        .map_while(Result::ok)
-        .find(|l| l.starts_with('{'))
-        .expect("the receiver reports the frame");
-    let status = common::bounded::wait_within(&mut child.0, Duration::from_secs(30));
-    assert!(status.is_some_and(|s| s.success()), "{status:?}");
-    let seen: serde_json::Value = serde_json::from_str(&report).unwrap();
+    let seen = receiver.report();
     assert_eq!(seen["shape"], serde_json::json!([height, width]), "{seen}");
     assert_eq!(seen["same_address"], true, "{seen}");
     assert_eq!(seen["owndata"], false, "{seen}");

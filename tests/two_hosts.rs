@@ -129,9 +129,9 @@ fn lockstep(out: &Path) -> Vec<String> {
     .collect()
 }
 
-#[test]
-fn two_hosts_in_lockstep_equal_one_host_and_recover_a_remote_kill() {
-    let dir = common::temp_dir("hosts");
+/// The lockstep run on one host, into `dir`/one, for the runs across hosts
+/// to equal.
+fn one_host_run(dir: &Path) -> PathBuf {
     let one = dir.join("one");
     let args = lockstep(&one);
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
@@ -141,6 +141,13 @@ fn two_hosts_in_lockstep_equal_one_host_and_recover_a_remote_kill() {
         "{}",
         String::from_utf8_lossy(&single.stderr)
     );
+    one
+}
+
+#[test]
+fn two_hosts_in_lockstep_equal_one_host_and_recover_a_remote_kill() {
+    let dir = common::temp_dir("hosts");
+    let one = one_host_run(&dir);
 
     // Plain, then with the supervisor asking the other host to SIGKILL
     // fusion and then grasp mid-run.
@@ -189,15 +196,7 @@ fn two_hosts_in_lockstep_equal_one_host_and_recover_a_remote_kill() {
 #[test]
 fn a_run_across_hosts_whose_supervisor_was_killed_resumes_on_the_same_other_host() {
     let dir = common::temp_dir("hostresume");
-    let one = dir.join("one");
-    let args = lockstep(&one);
-    let args: Vec<&str> = args.iter().map(String::as_str).collect();
-    let single = common::vantage(&[&["run"], &args[..]].concat());
-    assert!(
-        single.status.success(),
-        "{}",
-        String::from_utf8_lossy(&single.stderr)
-    );
+    let one = one_host_run(&dir);
 
     let shm = Shm::private("hresume");
     let desc = descriptor(&dir, "two_resumed.toml");
