@@ -14,6 +14,7 @@ use std::time::{Duration, Instant};
 use vantage_runtime::iox::{self, IoxError, IoxNode};
 use vantage_runtime::port::{PortError, Watch};
 use vantage_runtime::remote;
+use zenoh::Wait;
 
 /// The longest the link sleeps with nothing to do (it then also looks
 /// whether it was asked to stop).
@@ -158,6 +159,30 @@ struct Running {
     _watch_node: IoxNode,
 }
 
+/// Zenoh's error text without the ` at /path/to/file.rs:LINE` it appends
+/// to each cause: the cause is for the user, the line of Zenoh's source
+/// is not.
+fn without_source_locations(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    while let Some(at) = rest.find(" at /") {
+        out.push_str(&rest[..at]);
+        let after = &rest[at + 4..];
+        // The location ends after `.rs:` and its digits.
+        let Some(rs) = after.find(".rs:") else {
+            out.push_str(&rest[at..]);
+            return out;
+        };
+        let digits = after[rs + 4..]
+            .bytes()
+            .take_while(u8::is_ascii_digit)
+            .count();
+        rest = &after[rs + 4 + digits..];
+    }
+    out.push_str(rest);
+    out
+}
+
 impl Running {
     fn new(
         zenoh: zenoh::Config,
@@ -170,8 +195,15 @@ impl Running {
         let watch_node = iox::node("bridge-topics").map_err(BridgeError::Iceoryx)?;
         let watches = open(&watch_node).map_err(BridgeError::Topic)?;
         let node = iox::node("bridge").map_err(BridgeError::Iceoryx)?;
-        let carrier =
-            ZenohCarrier::create(zenoh).map_err(|e| BridgeError::Session(format!("{e:?}")))?;
+        // The session is opened here, not by the carrier, whose error keeps
+        // no cause: Zenoh's own says which endpoint failed and why (a port
+        // in use, an address not on this host).
+        let session = zenoh::open(zenoh)
+            .wait()
+            .map_err(|e| BridgeError::Session(without_source_locations(&e.to_string())))?;
+        let carrier = ZenohCarrier::open(session).map_err(|e| {
+            BridgeError::Session(format!("declaring the link's offers failed ({e})"))
+        })?;
         let tunnel = Tunnel::new(carrier, iox::config());
         let mut link =
             Link::new(node, tunnel).with_filter(move |name| allow.contains(name.as_str()));
@@ -333,5 +365,23 @@ fn relay_carrier_wakes(
         Ok(Ok(())) => Ok(kick),
         Ok(Err(e)) => Err(BridgeError::Iceoryx(e)),
         Err(_) => Err(BridgeError::Ended),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn zenoh_s_source_locations_are_cut_from_its_errors() {
+        let zenoh = "Can not create a new TCP listener bound to tcp/127.0.0.1:7447: [127.0.0.1:7447: Address already in use (os error 98) at /root/.cargo/registry/src/zenoh-link-commons-1.10.2/src/tcp.rs:61.] at /root/.cargo/registry/src/zenoh-link-tcp-1.10.2/src/unicast.rs:338.";
+        assert_eq!(
+            without_source_locations(zenoh),
+            "Can not create a new TCP listener bound to tcp/127.0.0.1:7447: [127.0.0.1:7447: Address already in use (os error 98).]."
+        );
+        assert_eq!(
+            without_source_locations("no location at /x"),
+            "no location at /x"
+        );
     }
 }
