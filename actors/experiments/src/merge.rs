@@ -458,28 +458,43 @@ fn whole(header: &Header) -> Header {
 /// Every setting the shards of one labelling run must share, shown: the
 /// header's fields but the walk policy's path, and the shard section's
 /// samples per object, objects' identities and walk policy contents.
-fn dataset_settings(s: &DatasetShard) -> Vec<(String, String)> {
+/// Each setting by name: a setting one header leaves out (an option its run
+/// did not use) is missing from its map, not shifted into the next one's place.
+fn dataset_settings(s: &DatasetShard) -> BTreeMap<String, String> {
     let header = Header {
         walk_policy: None,
         ..whole(&s.header)
     };
-    let mut settings: Vec<(String, String)> = match serde_json::to_value(&header) {
+    let mut settings: BTreeMap<String, String> = match serde_json::to_value(&header) {
         Ok(serde_json::Value::Object(map)) => {
             map.into_iter().map(|(k, v)| (k, v.to_string())).collect()
         }
-        _ => Vec::new(),
+        _ => BTreeMap::new(),
     };
     let info = &s.info;
-    settings.push((
-        "samples per object".into(),
-        format!("{:?}", info.per_object),
-    ));
-    settings.push((
-        "objects' identities".into(),
-        format!("{:?}", info.object_identities),
-    ));
-    settings.push(("walk policy".into(), format!("{:?}", info.walk_policy)));
+    let list = |items: &[String]| format!("[{}]", items.join(", "));
+    let per_object: Vec<String> = info.per_object.iter().map(|n| n.to_string()).collect();
+    settings.insert("samples per object".into(), list(&per_object));
+    settings.insert("objects' identities".into(), list(&info.object_identities));
+    let walk_policy = info.walk_policy.as_deref().unwrap_or("none (random walks)");
+    settings.insert("walk policy".into(), walk_policy.to_string());
     settings
+}
+
+/// The first setting, by name, whose value differs between `ours` and
+/// `theirs`: (name, our value, their value), "not set" where one has none.
+fn first_difference(
+    ours: &BTreeMap<String, String>,
+    theirs: &BTreeMap<String, String>,
+) -> Option<(String, String, String)> {
+    let unset = || "not set".to_string();
+    ours.keys()
+        .chain(theirs.keys())
+        .find(|k| ours.get(*k) != theirs.get(*k))
+        .map(|k| {
+            let value = |m: &BTreeMap<String, String>| m.get(k).cloned().unwrap_or_else(unset);
+            (k.clone(), value(ours), value(theirs))
+        })
 }
 
 /// Merges every shard of one labelling run into `out`, the file the
@@ -494,17 +509,15 @@ pub fn merge_datasets(paths: &[PathBuf], out: &Path) -> Result<usize, MergeError
     let ordered = complete(&shards, |s| (s.shard, s.path.as_str()))?;
     let first = ordered[0];
     for s in &ordered[1..] {
-        let pairs = dataset_settings(first).into_iter().zip(dataset_settings(s));
-        for ((field, ours), (_, theirs)) in pairs {
-            if ours != theirs {
-                return Err(MergeError::Disagree {
-                    path: s.path.clone(),
-                    field,
-                    theirs,
-                    first: first.path.clone(),
-                    ours,
-                });
-            }
+        let differs = first_difference(&dataset_settings(first), &dataset_settings(s));
+        if let Some((field, ours, theirs)) = differs {
+            return Err(MergeError::Disagree {
+                path: s.path.clone(),
+                field,
+                theirs,
+                first: first.path.clone(),
+                ours,
+            });
         }
     }
     let partial = out.with_file_name(format!(
@@ -559,4 +572,30 @@ fn write_in_job_order(
         writer.append(sample)?;
     }
     Ok(owners.len())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn settings_are_compared_by_name_and_a_missing_one_is_named() {
+        let map = |pairs: &[(&str, &str)]| -> BTreeMap<String, String> {
+            pairs
+                .iter()
+                .map(|(k, v)| (k.to_string(), v.to_string()))
+                .collect()
+        };
+        let ours = map(&[("lookahead", "1"), ("max_steps", "5")]);
+        let theirs = map(&[("max_steps", "5")]);
+        assert_eq!(
+            first_difference(&ours, &theirs),
+            Some(("lookahead".into(), "1".into(), "not set".into()))
+        );
+        assert_eq!(
+            first_difference(&theirs, &ours),
+            Some(("lookahead".into(), "not set".into(), "1".into()))
+        );
+        assert_eq!(first_difference(&ours, &ours.clone()), None);
+    }
 }
