@@ -68,6 +68,16 @@ def depth_view(sample, header) -> np.ndarray:
             f"header says {header.width}x{header.height} ({header.pixel_count}) pixels, "
             f"the payload holds {n}"
         )
+    # The bounds Rust's frame check holds (vantage_schemas::MIN_FOCAL_PX).
+    for name in ("fx", "fy"):
+        f = getattr(header, name)
+        if not 0.01 <= f <= 1.0e6:
+            raise vantage.Rejected(f"field `{name}` = {f} is outside [0.01, 1000000]")
+    if not 0.0 < header.min_range_m < header.max_range_m:
+        raise vantage.Rejected(
+            f"range [{header.min_range_m}, {header.max_range_m}] m: "
+            "must satisfy 0 < min_range_m < max_range_m"
+        )
     return in_place(sample, n, 1).reshape(header.height, header.width)
 
 

@@ -9,9 +9,16 @@
 
 use crate::cycle::{FrameHeader, FusedHeader};
 use crate::geometry::{CloudHeader, Point};
-use crate::validate::{finite, Validate, ValidationError};
+use crate::validate::{finite, in_range, Validate, ValidationError};
 use iceoryx2::prelude::ZeroCopySend;
 use std::fmt::Debug;
+
+/// The smallest and largest focal length of a frame, pixels: a 1-pixel
+/// image across 170 degrees has 0.044, an 8192-pixel one across 1 degree
+/// 469 000.
+pub const MIN_FOCAL_PX: f64 = 0.01;
+/// See [`MIN_FOCAL_PX`].
+pub const MAX_FOCAL_PX: f64 = 1.0e6;
 
 /// One element of a slice message's payload.
 pub trait Element: Copy + Debug + ZeroCopySend + 'static {
@@ -162,19 +169,29 @@ impl CloudMessage for FrameHeader {
         self.camera.validate()?;
         let intrinsics = [self.fx, self.fy, self.cx, self.cy];
         finite("intrinsics", &intrinsics.map(f64::from))?;
-        // A zero focal length would put every pixel at infinity.
+        // A focal length near zero puts every pixel near infinity. The
+        // bounds hold every camera the sensor's configuration allows (1 to
+        // 8192 pixels across a field of view of 1 to 170 degrees).
         for (field, f) in [("fx", self.fx), ("fy", self.fy)] {
-            if f <= 0.0 {
-                return Err(ValidationError::OutOfRange {
-                    field,
-                    value: f as f64,
-                    min: f32::MIN_POSITIVE as f64,
-                    max: f32::MAX as f64,
-                });
-            }
+            in_range(field, f as f64, MIN_FOCAL_PX, MAX_FOCAL_PX)?;
         }
-        let range = [self.min_range_m, self.max_range_m];
-        finite("range", &range.map(f64::from))?;
+        // The nearest return is in front of the camera: a depth of 0 (no
+        // return) must never read as a point at the lens.
+        let (near, far) = (self.min_range_m as f64, self.max_range_m as f64);
+        in_range(
+            "min_range_m",
+            near,
+            f64::from(f32::EPSILON),
+            f64::from(f32::MAX),
+        )?;
+        if !(far.is_finite() && far > near) {
+            return Err(ValidationError::OutOfRange {
+                field: "max_range_m",
+                value: far,
+                min: near,
+                max: f64::from(f32::MAX),
+            });
+        }
         let pixels = self.width as usize * self.height as usize;
         if self.pixel_count as usize != pixels {
             return Err(ValidationError::LengthMismatch {
@@ -321,6 +338,8 @@ mod tests {
             fy: 4.0,
             cx: 1.0,
             cy: 0.5,
+            min_range_m: 0.2,
+            max_range_m: 5.0,
             ..Default::default()
         }
     }
@@ -350,6 +369,24 @@ mod tests {
         flat.fy = 0.0;
         let err = Cloud::check(flat, &[0.0; 4]).unwrap_err();
         assert!(err.to_string().contains("field `fy` = 0"), "{err}");
+        flat.fy = 1e-37;
+        let err = Cloud::check(flat, &[0.0; 4]).unwrap_err();
+        assert!(err.to_string().contains("field `fy` = "), "{err}");
+    }
+
+    #[test]
+    fn a_frame_whose_nearest_return_is_not_in_front_of_its_farthest_is_refused() {
+        let mut at_lens = frame(2, 2, 4);
+        at_lens.min_range_m = 0.0;
+        let err = Cloud::check(at_lens, &[0.0; 4]).unwrap_err();
+        assert!(err.to_string().contains("field `min_range_m` = 0"), "{err}");
+        let mut inverted = frame(2, 2, 4);
+        inverted.max_range_m = 0.1;
+        let err = Cloud::check(inverted, &[0.0; 4]).unwrap_err();
+        assert!(
+            err.to_string().contains("field `max_range_m` = 0.1"),
+            "{err}"
+        );
     }
 
     #[test]

@@ -23,7 +23,7 @@ pub mod python_mirror;
 mod trace;
 mod validate;
 
-pub use cloud::{Cloud, CloudMessage, Element};
+pub use cloud::{Cloud, CloudMessage, Element, MAX_FOCAL_PX, MIN_FOCAL_PX};
 pub use command::{Direction, GraspFailure};
 pub use cycle::{
     ArmState, CameraState, CycleRequest, DirectionReport, FrameHeader, FusedHeader, GraspReport,
