@@ -191,7 +191,10 @@ static ACTOR_NAME: OnceLock<String> = OnceLock::new();
 /// launcher forwards it prefixed again with the actor and process.
 pub fn say(line: fmt::Arguments<'_>) {
     let name = ACTOR_NAME.get().map(String::as_str).unwrap_or("actor");
-    eprintln!("[{name}] {line}");
+    // One write of the whole line: stderr is unbuffered, and the actors
+    // share it, so a line written in pieces interleaves with another's.
+    let text = format!("[{name}] {line}\n");
+    let _ = std::io::Write::write_all(&mut std::io::stderr().lock(), text.as_bytes());
 }
 
 /// Opens ports on the actor's one node, under its run.
