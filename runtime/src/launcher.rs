@@ -262,7 +262,7 @@ impl std::fmt::Display for LaunchError {
             ),
             LaunchError::RunInUse(run) => write!(
                 f,
-                "run `{run}` is live (another launch uses it); choose another --run or stop that one"
+                "run `{run}` is live (another launch uses it): stop that one first (a run across hosts is named after its descriptor's file, so two runs of one descriptor on one host collide)"
             ),
             LaunchError::NotReady { actors, timeout_s } => {
                 let names: Vec<String> = actors.iter().map(|a| format!("`{a}`")).collect();

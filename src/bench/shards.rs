@@ -27,7 +27,10 @@ impl Split {
     pub fn new(shards: Option<u64>, slots: Option<u64>) -> anyhow::Result<Self> {
         let slots = match slots {
             Some(s) => s as usize,
-            None => crate::cmd::common::threads(None),
+            None => match crate::cmd::common::threads(None) {
+                1 => anyhow::bail!("this machine has one core: give --slots 2 or more"),
+                cores => cores,
+            },
         };
         let shards = shards.map_or(slots, |n| n as usize);
         if slots < 2 || shards < slots {
@@ -112,7 +115,8 @@ fn measure(
     samples: usize,
     rounds: usize,
 ) -> anyhow::Result<ShardBench> {
-    std::fs::create_dir_all(dir)?;
+    std::fs::create_dir_all(dir)
+        .map_err(|e| anyhow::anyhow!("creating the bench's folder {}: {e}", dir.display()))?;
     // `COMMAND FLAG N --out OUT`.
     let cli = |command: &str, flag: &str, n: usize, out: &Path| {
         let words = [command, flag, &n.to_string(), "--out"].map(String::from);

@@ -86,6 +86,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         // Before any thread starts: the host's own shared-memory domain.
         let share = vantage_supervisor::hosts::enter(&launch, host)?;
         if !share.host.supervisor {
+            if let Some(dir) = &args.resume {
+                eprintln!(
+                    "host `{host}` runs no supervisor: it serves its actors for the run in {}, which continues on the supervisor's host",
+                    dir.display()
+                );
+            }
             let given = given_run_options(&args);
             if !given.is_empty() {
                 let robot = share
@@ -153,7 +159,6 @@ fn given_run_options(args: &Args) -> Vec<&'static str> {
         ("--execute-at-found", args.execute_at_found),
         ("--no-record", args.no_record),
         ("--record-raw", args.record_raw.is_some()),
-        ("--resume", args.resume.is_some()),
     ];
     given
         .into_iter()
