@@ -239,6 +239,16 @@ fn a_run_across_hosts_whose_supervisor_was_killed_resumes_on_the_same_other_host
         .collect();
     assert_eq!(indices, [0, 1, 2, 3, 4], "every episode exactly once");
     same_outcomes(&journal(&one), &resumed);
+    // A finished run has nothing to resume: said at once, no host awaited.
+    let mut cmd = Command::new(EXE);
+    shm.apply(&mut cmd);
+    cmd.args(["run", "--resume"])
+        .arg(&out)
+        .args(["--host", "robot"]);
+    let again = common::output_within(&mut cmd, Duration::from_secs(10));
+    let err = String::from_utf8_lossy(&again.stderr);
+    assert!(!again.status.success(), "{err}");
+    assert!(err.contains("all 5 episodes are done"), "{err}");
     std::fs::remove_dir_all(dir).ok();
 }
 

@@ -175,6 +175,15 @@ pub fn run(opts: &RunOptions) -> Result<RunReport, SupervisorError> {
             share.host.name
         )));
     }
+    if share.is_some() && p.wanted().all(|i| p.recorded.done.contains_key(&i)) {
+        // On one host the actors start and stop in a moment; across hosts
+        // the other hosts would be waited for, for nothing.
+        return Err(SupervisorError::Hosts(format!(
+            "{}: all {} episodes are done; nothing to continue, so the other hosts are not waited for",
+            p.out.display(),
+            p.plan.episodes
+        )));
+    }
     let run = share.as_ref().map_or(generated, |s| s.run.clone());
     let bridge = share.as_ref().map(crate::hosts::start_bridge).transpose()?;
     let local = match &share {
