@@ -38,7 +38,7 @@ pub struct Args {
     #[arg(long)]
     walk_policy: Option<PathBuf>,
     /// With --walk-policy: the share of random moves in a walk.
-    #[arg(long, default_value_t = 0.2)]
+    #[arg(long, default_value_t = 0.2, requires = "walk_policy")]
     epsilon: f64,
     /// Beyond the paper: after each direction's first step, try every
     /// sequence of up to this many further moves (as the oracle does), so
