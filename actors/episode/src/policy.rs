@@ -206,6 +206,18 @@ impl Policy {
         if let Some(k) = self.scale.iter().position(|&s| s <= 0.0) {
             return Err(field("scale", format!("number {k} is not positive")));
         }
+        // Finite numbers can still overflow together: every score would be
+        // infinite or NaN, and the policy would pick direction 0 for ever.
+        // A state of zeros and one of ones stand for the encoder's range.
+        for probe in [0.0f32, 1.0] {
+            let state = vec![probe; d];
+            if let Some(c) = self.scores(&state).iter().position(|x| !x.is_finite()) {
+                let problem = format!(
+                    "the score of class {c} for a state of all {probe} is not finite: the numbers are too large"
+                );
+                return Err(field("weights", problem));
+            }
+        }
         Ok(())
     }
 
@@ -321,6 +333,21 @@ mod tests {
         assert_eq!(
             e.to_string(),
             "policy file x.json: field `scale`: number 3 is not positive"
+        );
+    }
+
+    #[test]
+    fn a_policy_whose_finite_numbers_overflow_is_refused() {
+        let mut doc: serde_json::Value = serde_json::from_str(SHIPPED).unwrap();
+        for w in doc["weights"].as_array_mut().unwrap() {
+            *w = serde_json::json!(1e308);
+        }
+        let e = Policy::from_json(&doc.to_string(), "huge.json").unwrap_err();
+        let e = e.to_string();
+        assert!(e.contains("field `weights`"), "{e}");
+        assert!(
+            e.contains("is not finite: the numbers are too large"),
+            "{e}"
         );
     }
 }
