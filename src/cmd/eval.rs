@@ -169,7 +169,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             objects: names.clone(),
             methods: methods.clone(),
             object_identities: objects.iter().map(object_identity).collect(),
-            policy: identity.clone(),
+            policy: identity,
         });
         eprintln!("shard {s}: these figures are over this shard's trials only");
     }

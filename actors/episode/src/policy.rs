@@ -130,7 +130,6 @@ pub struct Policy {
 
 impl Policy {
     /// Class scores of a state (the logistic regression's logits).
-    /// Class scores of a state.
     pub fn scores(&self, state: &[f32]) -> [f64; CLASSES] {
         let d = self.input_dims;
         let xs: Vec<f64> = (0..d)

@@ -126,9 +126,9 @@ impl Pacing {
     /// (at least 1 ms, so that a wait never spins).
     pub(crate) fn wait(&self, now: Instant) -> Duration {
         let wait = match (self.overdue(now), self.discovered) {
-            (Some(_), _) => QUIET_BEFORE.saturating_sub(self.quiet_for(now)),
             (None, Some(last)) => self.period(now).saturating_sub(now - last),
-            (None, None) => Duration::ZERO,
+            // Due (the first discovery always is): until the dataflow pauses.
+            _ => QUIET_BEFORE.saturating_sub(self.quiet_for(now)),
         };
         wait.max(Duration::from_millis(1))
     }
