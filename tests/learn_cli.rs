@@ -85,6 +85,30 @@ fn gen_data_then_train_is_reproducible_and_the_policy_drives_eval() {
     );
     let v: serde_json::Value = serde_json::from_slice(&ok_out(&out)).unwrap();
     assert_eq!(v["objective"], "regress");
+    // The regression's state has the gains by default (60 numbers, a gain
+    // weight); the classifier's has not, and refuses them by name.
+    let file = |policy: &Path| -> serde_json::Value {
+        serde_json::from_slice(&std::fs::read(policy).unwrap()).unwrap()
+    };
+    let (rf, pf) = (file(&r), file(&p));
+    assert_eq!(
+        (&rf["haf"]["gains"], &rf["input_dims"]),
+        (&true.into(), &60.into())
+    );
+    assert!(
+        rf["gain_weight"].as_f64().is_some_and(f64::is_finite),
+        "{rf}"
+    );
+    assert_eq!(
+        (&pf["haf"]["gains"], &pf["input_dims"]),
+        (&false.into(), &52.into())
+    );
+    let out = vantage(
+        &["train", "--gains", "true", "--data"],
+        &[&a, Path::new("--out"), &dir.join("g.json")],
+    );
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && e.contains("--regress"), "{e}");
     // The state's frame: the policy file says which it was fitted on (the
     // camera's by default), and eval encodes the policy's states so.
     let w = dir.join("w.json");
@@ -110,7 +134,7 @@ fn gen_data_then_train_is_reproducible_and_the_policy_drives_eval() {
         "{e}"
     );
 
-    for policy in [&p, &w] {
+    for policy in [&p, &w, &r] {
         let out = vantage(
             &[
                 "eval",

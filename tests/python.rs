@@ -93,7 +93,7 @@ fn a_python_actor_whose_message_layout_differs_is_refused_naming_the_type() {
     let err = text(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(
-        err.contains("vantage.StateMsg.v1") && err.contains("328 bytes") && err.contains("/state"),
+        err.contains("vantage.StateMsg.v2") && err.contains("368 bytes") && err.contains("/state"),
         "{err}"
     );
     assert!(!text(&out.stdout).contains("vantage-actor-ready"));

@@ -22,8 +22,14 @@ SHIPPED = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "
 
 
 def validate(sample) -> None:
-    """A state is usable when every value is finite (as Rust's Validate)."""
-    vantage.finite("values", sample.payload().contents.values)
+    """A state is usable when its length is one a state has and every value
+    is finite (as Rust's Validate)."""
+    state = sample.payload().contents
+    if state.len not in (m.STATE_LEN, m.STATE_CAPACITY):
+        raise vantage.Rejected(
+            f"len is {state.len}, expected {m.STATE_LEN} (HAF) or {m.STATE_CAPACITY} (HAF and gains)"
+        )
+    vantage.finite("values", state.values)
 
 
 def serve(flag_file) -> None:
@@ -45,9 +51,18 @@ def serve(flag_file) -> None:
 
     def on_state(sample) -> None:
         state = sample.payload().contents
+        if state.len != policy.input_dims:
+            # As the Rust actor: a message of the wrong length is dropped, named.
+            print(
+                f"[policy] a state of {state.len} numbers; the policy reads {policy.input_dims} "
+                "(the encoder's `gains` must be as the policy was trained)",
+                file=sys.stderr,
+                flush=True,
+            )
+            return
         report = m.DirectionReport()
         report.tag = state.tag
-        report.direction = policy.predict(state.values)
+        report.direction = policy.predict(state.values[: state.len])
         vantage.stamp(report.tag, m.STAGE_POLICY)
         directions.send(report)
 

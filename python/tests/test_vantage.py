@@ -30,11 +30,11 @@ class Layouts(unittest.TestCase):
 
             @staticmethod
             def type_name():
-                return "vantage.StateMsg.v1"
+                return "vantage.StateMsg.v2"
 
         with self.assertRaises(vantage.ActorError) as e:
             vantage.check_layouts([StateMsg])
-        self.assertIn("vantage.StateMsg.v1", str(e.exception))
+        self.assertIn("vantage.StateMsg.v2", str(e.exception))
         self.assertIn("values", str(e.exception))
 
 
@@ -81,7 +81,10 @@ def sequential_scores(doc, state):
         acc = 0.0
         for a, b in zip(f, row):
             acc += a * b
-        out.append(row[k] + acc)
+        score = row[k] + acc
+        if doc.get("gain_weight", 0.0) != 0.0:
+            score += doc["gain_weight"] * float(state[52 + c])
+        out.append(score)
     return out
 
 
@@ -99,26 +102,31 @@ class PolicyFile(unittest.TestCase):
 
     def test_scores_are_rust_s_sums_to_the_bit(self):
         policy = Policy.load(SHIPPED)
-        values = (ctypes.c_float * 52)()
+        d = self.doc["input_dims"]
+        values = (ctypes.c_float * d)()
         for trial in range(200):
-            for j in range(52):
+            for j in range(d):
                 values[j] = ((trial * 53 + j * 17) % 101) / 100.0
             got = list(policy.scores(values))
             self.assertEqual(got, sequential_scores(self.doc, list(values)))
             self.assertEqual(policy.predict(values), got.index(max(got)))
 
     def test_bad_files_are_refused_naming_the_field(self):
+        d = self.doc["input_dims"]
+        no_gains = dict(self.doc["haf"], gains=False)
         for field, value, says in [
             ("format", "other", "`format`"),
             ("version", 2, "`version`"),
-            ("mean", [0.0] * 3, "`mean`: 3 numbers, expected 52"),
-            ("scale", [0.0] * 52, "`scale`: number 0 is not positive"),
+            ("mean", [0.0] * 3, f"`mean`: 3 numbers, expected {d}"),
+            ("scale", [0.0] * d, "`scale`: number 0 is not positive"),
             ("weights", "x", "`weights`: expected a list of 64 numbers"),
             ("weights", [[0.0] * 64], "`weights`: item 0 is [0.0"),
-            ("mean", ["0.5"] * 52, "`mean`: item 0 is '0.5', not a number"),
-            ("mean", [True] * 52, "`mean`: item 0 is True"),
+            ("mean", ["0.5"] * d, "`mean`: item 0 is '0.5', not a number"),
+            ("mean", [True] * d, "`mean`: item 0 is True"),
             ("input_dims", True, "`input_dims`: True, expected a positive integer"),
             ("version", 1.0, "`version`: 1.0"),
+            ("haf", no_gains, "`input_dims`: 60, but a state without the encoder's gains has 52"),
+            ("gain_weight", "0.4", "`gain_weight`: '0.4'"),
         ]:
             doc = dict(self.doc, **{field: value})
             with self.assertRaises(PolicyFileError) as e:
@@ -136,10 +144,10 @@ class PolicyFile(unittest.TestCase):
     def test_a_nan_score_never_wins_as_in_rust(self):
         policy = Policy.load(SHIPPED)
         policy.scores = lambda state: [1.0, math.nan, 2.0, math.nan, 0.0, 0.0, 0.0, 0.0]
-        self.assertEqual(policy.predict([0.0] * 52), 2)
+        self.assertEqual(policy.predict([0.0] * 60), 2)
         policy.scores = lambda state: [math.nan, 5.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0]
         # Rust starts from index 0 and a NaN compares false both ways.
-        self.assertEqual(policy.predict([0.0] * 52), 0)
+        self.assertEqual(policy.predict([0.0] * 60), 0)
 
     def test_a_path_that_is_not_a_regular_file_is_refused_at_once(self):
         fifo = os.path.join(tempfile.mkdtemp(), "fifo")

@@ -12,11 +12,16 @@ from vantage import messages as m  # noqa: E402
 
 
 class StateMsg(ctypes.Structure):
-    _fields_ = [("tag", m.Tag), ("values", ctypes.c_float * (m.STATE_LEN - 2))]
+    _fields_ = [
+        ("tag", m.Tag),
+        ("len", ctypes.c_uint32),
+        ("_pad", ctypes.c_uint32),
+        ("values", ctypes.c_float * (m.STATE_CAPACITY - 2)),
+    ]
 
     @staticmethod
     def type_name() -> str:
-        return "vantage.StateMsg.v1"
+        return "vantage.StateMsg.v2"
 
 
 def main() -> None:

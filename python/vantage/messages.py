@@ -11,6 +11,7 @@ import ctypes
 
 MAX_STAGES = 12
 STATE_LEN = 52
+STATE_CAPACITY = 60
 MAX_PLANS = 8
 TEXT_BYTES = 124
 
@@ -58,22 +59,26 @@ class Tag(ctypes.Structure):
 
 
 class StateMsg(ctypes.Structure):
-    """`vantage.StateMsg.v1`: 336 bytes, align 8 (docs/schemas.md)."""
+    """`vantage.StateMsg.v2`: 376 bytes, align 8 (docs/schemas.md)."""
 
     _fields_ = [
         ("tag", Tag),
-        ("values", (ctypes.c_float * STATE_LEN)),
+        ("len", ctypes.c_uint32),
+        ("_pad", ctypes.c_uint32),
+        ("values", (ctypes.c_float * STATE_CAPACITY)),
     ]
     # What Rust measured: size, alignment, (field, offset, size).
-    _layout_ = (336, 8, (
+    _layout_ = (376, 8, (
         ("tag", 0, 128),
-        ("values", 128, 208),
+        ("len", 128, 4),
+        ("_pad", 132, 4),
+        ("values", 136, 240),
     ))
 
     @staticmethod
     def type_name() -> str:
         """The cross-language type name iceoryx2 matches."""
-        return "vantage.StateMsg.v1"
+        return "vantage.StateMsg.v2"
 
 
 class DirectionReport(ctypes.Structure):

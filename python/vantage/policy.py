@@ -2,9 +2,11 @@
 ``actors/episode/src/policy.rs``, so it chooses the same direction for the
 same HAF state, bit for bit.
 
-The file (``policies/default.json``) standardises the 52 state values,
+The file (``policies/default.json``) standardises the state values,
 projects them (PCA then LDA as one matrix) and scores each of the 8
-directions linearly; the highest score wins, ties to the lower index. Rust
+directions linearly; with the encoder's gains (60 numbers), each
+direction's score adds ``gain_weight`` times its own gain (the numbers
+after the 52 HAF ones). The highest score wins, ties to the lower index. Rust
 sums each dot product left to right in f64; so does :meth:`Policy.scores`
 (one column of products at a time), because a BLAS dot product may add in
 another order and move a near-tie.
@@ -25,6 +27,7 @@ except ImportError as _missing:
 FORMAT = "vantage.policy"
 VERSION = 1
 CLASSES = 8
+STATE_LEN = 52
 
 
 def _is_int(v) -> bool:
@@ -87,6 +90,16 @@ class Policy:
         self.projection = arrays["projection"].reshape(d, k)
         self.weights = arrays["weights"].reshape(CLASSES, k + 1)
         self.haf = doc.get("haf")
+        # Beyond the paper: each direction's score adds gain_weight x its own
+        # information gain, the state's numbers after the 52 HAF ones.
+        gains = isinstance(self.haf, dict) and self.haf.get("gains") is True
+        want = STATE_LEN + CLASSES if gains else STATE_LEN
+        if d != want:
+            raise field("input_dims", f"{d}, but a state {'with' if gains else 'without'} the encoder's gains has {want} numbers")
+        self.gain_weight = doc.get("gain_weight", 0.0)
+        if not _is_number(self.gain_weight) or not np.isfinite(self.gain_weight) or (self.gain_weight != 0 and not gains):
+            raise field("gain_weight", f"{self.gain_weight!r}: a finite weight, and 0 unless the encoder's `gains` is set")
+        self.gain_weight = float(self.gain_weight)
 
     @classmethod
     def load(cls, path: str) -> "Policy":
@@ -118,7 +131,10 @@ class Policy:
         acc = np.zeros(CLASSES)
         for k in range(self.dims):
             acc += f[k] * self.weights[:, k]
-        return self.weights[:, self.dims] + acc
+        out = self.weights[:, self.dims] + acc
+        if self.gain_weight != 0.0:
+            out = out + self.gain_weight * x[STATE_LEN : STATE_LEN + CLASSES]
+        return out
 
     def predict(self, state) -> int:
         """The direction index with the highest score (ties to the lower).

@@ -6,7 +6,7 @@
 //! and the whole cycle, and can drop answers to superseded attempts.
 
 use crate::execution::{GraspPlan, MAX_PLANS};
-use crate::geometry::{Pose, STATE_LEN};
+use crate::geometry::{Pose, STATE_CAPACITY, STATE_LEN};
 use crate::trace::{Stage, MAX_STAGES};
 use crate::validate::{finite, in_range, Validate, ValidationError};
 use iceoryx2::prelude::ZeroCopySend;
@@ -316,31 +316,54 @@ impl Validate for GraspReport {
     }
 }
 
-/// Encoder to policy: the 52-number HAF state.
+/// Encoder to policy: the 52-number HAF state, or 60 numbers with the
+/// encoder's information gains.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("vantage.StateMsg.v1")]
+#[type_name("vantage.StateMsg.v2")]
 #[repr(C)]
 pub struct StateMsg {
     /// The fused cloud's tag, with the Encoder stamp added.
     pub tag: Tag,
+    /// How many of `values` are the state: [`STATE_LEN`], or
+    /// [`STATE_CAPACITY`] with the encoder's `gains`.
+    pub len: u32,
+    /// Explicit padding; senders write 0.
+    pub _pad: u32,
     /// The HAF values (docs/method.md section 7), all finite: 25 object then 25 unexplored cell
     /// heights (5 x 5 grids, index row * 5 + column; along a row world x, or the camera's
     /// right with the encoder's `frame = camera`), then delta theta in (-pi, pi] and delta
-    /// phi, radians.
-    pub values: [f32; STATE_LEN],
+    /// phi, radians; with gains, then each direction's information gain (0 to 1); 0 after `len`.
+    pub values: [f32; STATE_CAPACITY],
+}
+
+impl StateMsg {
+    /// The state: the first `len` values (`len` checked by validation).
+    pub fn state(&self) -> &[f32] {
+        &self.values[..(self.len as usize).min(STATE_CAPACITY)]
+    }
 }
 
 impl Default for StateMsg {
     fn default() -> Self {
         Self {
             tag: Tag::default(),
-            values: [0.0; STATE_LEN],
+            len: STATE_LEN as u32,
+            _pad: 0,
+            values: [0.0; STATE_CAPACITY],
         }
     }
 }
 
 impl Validate for StateMsg {
     fn validate(&self) -> Result<(), ValidationError> {
+        let len = self.len as usize;
+        if len != STATE_LEN && len != STATE_CAPACITY {
+            return Err(ValidationError::NotOneOf {
+                field: "len",
+                value: len as u64,
+                allowed: "52 (HAF) or 60 (HAF and gains)",
+            });
+        }
         finite("values", &self.values.map(f64::from))
     }
 }

@@ -86,3 +86,7 @@ pub struct CloudHeader {
 
 /// Length of the Height Accumulated Features state (docs/method.md section 7).
 pub const STATE_LEN: usize = 52;
+
+/// Room for the longest state: the HAF numbers, then one information gain
+/// per direction (the encoder's `gains`).
+pub const STATE_CAPACITY: usize = STATE_LEN + 8;

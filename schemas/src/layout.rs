@@ -148,7 +148,9 @@ pub fn messages() -> Vec<MessageLayout> {
         }),
         layout!(StateMsg {
             tag: Tag => "The fused cloud's tag, with the Encoder stamp added",
-            values: [f32; STATE_LEN] => "The HAF values (docs/method.md section 7), all finite: 25 object then 25 unexplored cell heights (5 x 5 grids, index row * 5 + column; along a row world x, or the camera's right with the encoder's `frame = camera`), then delta theta in (-pi, pi] and delta phi, radians",
+            len: u32 => "How many of `values` are the state: `STATE_LEN` (52), or `STATE_CAPACITY` (60) with the encoder's `gains` (validated)",
+            _pad: u32 => "Explicit padding; senders write 0",
+            values: [f32; STATE_CAPACITY] => "The HAF values (docs/method.md section 7), all finite: 25 object then 25 unexplored cell heights (5 x 5 grids, index row * 5 + column; along a row world x, or the camera's right with the encoder's `frame = camera`), then delta theta in (-pi, pi] and delta phi (the camera frame: phi), radians; with `gains`, then each direction's information gain, 0 to 1; 0 after `len`",
         }),
         layout!(DirectionReport {
             tag: Tag => "The state's tag, with the Policy stamp added",

@@ -30,7 +30,7 @@ pub use cycle::{
     Notice, NoticeReason, Probe, RequestKind, StateMsg, Tag, NOT_RECORDED,
 };
 pub use execution::{ExecutionFailure, ExecutionReport, GraspPlan, Text, MAX_PLANS, TEXT_BYTES};
-pub use geometry::{CloudHeader, Point, Pose, STATE_LEN};
+pub use geometry::{CloudHeader, Point, Pose, STATE_CAPACITY, STATE_LEN};
 pub use trace::{CloudReceipt, Stage, MAX_STAGES};
 pub use validate::{Validate, ValidationError};
 
@@ -94,5 +94,20 @@ mod tests {
         c.swap(10, 11);
         assert_ne!(checksum(&a), checksum(&c));
         assert_ne!(checksum(&a), checksum(&a[..1000]));
+    }
+
+    #[test]
+    fn a_state_is_52_or_60_numbers_and_says_which() {
+        let mut s = StateMsg::default();
+        assert!(s.validate().is_ok());
+        assert_eq!(s.state().len(), STATE_LEN);
+        s.len = STATE_CAPACITY as u32;
+        assert!(s.validate().is_ok());
+        assert_eq!(s.state().len(), 60);
+        s.len = 53;
+        let e = s.validate().unwrap_err().to_string();
+        assert!(e.contains("field `len` = 53"), "{e}");
+        s.len = u32::MAX;
+        assert!(s.validate().is_err());
     }
 }

@@ -5,12 +5,13 @@
 //! Python side checks against what ctypes computes (`vantage.check_layouts`).
 
 use crate::layout::MessageLayout;
-use crate::{Direction, Stage, MAX_PLANS, MAX_STAGES, STATE_LEN, TEXT_BYTES};
+use crate::{Direction, Stage, MAX_PLANS, MAX_STAGES, STATE_CAPACITY, STATE_LEN, TEXT_BYTES};
 
 /// The array lengths named in field types.
-const CONSTANTS: [(&str, usize); 4] = [
+const CONSTANTS: [(&str, usize); 5] = [
     ("MAX_STAGES", MAX_STAGES),
     ("STATE_LEN", STATE_LEN),
+    ("STATE_CAPACITY", STATE_CAPACITY),
     ("MAX_PLANS", MAX_PLANS),
     ("TEXT_BYTES", TEXT_BYTES),
 ];

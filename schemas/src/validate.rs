@@ -56,6 +56,15 @@ pub enum ValidationError {
         /// for `width * height`, the point count.
         actual: usize,
     },
+    /// A value that must be one of a few is none of them.
+    NotOneOf {
+        /// Name of the offending field.
+        field: &'static str,
+        /// The value received.
+        value: u64,
+        /// What it may be.
+        allowed: &'static str,
+    },
 }
 
 impl fmt::Display for ValidationError {
@@ -94,6 +103,11 @@ impl fmt::Display for ValidationError {
                 f,
                 "field `{field}` declares {declared} elements but the payload holds {actual}"
             ),
+            ValidationError::NotOneOf {
+                field,
+                value,
+                allowed,
+            } => write!(f, "field `{field}` = {value}: expected {allowed}"),
         }
     }
 }

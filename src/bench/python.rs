@@ -209,8 +209,9 @@ fn clouds_to(
     Ok(rec)
 }
 
-/// HAF-like states: heights in [0, 1], then the two view angles.
-fn states(count: usize) -> Vec<[f32; STATE_LEN]> {
+/// HAF-like states of `len` numbers (the shipped policy's): heights in
+/// [0, 1], the two view angles, then (with gains) eight gains in [0, 1].
+fn states(count: usize, len: usize) -> Vec<StateMsg> {
     let mut x = 0x2545_f491_4f6c_dd1du64;
     let mut unit = move || {
         x ^= x << 13;
@@ -220,12 +221,17 @@ fn states(count: usize) -> Vec<[f32; STATE_LEN]> {
     };
     (0..count)
         .map(|_| {
-            let mut s = [0.0f32; STATE_LEN];
-            for v in s.iter_mut().take(STATE_LEN - 2) {
-                *v = unit();
+            let mut s = StateMsg {
+                len: len as u32,
+                ..Default::default()
+            };
+            for (k, v) in s.values.iter_mut().enumerate().take(len) {
+                *v = match k {
+                    k if k == STATE_LEN - 2 => (unit() * 2.0 - 1.0) * std::f32::consts::PI,
+                    k if k == STATE_LEN - 1 => unit() * 1.2,
+                    _ => unit(),
+                };
             }
-            s[STATE_LEN - 2] = (unit() * 2.0 - 1.0) * std::f32::consts::PI;
-            s[STATE_LEN - 1] = unit() * 1.2;
             s
         })
         .collect()
@@ -236,7 +242,7 @@ fn policy_of(
     actor: Command,
     what: &str,
     run: &RunId,
-    states: &[[f32; STATE_LEN]],
+    states: &[StateMsg],
 ) -> anyhow::Result<(LatencyRecorder, Vec<u32>)> {
     let node = iox::node("bench-python-enc")?;
     let out: Publisher<StateMsg> =
@@ -246,16 +252,13 @@ fn policy_of(
     let peer = Peer::start(actor, what, run)?;
     let mut rec = LatencyRecorder::new();
     let mut chosen = Vec::with_capacity(states.len());
-    for (k, values) in states.iter().enumerate() {
+    for (k, state) in states.iter().enumerate() {
         let mut tag = Tag {
             episode: k as u32,
             ..Default::default()
         };
         tag.stamp(Stage::Encoder);
-        out.send(StateMsg {
-            tag,
-            values: *values,
-        })?;
+        out.send(StateMsg { tag, ..*state })?;
         let r = back
             .receive_timeout(TIMEOUT)?
             .ok_or_else(|| anyhow::anyhow!("{what}: no direction for state {k}"))?;
@@ -326,7 +329,8 @@ pub fn run(
             "rust_read_p50_us": rread * 1e3, "python_read_p50_us": pread * 1e3,
         }));
     }
-    let inputs = states(state_count.max(WARMUP + 10));
+    let shipped = vantage_episode::Policy::shipped()?;
+    let inputs = states(state_count.max(WARMUP + 10), shipped.input_dims);
     let mut policy_actor = Command::new(&exe);
     let policy_run = RunId::generate();
     policy_actor.args([

@@ -29,6 +29,12 @@ pub struct Args {
     /// or `camera` (turned with the camera's azimuth). Default: the encoder's.
     #[arg(long, value_enum)]
     frame: Option<FrameArg>,
+    /// Beyond the paper: each direction's information gain in the state (60
+    /// numbers; the encoder's `gains`): `true` or `false`. Fitted by the
+    /// cost regression only, so the default is `true` with --regress (the
+    /// encoder's default) and `false` without (the paper's classifier).
+    #[arg(long)]
+    gains: Option<bool>,
 }
 
 /// `--frame`'s values.
@@ -55,6 +61,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             FrameArg::Camera => HafFrame::Camera,
         };
     }
+    haf.gains = args.gains.unwrap_or(args.regress && haf.gains);
     let started = Instant::now();
     let policy = fit_dataset(&samples, haf, args.regress, args.seed)?;
     let r = &policy.report;

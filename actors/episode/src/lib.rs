@@ -16,6 +16,7 @@ mod error;
 pub mod execution;
 pub mod policy;
 mod setup;
+pub mod state;
 mod streams;
 
 pub use config::EpisodeConfig;

@@ -16,6 +16,14 @@ pub const POLICY_VERSION: u32 = 1;
 /// The number of classes: the eight directions.
 pub const CLASSES: usize = 8;
 
+/// The paper's state: 50 grid heights and the two view angles; a state
+/// with the encoder's `gains` has one gain per class after them.
+pub const STATE_HEIGHTS: usize = 52;
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
+}
+
 /// The shipped policy (policies/default.json), built into the binary so it
 /// works from any directory; docs/results.md says how it was made.
 pub const SHIPPED: &str = include_str!("../../../policies/default.json");
@@ -124,6 +132,11 @@ pub struct Policy {
     pub dims: usize,
     /// CLASSES x (dims + 1), row-major, the last column the bias.
     pub weights: Vec<f64>,
+    /// Beyond the paper, with the encoder's `gains`: each direction's score
+    /// adds this times its own gain (the state's numbers after the
+    /// [`STATE_HEIGHTS`]). 0 (and absent from the file) without.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub gain_weight: f64,
     /// How the fit went.
     pub report: TrainingReport,
 }
@@ -146,6 +159,10 @@ impl Policy {
         for (c, o) in out.iter_mut().enumerate() {
             let row = &self.weights[c * (self.dims + 1)..(c + 1) * (self.dims + 1)];
             *o = row[self.dims] + f.iter().zip(row).map(|(a, b)| a * b).sum::<f64>();
+            if self.gain_weight != 0.0 {
+                let gain = state.get(STATE_HEIGHTS + c).copied().unwrap_or(0.0);
+                *o += self.gain_weight * gain as f64;
+            }
         }
         out
     }
@@ -181,6 +198,19 @@ impl Policy {
             return Err(field("version", got));
         }
         let d = self.input_dims;
+        let state = vantage_perception::state_len(&self.haf);
+        if d != state {
+            let with = if self.haf.gains { "with" } else { "without" };
+            let got = format!("{d}, but a state {with} the encoder's gains has {state} numbers");
+            return Err(field("input_dims", got));
+        }
+        if !self.gain_weight.is_finite() || (self.gain_weight != 0.0 && !self.haf.gains) {
+            let got = format!(
+                "{}: a finite weight, and 0 unless the encoder's `gains` is set",
+                self.gain_weight
+            );
+            return Err(field("gain_weight", got));
+        }
         let expect = [
             ("mean", self.mean.len(), d),
             ("scale", self.scale.len(), d),
@@ -227,17 +257,30 @@ impl Policy {
             return Ok(());
         }
         let (mine, theirs) = (serde_json::to_value(self.haf), serde_json::to_value(haf));
-        let (Ok(serde_json::Value::Object(mine)), Ok(theirs)) = (mine, theirs) else {
+        let (Ok(serde_json::Value::Object(mine)), Ok(serde_json::Value::Object(theirs))) =
+            (mine, theirs)
+        else {
             let differ = format!("{:?} (encoder: {haf:?})", self.haf);
             return Err(PolicyError::Encoder {
                 origin: origin.to_string(),
                 differ,
             });
         };
-        let differ: Vec<String> = mine
-            .iter()
-            .filter(|(k, v)| theirs.get(k.as_str()) != Some(*v))
-            .map(|(k, v)| format!("{k} = {v} ({})", theirs[k.as_str()]))
+        // A setting at its default may be left out of either side's JSON
+        // (`gains` when false): compare both sides' keys.
+        let unset = serde_json::Value::Bool(false);
+        let mut keys: Vec<&String> = mine.keys().chain(theirs.keys()).collect();
+        keys.sort();
+        keys.dedup();
+        let differ: Vec<String> = keys
+            .into_iter()
+            .filter_map(|k| {
+                let (a, b) = (
+                    mine.get(k).unwrap_or(&unset),
+                    theirs.get(k).unwrap_or(&unset),
+                );
+                (a != b).then(|| format!("{k} = {a} ({b})"))
+            })
             .collect();
         Err(PolicyError::Encoder {
             origin: origin.to_string(),
@@ -313,6 +356,25 @@ mod tests {
         };
         let e = p.check_encoder(&other, "x").unwrap_err().to_string();
         assert!(e.contains("unexplored_scale = 1.5 (2.0)"), "{e}");
+        let toggled = HafConfig {
+            gains: !p.haf.gains,
+            ..p.haf
+        };
+        let e = p.check_encoder(&toggled, "x").unwrap_err().to_string();
+        assert!(
+            e.contains(&format!("gains = {} ({})", p.haf.gains, !p.haf.gains)),
+            "{e}"
+        );
+        // The state's length follows the encoder's gains, and a gain weight
+        // needs gains.
+        let mut wrong = p.clone();
+        wrong.haf.gains = !p.haf.gains;
+        let e = wrong.check("x").unwrap_err().to_string();
+        assert!(e.contains("field `input_dims`"), "{e}");
+        let mut weighted = p.clone();
+        weighted.gain_weight = if p.haf.gains { f64::INFINITY } else { 0.5 };
+        let e = weighted.check("x").unwrap_err().to_string();
+        assert!(e.contains("field `gain_weight`"), "{e}");
         // A diverged fit is never written.
         let mut bad = p.clone();
         bad.weights[3] = f64::NAN;
@@ -325,7 +387,9 @@ mod tests {
     #[test]
     fn the_shipped_policy_loads_and_a_damaged_one_names_its_field() {
         let p = Policy::shipped().unwrap();
-        assert_eq!(p.input_dims, 52);
+        // The camera frame with the information gains (docs/results.md).
+        assert_eq!((p.input_dims, p.haf.gains), (60, true));
+        assert!(p.gain_weight > 0.0);
         let mut doc: serde_json::Value = serde_json::from_str(SHIPPED).unwrap();
         doc["scale"][3] = serde_json::json!(0.0);
         let e = Policy::from_json(&doc.to_string(), "x.json").unwrap_err();

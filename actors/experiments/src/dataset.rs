@@ -10,7 +10,10 @@ use nalgebra::Point3;
 use serde::{Deserialize, Serialize};
 use std::io::{Read, Write};
 use std::path::Path;
+use vantage_episode::state::next_views;
+use vantage_episode::EpisodeConfig;
 use vantage_perception::{encode, FusionOutput, HafConfig, Plane, P3};
+use vantage_scene::viewsphere::{View, Viewsphere};
 
 /// The first 16 bytes of every dataset file.
 pub const MAGIC: &[u8; 16] = b"VANTAGE-DATASET\n";
@@ -104,8 +107,9 @@ pub struct Sample {
 }
 
 impl Sample {
-    /// The HAF state of this sample under `haf`.
-    pub fn state(&self, haf: &HafConfig) -> Vec<f32> {
+    /// The HAF state of this sample under `haf`; `episode`'s viewsphere
+    /// and camera place the next views for the encoder's `gains`.
+    pub fn state(&self, haf: &HafConfig, episode: &EpisodeConfig) -> Vec<f32> {
         let r = &self.record;
         let fused = FusionOutput {
             object: self.object.clone(),
@@ -118,7 +122,13 @@ impl Sample {
             first_centroid: Point3::from(r.first_centroid),
             frames: 0,
         };
-        encode(&fused, r.view, r.start, haf)
+        let sphere = Viewsphere::new(fused.first_centroid.cast::<f64>(), episode.viewsphere);
+        let view = View {
+            theta_rad: r.view[0],
+            phi_rad: r.view[1],
+        };
+        let next = next_views(&sphere, &view, &episode.camera);
+        encode(&fused, r.view, r.start, haf, &next)
     }
 }
 

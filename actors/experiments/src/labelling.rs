@@ -312,26 +312,35 @@ mod tests {
             }
         }
         assert!(!a.object.is_empty() && !a.unexplored.is_empty());
-        assert_eq!(a.state(&config.haf).len(), 52);
+        // The default encoder's state: 52 HAF numbers and 8 gains in [0, 1].
+        let state = a.state(&config.haf, &config);
+        assert_eq!(state.len(), 60);
+        assert!(state[52..].iter().all(|g| (0.0..=1.0).contains(g)));
+        assert!(
+            state[52..].contains(&1.0),
+            "some view reveals most: {state:?}"
+        );
 
         // Walks that follow a policy: the same sample state (walks come after
         // it), labels still consistent and deterministic.
         let states: Vec<Vec<f32>> = (0..16)
             .map(|i| {
-                (0..52)
+                (0..60)
                     .map(|j| ((i * 7 + j * 3) % 11) as f32 / 11.0)
                     .collect()
             })
             .collect();
         let labels: Vec<usize> = (0..16).map(|i| i % 8).collect();
-        let policy = crate::learn::fit(
+        let costs: Vec<[f64; 8]> = labels
+            .iter()
+            .map(|&l| std::array::from_fn(|k| if k == l { 1.0 } else { 3.0 }))
+            .collect();
+        let policy = crate::learn::fit_with(
             &states,
             &labels,
+            Some(&costs),
             config.haf,
-            &crate::learn::FitOptions {
-                iterations: 50,
-                ..Default::default()
-            },
+            &crate::learn::FitOptions::default(),
             1,
         )
         .unwrap();

@@ -7,7 +7,9 @@
 use crate::ExperimentError;
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
 use serde::{Deserialize, Serialize};
-use vantage_episode::policy::{Policy, TrainingReport, CLASSES, POLICY_FORMAT, POLICY_VERSION};
+use vantage_episode::policy::{
+    Policy, TrainingReport, CLASSES, POLICY_FORMAT, POLICY_VERSION, STATE_HEIGHTS,
+};
 use vantage_perception::HafConfig;
 use vantage_scene::rng::Rng;
 
@@ -189,6 +191,52 @@ fn ridge_costs(f: &DMatrix<f64>, costs: &[[f64; CLASSES]], l2: f64) -> DMatrix<f
     w
 }
 
+/// As [`ridge_costs`], with one more weight shared by every direction: on
+/// its own gain (the state's numbers after the 52 heights), so that a
+/// direction's score is its regression plus `gain_weight` x its gain.
+fn ridge_costs_with_gains(
+    f: &DMatrix<f64>,
+    states: &[Vec<f32>],
+    costs: &[[f64; CLASSES]],
+    l2: f64,
+) -> (DMatrix<f64>, f64) {
+    let (n, d) = (f.nrows(), f.ncols());
+    // Unknowns: CLASSES blocks of (d weights, bias), then the gain weight.
+    let m = CLASSES * (d + 1) + 1;
+    let mut xtx = DMatrix::<f64>::zeros(m, m);
+    let mut xty = DVector::<f64>::zeros(m);
+    let mut row = DVector::<f64>::zeros(m);
+    for i in 0..n {
+        for c in 0..CLASSES {
+            row.fill(0.0);
+            let b = c * (d + 1);
+            for j in 0..d {
+                row[b + j] = f[(i, j)];
+            }
+            row[b + d] = 1.0;
+            row[m - 1] = states[i][STATE_HEIGHTS + c] as f64;
+            xtx.ger(1.0, &row, &row, 1.0);
+            xty.axpy(-costs[i][c], &row, 1.0);
+        }
+    }
+    for c in 0..CLASSES {
+        for j in 0..d {
+            let k = c * (d + 1) + j;
+            xtx[(k, k)] += l2 * n as f64;
+        }
+    }
+    let mut w = DMatrix::<f64>::zeros(CLASSES, d + 1);
+    let Some(sol) = xtx.cholesky().map(|ch| ch.solve(&xty)) else {
+        return (w, 0.0);
+    };
+    for c in 0..CLASSES {
+        for j in 0..=d {
+            w[(c, j)] = sol[c * (d + 1) + j];
+        }
+    }
+    (w, sol[m - 1])
+}
+
 fn softmax(scores: impl Iterator<Item = f64>) -> Vec<f64> {
     let s: Vec<f64> = scores.collect();
     let max = s.iter().copied().fold(f64::NEG_INFINITY, f64::max);
@@ -206,7 +254,8 @@ pub fn fit_dataset(
     regress: bool,
     seed: u64,
 ) -> Result<Policy, ExperimentError> {
-    let states: Vec<Vec<f32>> = samples.iter().map(|s| s.state(&haf)).collect();
+    let episode = vantage_episode::EpisodeConfig::new();
+    let states: Vec<Vec<f32>> = samples.iter().map(|s| s.state(&haf, &episode)).collect();
     let labels: Vec<usize> = samples.iter().map(|s| s.record.label).collect();
     let cost = |s: &crate::dataset::Sample, k: usize| {
         s.record.steps[k] as f64 - s.record.qualities[k] as f64 / 1000.0
@@ -333,14 +382,27 @@ fn fit_once(
         })
         .collect();
     let xs = DMatrix::from_fn(n, d, |i, j| (x[(i, j)] - mean[j]) / scale[j]);
-    let p = pca(&xs, opts.variance);
-    let z = &xs * &p.components;
+    // The gains are not projected: each enters its own direction's score
+    // with one shared weight, so PCA and LDA see the paper's 52 numbers.
+    let projected = if haf.gains { STATE_HEIGHTS } else { d };
+    let xh = xs.columns(0, projected).into_owned();
+    let p = pca(&xh, opts.variance);
+    let z = &xh * &p.components;
     let l = lda(&z, labels, opts.lda_ridge);
-    let projection = &p.components * &l;
+    let mut projection = DMatrix::<f64>::zeros(d, l.ncols());
+    projection
+        .rows_mut(0, projected)
+        .copy_from(&(&p.components * &l));
     let f = &xs * &projection;
-    let w = match costs {
-        None => logistic(&f, labels, opts),
-        Some(c) => ridge_costs(&f, c, opts.l2),
+    let (w, gain_weight) = match (costs, haf.gains) {
+        (None, false) => (logistic(&f, labels, opts), 0.0),
+        (Some(c), false) => (ridge_costs(&f, c, opts.l2), 0.0),
+        (Some(c), true) => ridge_costs_with_gains(&f, states, c, opts.l2),
+        (None, true) => {
+            return Err(ExperimentError::Training(
+                "a state with gains is fitted by cost regression only (train --regress)".into(),
+            ))
+        }
     };
     let dims = projection.ncols();
     let mut label_counts = vec![0; CLASSES];
@@ -358,6 +420,7 @@ fn fit_once(
         projection: row_major(&projection),
         dims,
         weights: row_major(&w),
+        gain_weight,
         report: TrainingReport {
             samples: n,
             label_counts,
@@ -395,15 +458,9 @@ mod tests {
         let mut states = vec![vec![0.5f32; 52]; 10];
         states[7][3] = f32::INFINITY;
         let labels: Vec<usize> = (0..10).map(|i| i % 2).collect();
-        let e = fit(
-            &states,
-            &labels,
-            HafConfig::default(),
-            &FitOptions::default(),
-            0,
-        )
-        .unwrap_err()
-        .to_string();
+        let e = fit(&states, &labels, paper(), &FitOptions::default(), 0)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("sample 7: state number 3 is not finite"), "{e}");
     }
 
@@ -486,6 +543,14 @@ mod tests {
         (states, labels)
     }
 
+    /// The paper's 52-number state (the encoder's default adds the gains).
+    fn paper() -> HafConfig {
+        HafConfig {
+            gains: false,
+            ..HafConfig::default()
+        }
+    }
+
     #[test]
     fn the_pipeline_learns_separable_classes_and_reloads_identically() {
         let (states, labels) = blobs(3);
@@ -493,7 +558,7 @@ mod tests {
             iterations: 500,
             ..FitOptions::default()
         };
-        let p = fit(&states, &labels, HafConfig::default(), &opts, 9).unwrap();
+        let p = fit(&states, &labels, paper(), &opts, 9).unwrap();
         assert!(p.report.train_accuracy > 0.9, "{:?}", p.report);
         assert!(p.report.cv_accuracy > 0.85, "{:?}", p.report);
         assert!(p.dims <= 7);
@@ -507,7 +572,7 @@ mod tests {
             assert_eq!(p.predict(s), q.predict(s));
         }
         // The same data and seed fit the same policy.
-        let again = fit(&states, &labels, HafConfig::default(), &opts, 9).unwrap();
+        let again = fit(&states, &labels, paper(), &opts, 9).unwrap();
         assert_eq!(p, again);
 
         // Cost regression: each blob's own direction is cheap, the rest dear.
@@ -515,15 +580,7 @@ mod tests {
             .iter()
             .map(|&l| std::array::from_fn(|k| if k == l { 1.0 } else { 5.0 }))
             .collect();
-        let r = fit_with(
-            &states,
-            &labels,
-            Some(&costs),
-            HafConfig::default(),
-            &opts,
-            9,
-        )
-        .unwrap();
+        let r = fit_with(&states, &labels, Some(&costs), paper(), &opts, 9).unwrap();
         assert_eq!(r.report.objective.as_deref(), Some("regress"));
         assert!(r.report.cv_accuracy > 0.85, "{:?}", r.report);
         assert!(p.report.objective.is_none());
@@ -543,5 +600,54 @@ mod tests {
             .to_string();
         assert!(e.contains("missing.json"), "{e}");
         std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn with_gains_the_direction_the_gains_favour_wins_where_the_heights_say_nothing() {
+        // Heights that carry no information (noise); the cheap direction is
+        // the one with the largest gain. The fit must put its weight on the
+        // gains, and then choose by them on states it never saw.
+        let mut rng = Rng::new(4);
+        let haf = HafConfig {
+            gains: true,
+            ..HafConfig::default()
+        };
+        let state = |rng: &mut Rng, best: usize| -> Vec<f32> {
+            let mut s: Vec<f32> = (0..STATE_HEIGHTS).map(|_| rng.uniform() as f32).collect();
+            s.extend((0..CLASSES).map(|k| {
+                if k == best {
+                    1.0
+                } else {
+                    0.3 * rng.uniform() as f32
+                }
+            }));
+            s
+        };
+        let labels: Vec<usize> = (0..400).map(|i| i % CLASSES).collect();
+        let states: Vec<Vec<f32>> = labels.iter().map(|&l| state(&mut rng, l)).collect();
+        let costs: Vec<[f64; CLASSES]> = labels
+            .iter()
+            .map(|&l| std::array::from_fn(|k| if k == l { 1.0 } else { 4.0 }))
+            .collect();
+        let opts = FitOptions::default();
+        let p = fit_with(&states, &labels, Some(&costs), haf, &opts, 2).unwrap();
+        assert_eq!(p.input_dims, 60);
+        assert!(p.gain_weight > 0.5, "gain weight {}", p.gain_weight);
+        // The projection leaves the gains out: PCA and LDA saw the 52 heights.
+        assert!(p.projection[STATE_HEIGHTS * p.dims..]
+            .iter()
+            .all(|&w| w == 0.0));
+        let right = (0..80)
+            .filter(|&i| {
+                let best = (i * 3) % CLASSES;
+                p.predict(&state(&mut rng, best)).index() == best
+            })
+            .count();
+        assert!(right >= 76, "{right} of 80");
+        // A classifier is not fitted on gains, and says so.
+        let e = fit(&states, &labels, haf, &opts, 2)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("train --regress"), "{e}");
     }
 }

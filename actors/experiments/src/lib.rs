@@ -31,6 +31,7 @@ pub use report::{EvalReport, EvalSetup, MethodReport};
 
 use serde::{Deserialize, Serialize};
 use vantage_episode::execution::explore_on;
+use vantage_episode::state::next_views;
 pub use vantage_episode::EpisodeConfig;
 use vantage_episode::{
     depth_view, end_after, initial_sphere, scene_at, settle_trial, EpisodeEnd, Stream,
@@ -199,10 +200,13 @@ impl Explorer {
         self.fusion = Fusion::new(config.fusion);
     }
 
-    /// The 52-number state of `fused` seen from the current view.
+    /// The state of `fused` seen from the current view (52 numbers, 60 with
+    /// the encoder's `gains`).
     pub fn state(&self, fused: &FusionOutput, config: &EpisodeConfig) -> Vec<f32> {
         let angles = |v: &View| [v.theta_rad, v.phi_rad];
-        encode(fused, angles(&self.view), angles(&self.start), &config.haf)
+        let next = next_views(&self.sphere, &self.view, &config.camera);
+        let (view, start) = (angles(&self.view), angles(&self.start));
+        encode(fused, view, start, &config.haf, &next)
     }
 }
 

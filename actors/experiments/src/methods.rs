@@ -4,10 +4,11 @@
 
 use crate::ExperimentError;
 use crate::{EpisodeConfig, Explorer, Look, Trial};
-use nalgebra::Point3;
 use std::sync::Arc;
 pub use vantage_episode::baselines::{heuristic_direction, random_direction, HEURISTIC};
+use vantage_episode::state::next_views;
 use vantage_episode::Policy;
+use vantage_perception::gain::revealed;
 use vantage_schemas::Direction;
 
 /// What a method sees when it chooses a move.
@@ -71,65 +72,10 @@ impl Method for PolicyMethod {
 }
 
 /// Information gain: the direction whose next view would reveal the most
-/// unexplored points. Each candidate view is simulated by projecting the
-/// unexplored cloud into it, behind a depth buffer of the measured object
-/// points (what is known to be solid hides what lies behind it).
-pub struct InfoGainMethod {
-    /// Columns of the simulated views, pixels (default 80; a coarse image is enough to count).
-    pub width: usize,
-    /// Rows of the simulated views, pixels (default 60).
-    pub height: usize,
-}
-
-impl Default for InfoGainMethod {
-    fn default() -> Self {
-        Self {
-            width: 80,
-            height: 60,
-        }
-    }
-}
-
-impl InfoGainMethod {
-    /// How many unexplored points a camera at `pose` (camera into world) would reveal.
-    pub fn revealed(
-        &self,
-        obs: &Observation,
-        pose: &nalgebra::Isometry3<f64>,
-        voxel: f32,
-    ) -> usize {
-        let cam = pose.cast::<f32>().inverse();
-        let c = obs.config.camera;
-        let (w, h) = (self.width, self.height);
-        let fx = w as f32 / 2.0 / (c.hfov_deg.to_radians() / 2.0).tan();
-        let fy = h as f32 / 2.0 / (c.vfov_deg.to_radians() / 2.0).tan();
-        let project = |p: &Point3<f32>| -> Option<(usize, f32)> {
-            let q = cam * p;
-            if q.z < c.min_range_m || q.z > c.max_range_m {
-                return None;
-            }
-            let u = (q.x / q.z * fx + w as f32 / 2.0).floor();
-            let v = (q.y / q.z * fy + h as f32 / 2.0).floor();
-            if u < 0.0 || v < 0.0 || u >= w as f32 || v >= h as f32 {
-                return None;
-            }
-            Some((v as usize * w + u as usize, q.z))
-        };
-        let mut zbuf = vec![f32::INFINITY; w * h];
-        for p in &obs.look.fused.object {
-            if let Some((k, z)) = project(p) {
-                zbuf[k] = zbuf[k].min(z);
-            }
-        }
-        obs.look
-            .fused
-            .unexplored
-            .iter()
-            .filter_map(project)
-            .filter(|&(k, z)| z <= zbuf[k] + voxel)
-            .count()
-    }
-}
+/// unexplored points ([`vantage_perception::gain::revealed`]: the unexplored
+/// cloud projected into the view behind a depth buffer of the measured
+/// object points), on the encoder's 80 x 60 counting image.
+pub struct InfoGainMethod;
 
 impl Method for InfoGainMethod {
     fn name(&self) -> &str {
@@ -138,14 +84,12 @@ impl Method for InfoGainMethod {
     fn choose(&mut self, obs: &Observation) -> Direction {
         let ex = obs.explorer;
         let voxel = obs.config.fusion.voxel_size_m;
+        // Only views the camera can take (reach is checked when moving).
+        let next = next_views(&ex.sphere, &ex.view, &obs.config.camera);
         let mut best: Option<(usize, Direction)> = None;
-        for d in Direction::ALL {
-            let to = ex.sphere.step(&ex.view, d);
-            // Only views the camera can take (reach is checked when moving).
-            if !ex.sphere.in_workspace(&to) {
-                continue;
-            }
-            let n = self.revealed(obs, &ex.sphere.camera_pose(&to), voxel);
+        for (d, pose) in Direction::ALL.into_iter().zip(&next.world_to_camera) {
+            let Some(pose) = pose else { continue };
+            let n = revealed(&obs.look.fused, pose, &next.camera, voxel, None);
             if best.is_none_or(|(m, _)| n > m) {
                 best = Some((n, d));
             }
@@ -215,7 +159,7 @@ impl MethodSet {
         match name {
             "random" => Some(Box::new(RandomMethod)),
             "heuristic" => Some(Box::new(HeuristicMethod)),
-            "infogain" => Some(Box::new(InfoGainMethod::default())),
+            "infogain" => Some(Box::new(InfoGainMethod)),
             "policy" => self
                 .policy
                 .clone()

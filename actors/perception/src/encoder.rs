@@ -1,6 +1,7 @@
 //! The state vector (docs/method.md section 7): Height Accumulated Features.
 
 use crate::fusion::FusionOutput;
+use crate::gain::{gains, NextViews};
 use crate::P3;
 use serde::{Deserialize, Serialize};
 
@@ -43,6 +44,21 @@ pub struct HafConfig {
     /// The grids' axes: `world` (the paper's) or `camera`.
     #[serde(default = "HafFrame::legacy")]
     pub frame: HafFrame,
+    /// Beyond the paper: append each direction's information gain (8
+    /// numbers, [`crate::gain::gains`]) to the state, 60 numbers in all.
+    /// A policy file written before it existed has none.
+    #[serde(default)]
+    pub gains: bool,
+    /// With `gains`: only unexplored points within this distance of the
+    /// object cloud's box are counted, metres (default 0.04, half the
+    /// gripper's 80 mm stroke: where a hidden face that pairs with a seen
+    /// one can be).
+    #[serde(default = "default_gain_margin")]
+    pub gain_margin_m: f32,
+}
+
+fn default_gain_margin() -> f32 {
+    0.04
 }
 
 impl Default for HafConfig {
@@ -53,6 +69,10 @@ impl Default for HafConfig {
             // The shipped policy's (docs/results.md, "A state in the
             // camera's frame").
             frame: HafFrame::Camera,
+            // The shipped policy's (docs/results.md, "Information gain in
+            // the state").
+            gains: true,
+            gain_margin_m: default_gain_margin(),
         }
     }
 }
@@ -108,14 +128,34 @@ fn grid(
 /// The 52-number state: 25 object heights, 25 unexplored heights, then the
 /// camera's displacement on the viewsphere since the episode's start
 /// (delta theta wrapped into (-pi, pi], delta phi; in the camera frame phi
-/// itself), radians. `view` and
-/// `start` are (theta, phi) of the current and the first view.
+/// itself), radians; with `gains`, then the eight directions' gains from
+/// `next`. `view` and `start` are (theta, phi) of the current and the
+/// first view.
 pub fn encode(
     fused: &FusionOutput,
     view: [f64; 2],
     start: [f64; 2],
     config: &HafConfig,
+    next: &NextViews,
 ) -> Vec<f32> {
+    let mut state = heights(fused, view, start, config);
+    if config.gains {
+        state.extend(gains(fused, next, config.gain_margin_m));
+    }
+    state
+}
+
+/// The state's numbers under `config`: 52, or 60 with `gains`.
+pub fn state_len(config: &HafConfig) -> usize {
+    if config.gains {
+        60
+    } else {
+        52
+    }
+}
+
+/// The paper's 52 numbers.
+fn heights(fused: &FusionOutput, view: [f64; 2], start: [f64; 2], config: &HafConfig) -> Vec<f32> {
     let n = config.cells;
     let obj = &fused.object;
     let (cx, cy) = if obj.is_empty() {
@@ -215,7 +255,7 @@ mod tests {
         // The top face of a 10 x 10 cm box, 5 cm tall, centred at (0.2, -0.1):
         // the grid's side is 10 cm, every cell holds 0.05 / 0.10 = 0.5.
         let f = fused(box_cloud(0.2, -0.1, 0.1, 0.1, 0.05, 0.005), vec![]);
-        let s = encode(&f, [0.3, -0.2], [0.0, 0.0], &world());
+        let s = heights(&f, [0.3, -0.2], [0.0, 0.0], &world());
         assert_eq!(s.len(), 52);
         for (k, v) in s[..25].iter().enumerate() {
             assert!((v - 0.5).abs() < 1e-4, "cell {k}: {v}");
@@ -226,7 +266,7 @@ mod tests {
         let mut tall = box_cloud(0.2, -0.1, 0.1, 0.1, 0.05, 0.005);
         tall.retain(|p| p.x < 0.2 - 0.01);
         tall.extend(box_cloud(0.225, -0.1, 0.05, 0.1, 0.10, 0.005));
-        let s2 = encode(
+        let s2 = heights(
             &fused(tall.clone(), vec![]),
             [0.0, 0.0],
             [0.0, 0.0],
@@ -241,7 +281,7 @@ mod tests {
         );
         // Scaling the whole scene by 3 leaves the state unchanged.
         let scaled: Vec<P3> = tall.iter().map(|p| Point3::from(p.coords * 3.0)).collect();
-        let s3 = encode(&fused(scaled, vec![]), [0.0, 0.0], [0.0, 0.0], &world());
+        let s3 = heights(&fused(scaled, vec![]), [0.0, 0.0], [0.0, 0.0], &world());
         for (a, b) in s2.iter().zip(&s3) {
             assert!((a - b).abs() < 1e-4, "{a} vs {b}");
         }
@@ -250,7 +290,7 @@ mod tests {
     #[test]
     fn delta_theta_wraps() {
         let f = fused(box_cloud(0.0, 0.0, 0.05, 0.05, 0.02, 0.005), vec![]);
-        let s = encode(
+        let s = heights(
             &f,
             [1.5 * std::f64::consts::TAU + 0.1, 0.0],
             [0.0, 0.0],
@@ -263,7 +303,7 @@ mod tests {
             s[50]
         );
         // A small negative change stays as it is.
-        let s = encode(&f, [-0.3, 0.2], [0.0, 0.0], &world());
+        let s = heights(&f, [-0.3, 0.2], [0.0, 0.0], &world());
         assert!((s[50] + 0.3).abs() < 1e-6 && (s[51] - 0.2).abs() < 1e-6);
     }
 
@@ -287,14 +327,14 @@ mod tests {
             frame: HafFrame::Camera,
             ..HafConfig::default()
         };
-        let before = encode(
+        let before = heights(
             &fused(scene.clone(), hole.clone()),
             [t0, 0.8],
             [t0, 0.8],
             &camera,
         );
         let after_fused = fused(turn(&scene, a), turn(&hole, a));
-        let after = encode(
+        let after = heights(
             &after_fused,
             [t0 + a as f64, 0.8],
             [t0 + a as f64, 0.8],
@@ -306,8 +346,8 @@ mod tests {
         }
         // World-aligned grids see the turned scene differently.
         let w = world();
-        let w0 = encode(&fused(scene, hole), [t0, 0.8], [t0, 0.8], &w);
-        let w1 = encode(&after_fused, [t0 + a as f64, 0.8], [t0 + a as f64, 0.8], &w);
+        let w0 = heights(&fused(scene, hole), [t0, 0.8], [t0, 0.8], &w);
+        let w1 = heights(&after_fused, [t0 + a as f64, 0.8], [t0 + a as f64, 0.8], &w);
         assert!(w0.iter().zip(&w1).any(|(b, t)| (b - t).abs() > 1e-2));
     }
 

@@ -8,13 +8,15 @@
 
 pub mod encoder;
 pub mod fusion;
+pub mod gain;
 pub mod grasp;
 mod hash;
 mod kdtree;
 mod settings;
 
-pub use encoder::{encode, HafConfig, HafFrame};
+pub use encoder::{encode, state_len, HafConfig, HafFrame};
 pub use fusion::{Fusion, FusionConfig, FusionError, FusionOutput, Plane};
+pub use gain::{GainCamera, NextViews};
 pub use grasp::{synthesize, Grasp, GraspConfig, GraspError};
 pub use settings::SettingError;
 

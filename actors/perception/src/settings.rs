@@ -182,6 +182,7 @@ impl HafConfig {
             &[
                 ("cells", self.cells as f64, 5.0, 5.0),
                 ("unexplored_scale", self.unexplored_scale as f64, 0.1, 10.0),
+                ("gain_margin_m", self.gain_margin_m as f64, 0.0, 1.0),
             ],
         )
     }

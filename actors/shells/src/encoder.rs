@@ -1,18 +1,25 @@
-//! The encoder actor: the 52-number HAF state of each fused cloud, for the
-//! policy.
+//! The encoder actor: the 52-number HAF state of each fused cloud (60 with
+//! each direction's information gain), for the policy.
 
 use crate::config_params;
 use crate::shell::{Actor, Ports};
 use crate::wire::fused_output;
 use crate::{topics, ActorKind, ShellError};
+use vantage_episode::state::next_views;
+use vantage_episode::EpisodeConfig;
 use vantage_perception::{encode, HafConfig};
 use vantage_runtime::descriptor::{ParamSpec, Params};
 use vantage_runtime::port::{Publisher, SliceSubscriber};
+use vantage_scene::viewsphere::{View, Viewsphere};
 use vantage_schemas::{Cloud, FusedHeader, Point, Stage, StateMsg};
 
 /// The encoder actor.
 pub struct Encoder {
     config: HafConfig,
+    /// The viewsphere and camera the gains' next views are placed with:
+    /// the defaults, as the motion actor's sphere (a sensor given another
+    /// field of view is counted with the default one).
+    episode: EpisodeConfig,
     states: Publisher<StateMsg>,
 }
 
@@ -22,7 +29,7 @@ impl Actor for Encoder {
 
     fn describe() -> (&'static str, Vec<ParamSpec>) {
         (
-            "the 52-number HAF state of the fused cloud",
+            "the 52-number HAF state of the fused cloud (60 with `gains`)",
             config_params::specs::<HafConfig>("HAF encoder (docs/method.md section 7)"),
         )
     }
@@ -33,6 +40,7 @@ impl Actor for Encoder {
         let fused = ports.cloud_subscriber(topics::FUSED, topics::cloud_topic())?;
         let encoder = Encoder {
             config,
+            episode: EpisodeConfig::new(),
             states: ports.publisher(topics::STATE, topics::small_topic())?,
         };
         Ok((fused, encoder))
@@ -41,15 +49,22 @@ impl Actor for Encoder {
     fn handle(&mut self, cloud: Cloud<'_, FusedHeader>) -> Result<(), ShellError> {
         let c = &cloud.header().camera;
         // The view relative to the episode's start: the state the policy learned on.
-        let values = encode(&fused_output(&cloud), c.view_rad, c.start_rad, &self.config);
+        let fused = fused_output(&cloud);
+        let sphere = Viewsphere::new(fused.first_centroid.cast::<f64>(), self.episode.viewsphere);
+        let view = View {
+            theta_rad: c.view_rad[0],
+            phi_rad: c.view_rad[1],
+        };
+        let next = next_views(&sphere, &view, &self.episode.camera);
+        let values = encode(&fused, c.view_rad, c.start_rad, &self.config, &next);
         let mut msg = StateMsg {
             tag: cloud.header().tag,
+            len: values.len() as u32,
             ..Default::default()
         };
         msg.tag.stamp(Stage::Encoder);
-        for (slot, v) in msg.values.iter_mut().zip(values) {
-            *slot = v;
-        }
+        // encode gives 52 or 60 numbers, as StateMsg holds.
+        msg.values[..values.len()].copy_from_slice(&values);
         Ok(self.states.send(msg)?)
     }
 }

@@ -84,6 +84,15 @@ pub enum ShellError {
     /// restarted); the supervisor re-issues from the start.
     #[error("a cycle of an episode not started here (waiting for its start)")]
     NotStarted,
+    /// A state of another length than the policy reads (an encoder with
+    /// or without `gains` that the launcher could not check).
+    #[error("a state of {got} numbers; the policy reads {expected} (the encoder's `gains` must be as the policy was trained)")]
+    StateLength {
+        /// The state message's `len`.
+        got: usize,
+        /// The policy's `input_dims`.
+        expected: usize,
+    },
     /// Every direction from the current view is refused.
     #[error("no valid move from this view")]
     NoMove,

@@ -119,7 +119,16 @@ impl Actor for Policy {
     fn handle(&mut self, state: StateMsg) -> Result<(), ShellError> {
         let step = state.tag.cycle as usize;
         let direction: Direction = match (&self.model, self.method) {
-            (Some(model), _) => model.predict(&state.values),
+            (Some(model), _) => {
+                let values = state.state();
+                if values.len() != model.input_dims {
+                    return Err(ShellError::StateLength {
+                        got: values.len(),
+                        expected: model.input_dims,
+                    });
+                }
+                model.predict(values)
+            }
             (None, Method::Random) => random_direction(state.tag.seed, step),
             (None, _) => heuristic_direction(step),
         };
