@@ -99,6 +99,9 @@ pub fn run(
     rounds: usize,
 ) -> anyhow::Result<()> {
     let dir = std::env::temp_dir().join(format!("vantage-bench-shards-{}", std::process::id()));
+    // Ctrl-C ends the shards (they share the terminal's signal) and then
+    // this process, through the clean-up below instead of around it.
+    vantage_runtime::signal::install_termination_handler();
     let result = measure(&dir, split, trials, samples, rounds);
     std::fs::remove_dir_all(&dir).ok();
     let bench = result?;
@@ -162,6 +165,7 @@ fn command(
     out: &Path,
     shard: Option<(usize, usize)>,
 ) -> anyhow::Result<Command> {
+    interrupted()?;
     let mut cmd = Command::new(std::env::current_exe()?);
     cmd.args((work.args)(out)).args(["--threads", "1"]);
     if let Some((i, n)) = shard {
@@ -182,8 +186,17 @@ fn command(
     Ok(cmd)
 }
 
+/// An error once SIGINT or SIGTERM has come: nothing more is started.
+fn interrupted() -> anyhow::Result<()> {
+    if vantage_runtime::signal::termination_requested() {
+        anyhow::bail!("interrupted (SIGINT or SIGTERM): the bench's folder is removed");
+    }
+    Ok(())
+}
+
 fn finish(child: Child, what: &str) -> anyhow::Result<()> {
     let out = child.wait_with_output()?;
+    interrupted()?;
     if !out.status.success() {
         anyhow::bail!("{what} failed: {}", String::from_utf8_lossy(&out.stderr));
     }
@@ -281,6 +294,7 @@ fn run_queued(
 
 /// Merges a round's shards into `target`.
 fn merge(parts: Vec<PathBuf>, target: &Path, name: &str) -> anyhow::Result<()> {
+    interrupted()?;
     let out = Command::new(std::env::current_exe()?)
         .arg("merge")
         .args(&parts)

@@ -185,7 +185,17 @@ pub fn run(opts: &RunOptions) -> Result<RunReport, SupervisorError> {
         )));
     }
     let run = share.as_ref().map_or(generated, |s| s.run.clone());
-    let bridge = share.as_ref().map(crate::hosts::start_bridge).transpose()?;
+    let bridge = match share.as_ref().map(crate::hosts::start_bridge).transpose() {
+        Ok(bridge) => bridge,
+        Err(e) => {
+            // Nothing ran: a new run's folder is left without its plan, so
+            // the same --out with other options is not refused afterwards.
+            if opts.resume.is_none() && p.recorded.done.is_empty() {
+                std::fs::remove_file(p.out.join("run.json")).ok();
+            }
+            return Err(e);
+        }
+    };
     let local = match &share {
         Some(share) => crate::hosts::local_part(&p.desc, share),
         None => p.desc.clone(),
@@ -292,13 +302,11 @@ fn prepare(opts: &RunOptions, run: &RunId) -> Result<Prepared, SupervisorError> 
             });
         }
     }
-    match plan.record {
-        // Its clouds would all cross the link to the supervisor's host.
-        Some(_) if !desc.hosts.is_empty() => {
-            eprintln!("a dataflow across hosts is not recorded (the fused clouds would cross the link each cycle): no recording.mcap")
-        }
-        Some(record) => add_recorder(&mut desc, record),
-        None => {}
+    // Across hosts the recorded clouds would all cross the link to the
+    // supervisor's host; said once every check has passed.
+    let unrecorded = plan.record.is_some() && !desc.hosts.is_empty();
+    if let (Some(record), false) = (plan.record, unrecorded) {
+        add_recorder(&mut desc, record);
     }
     let names: Vec<String> = desc.actors.iter().map(|a| a.name.clone()).collect();
     let chaos = match &plan.chaos {
@@ -315,6 +323,9 @@ fn prepare(opts: &RunOptions, run: &RunId) -> Result<Prepared, SupervisorError> 
     check_policy_encoder(&desc)?;
     // Only a plan that passed every check gets a run folder.
     let (lock, recorded) = claim_folder(&plan, &out, opts.resume.is_some())?;
+    if unrecorded {
+        eprintln!("a dataflow across hosts is not recorded (the fused clouds would cross the link each cycle): no recording.mcap");
+    }
     if wanted(plan.episodes, opts.only.as_ref()).all(|i| recorded.done.contains_key(&i)) {
         // Nothing left to run: no recorder, and no empty recording beside
         // the finished one.
