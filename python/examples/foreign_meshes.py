@@ -68,16 +68,30 @@ def tarball(npm_dir, package):
 
 def ascii_ply(data):
     """vertices and triangles of an ASCII PLY of one vertex and one face element."""
-    text = data.decode("ascii").splitlines()
+    if not data.startswith(b"ply\n") or b"format ascii" not in data[:200]:
+        raise ValueError("not an ASCII PLY (its first lines say otherwise)")
+    text = data.decode("ascii", errors="replace").splitlines()
     try:
         end = text.index("end_header")
         counts = {w[1]: int(w[2]) for w in (line.split() for line in text[:end]) if w[:1] == ["element"]}
         nv, nf = counts["vertex"], counts["face"]
-        v = np.array([line.split()[:3] for line in text[end + 1 : end + 1 + nv]], dtype=float)
-        rows = [line.split() for line in text[end + 1 + nv : end + 1 + nv + nf]]
-        f = np.array([r[1:4] for r in rows if r[0] == "3"], dtype=np.int64)
-    except (ValueError, KeyError, IndexError) as e:
-        raise ValueError(f"not an ASCII PLY of vertices and triangles ({e})") from e
+        body = [line.split() for line in text[end + 1 :] if line.strip()]
+        if len(body) != nv + nf:
+            raise ValueError(f"the header declares {nv} vertices and {nf} faces, the file holds {len(body)} lines")
+        if any(len(r) != 3 for r in body[:nv]):
+            raise ValueError("a vertex line without exactly x, y and z")
+        v = np.array(body[:nv], dtype=float)
+        faces = body[nv:]
+        bad = next((k for k, r in enumerate(faces) if r[:1] != ["3"] or len(r) != 4), None)
+        if bad is not None:
+            raise ValueError(f"face {bad} is not a triangle: {' '.join(faces[bad])}")
+        f = np.array([r[1:4] for r in faces], dtype=np.int64)
+    except (KeyError, IndexError) as e:
+        raise ValueError(f"not an ASCII PLY of vertices and triangles ({e!r})") from e
+    if f.size and (f.min() < 0 or f.max() >= nv):
+        raise ValueError(f"a face's vertex index is outside 0 to {nv - 1}")
+    if not np.isfinite(v).all():
+        raise ValueError("a vertex is not finite")
     return v, f
 
 
@@ -114,8 +128,16 @@ def write_obj(path, v, f):
 
 
 def npm_only(npm_dir, out_dir):
+    # Every model read and checked first, so that a bad one leaves nothing behind.
+    models = npm_arrays(npm_dir)
+    for name, v, f, _ in models:
+        if len(f) == 0 or len(v) == 0 or (v.max(axis=0) - v.min(axis=0)).max() <= 0:
+            sys.exit(f"{name}: no triangles, or every vertex at one point")
+        if f.ndim != 2 or f.shape[1] != 3 or f.min() < 0 or f.max() >= len(v):
+            sys.exit(f"{name}: a face is not a triangle of its {len(v)} vertices")
+    out_dir.mkdir(parents=True, exist_ok=True)
     paths = []
-    for name, v, f, longest in npm_arrays(npm_dir):
+    for name, v, f, longest in models:
         extent = v.max(axis=0) - v.min(axis=0)
         centre = (v.max(axis=0) + v.min(axis=0)) / 2.0
         v = (v - centre) * (longest / extent.max())
@@ -177,10 +199,10 @@ def main():
             import open3d as o3d
         except ImportError as e:
             sys.exit(f"{sys.executable} cannot import open3d ({e}): pip install open3d, or use --npm-only")
-    args.out.mkdir(parents=True, exist_ok=True)
     if args.npm_only:
         print(",".join(npm_only(args.npm, args.out)))
         return
+    args.out.mkdir(parents=True, exist_ok=True)
     meshes = open3d_meshes() + (npm_meshes(args.npm, args.out) if args.npm else [])
     paths = []
     for name, mesh, longest, ext in meshes:

@@ -126,6 +126,10 @@ class PolicyFile(unittest.TestCase):
             ("input_dims", True, "`input_dims`: True, expected a positive integer"),
             ("version", 1.0, "`version`: 1.0"),
             ("haf", no_gains, "`input_dims`: 60, but a state without the encoder's gains has 52"),
+            ("haf", dict(self.doc["haf"], gains="true"), "`haf`: `gains` = 'true', expected true or false"),
+            ("haf", dict(self.doc["haf"], gain_margin_m=-1.0), "`haf`: `gain_margin_m` = -1.0: use 0 to 1"),
+            ("haf", dict(self.doc["haf"], gain_margin_m="x"), "`haf`: `gain_margin_m` = 'x'"),
+            ("input_dims", 52, "`input_dims`: 52, but a state with the encoder's gains has 60"),
             ("gain_weight", "0.4", "`gain_weight`: '0.4'"),
         ]:
             doc = dict(self.doc, **{field: value})

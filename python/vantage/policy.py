@@ -61,6 +61,20 @@ class Policy:
             if not _is_int(doc[name]) or doc[name] <= 0:
                 raise field(name, f"{doc[name]!r}, expected a positive integer")
         d, k = doc["input_dims"], doc["dims"]
+        # The encoder settings, as Rust checks them (a file without `haf`
+        # or without `gains` was written before they existed: no gains).
+        haf = doc.get("haf", {})
+        if not isinstance(haf, dict):
+            raise field("haf", f"{haf!r}, expected an object")
+        gains = haf.get("gains", False)
+        if not isinstance(gains, bool):
+            raise field("haf", f"`gains` = {gains!r}, expected true or false")
+        margin = haf.get("gain_margin_m", 0.04)
+        if not _is_number(margin) or not (0.0 <= margin <= 1.0):
+            raise field("haf", f"`gain_margin_m` = {margin!r}: use 0 to 1")
+        want = STATE_LEN + CLASSES if gains else STATE_LEN
+        if d != want:
+            raise field("input_dims", f"{d}, but a state {'with' if gains else 'without'} the encoder's gains has {want} numbers")
         shapes = {
             "mean": d,
             "scale": d,
@@ -92,10 +106,6 @@ class Policy:
         self.haf = doc.get("haf")
         # Beyond the paper: each direction's score adds gain_weight x its own
         # information gain, the state's numbers after the 52 HAF ones.
-        gains = isinstance(self.haf, dict) and self.haf.get("gains") is True
-        want = STATE_LEN + CLASSES if gains else STATE_LEN
-        if d != want:
-            raise field("input_dims", f"{d}, but a state {'with' if gains else 'without'} the encoder's gains has {want} numbers")
         self.gain_weight = doc.get("gain_weight", 0.0)
         if not _is_number(self.gain_weight) or not np.isfinite(self.gain_weight) or (self.gain_weight != 0 and not gains):
             raise field("gain_weight", f"{self.gain_weight!r}: a finite weight, and 0 unless the encoder's `gains` is set")

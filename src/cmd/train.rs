@@ -46,6 +46,12 @@ pub enum FrameArg {
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let (data, out) = (&args.data, &args.out);
+    if args.gains == Some(true) && !args.regress {
+        // Before the dataset is read: the classifier has no term for them.
+        anyhow::bail!(
+            "--gains true: the gains are fitted by the cost regression only; add --regress"
+        );
+    }
     let (header, samples) = dataset::read(data)?;
     if samples.len() < 8 {
         anyhow::bail!(

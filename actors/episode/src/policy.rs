@@ -20,6 +20,15 @@ pub const CLASSES: usize = 8;
 /// with the encoder's `gains` has one gain per class after them.
 pub const STATE_HEIGHTS: usize = 52;
 
+/// A setting as written: the encoder's numbers are f32, shown as such
+/// (0.04, not 0.03999999910593033).
+fn shown(v: &serde_json::Value) -> String {
+    match v.as_f64() {
+        Some(x) if v.is_f64() => format!("{}", x as f32),
+        _ => v.to_string(),
+    }
+}
+
 fn is_zero(x: &f64) -> bool {
     *x == 0.0
 }
@@ -197,6 +206,11 @@ impl Policy {
             );
             return Err(field("version", got));
         }
+        // The encoder settings it was fitted with are the ones eval and
+        // gen-data encode its states with: the encoder's own ranges.
+        if let Err(e) = self.haf.validate() {
+            return Err(field("haf", e.to_string()));
+        }
         let d = self.input_dims;
         let state = vantage_perception::state_len(&self.haf);
         if d != state {
@@ -253,10 +267,15 @@ impl Policy {
     /// Checks that this policy's states come from an encoder configured as
     /// `haf`; `origin` names the policy in errors.
     pub fn check_encoder(&self, haf: &HafConfig, origin: &str) -> Result<(), PolicyError> {
-        if self.haf == *haf {
+        // Without gains on either side the gains' margin changes nothing.
+        let mut mine = self.haf;
+        if !mine.gains && !haf.gains {
+            mine.gain_margin_m = haf.gain_margin_m;
+        }
+        if mine == *haf {
             return Ok(());
         }
-        let (mine, theirs) = (serde_json::to_value(self.haf), serde_json::to_value(haf));
+        let (mine, theirs) = (serde_json::to_value(mine), serde_json::to_value(haf));
         let (Ok(serde_json::Value::Object(mine)), Ok(serde_json::Value::Object(theirs))) =
             (mine, theirs)
         else {
@@ -279,7 +298,7 @@ impl Policy {
                     mine.get(k).unwrap_or(&unset),
                     theirs.get(k).unwrap_or(&unset),
                 );
-                (a != b).then(|| format!("{k} = {a} ({b})"))
+                (a != b).then(|| format!("{k} = {} ({})", shown(a), shown(b)))
             })
             .collect();
         Err(PolicyError::Encoder {
@@ -355,7 +374,31 @@ mod tests {
             ..p.haf
         };
         let e = p.check_encoder(&other, "x").unwrap_err().to_string();
-        assert!(e.contains("unexplored_scale = 1.5 (2.0)"), "{e}");
+        assert!(e.contains("unexplored_scale = 1.5 (2)"), "{e}");
+        // The gains' margin is shown as the f32 it is, and compared only
+        // where a side has gains.
+        let margin = HafConfig {
+            gain_margin_m: 0.5,
+            ..p.haf
+        };
+        let e = p.check_encoder(&margin, "x").unwrap_err().to_string();
+        assert!(e.contains("gain_margin_m = 0.04 (0.5)"), "{e}");
+        let paper = |m: f32| HafConfig {
+            gains: false,
+            gain_margin_m: m,
+            ..p.haf
+        };
+        let mut old = p.clone();
+        old.haf = paper(0.07);
+        assert!(old.check_encoder(&paper(0.04), "x").is_ok());
+        // A file's encoder settings are checked as the encoder's are.
+        let mut wide = p.clone();
+        wide.haf.gain_margin_m = -1.0;
+        let e = wide.check("x").unwrap_err().to_string();
+        assert!(
+            e.contains("field `haf`") && e.contains("gain_margin_m"),
+            "{e}"
+        );
         let toggled = HafConfig {
             gains: !p.haf.gains,
             ..p.haf
