@@ -127,15 +127,23 @@ impl Receiver {
 
     /// The JSON line it reports, once it has exited successfully.
     fn report(mut self) -> serde_json::Value {
-        let report = self
+        let found = self
             .lines
             .by_ref()
             .map_while(Result::ok)
-            .find(|l| l.starts_with('{'))
-            .expect("the receiver reports what it read");
+            .find(|l| l.starts_with('{'));
+        let Some(report) = found else {
+            // Its own words say why it stopped without a report.
+            let mut err = String::new();
+            if let Some(mut e) = self.child.0.stderr.take() {
+                std::io::Read::read_to_string(&mut e, &mut err).ok();
+            }
+            panic!("the receiver stopped without reporting what it read: {err}");
+        };
         let status = common::bounded::wait_within(&mut self.child.0, Duration::from_secs(30));
         assert!(status.is_some_and(|s| s.success()), "{status:?}");
-        serde_json::from_str(&report).unwrap()
+        serde_json::from_str(&report)
+            .unwrap_or_else(|e| panic!("the receiver's report is not JSON ({e}): {report}"))
     }
 }
 

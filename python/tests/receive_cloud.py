@@ -47,7 +47,7 @@ def main() -> None:
 
     actor.subscribe(sys.argv[1], iox2.Slice[m.Point], on_cloud, options=vantage.DEFAULT, header=m.CloudHeader)
     actor.run_loop()
-    print(json.dumps(seen), flush=True)
+    vantage.line(json.dumps(seen))  # one write: the heartbeat thread writes to stdout too
 
 
 if __name__ == "__main__":

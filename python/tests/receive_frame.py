@@ -37,7 +37,7 @@ def main() -> None:
 
     actor.subscribe(sys.argv[1], iox2.Slice[ctypes.c_float], on_frame, options=vantage.DEFAULT, header=m.FrameHeader)
     actor.run_loop()
-    print(json.dumps(seen), flush=True)
+    vantage.line(json.dumps(seen))  # one write: the heartbeat thread writes to stdout too
 
 
 if __name__ == "__main__":

@@ -314,14 +314,24 @@ class Actor:
                 self.say(f"{i.topic}: rejected: {e}")
 
 
+def line(text: str) -> None:
+    """Writes one whole line to stdout in one write and flushes it.
+
+    The heartbeat thread writes to stdout too; print() writes its text and
+    its newline separately, so a heartbeat can land between them and both
+    lines come out broken. An actor that prints to stdout uses this."""
+    sys.stdout.write(text + "\n")
+    sys.stdout.flush()
+
+
 def announce_ready() -> None:
     """Prints the ready line, then a heartbeat every 100 ms on a thread of its own."""
-    print(READY_LINE, flush=True)
+    line(READY_LINE)
 
     def beat():
         try:
             while True:
-                print(ALIVE_LINE, flush=True)
+                line(ALIVE_LINE)
                 threading.Event().wait(HEARTBEAT_PERIOD_S)
         except (BrokenPipeError, OSError):
             pass  # the launcher is gone
