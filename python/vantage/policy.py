@@ -24,10 +24,11 @@ except ImportError as _missing:
         "python/requirements.txt into it, or set VANTAGE_PYTHON (docs/python.md)"
     ) from None
 
+from .messages import STATE_LEN  # noqa: E402  (the paper's 52, generated from Rust)
+
 FORMAT = "vantage.policy"
 VERSION = 1
 CLASSES = 8
-STATE_LEN = 52
 
 
 def _is_int(v) -> bool:

@@ -7,7 +7,7 @@
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use vantage_perception::HafConfig;
-use vantage_schemas::Direction;
+use vantage_schemas::{Direction, STATE_LEN};
 
 /// The policy file's format name.
 pub const POLICY_FORMAT: &str = "vantage.policy";
@@ -15,10 +15,6 @@ pub const POLICY_FORMAT: &str = "vantage.policy";
 pub const POLICY_VERSION: u32 = 1;
 /// The number of classes: the eight directions.
 pub const CLASSES: usize = 8;
-
-/// The paper's state: 50 grid heights and the two view angles; a state
-/// with the encoder's `gains` has one gain per class after them.
-pub const STATE_HEIGHTS: usize = 52;
 
 /// A setting as written: the encoder's numbers are f32, shown as such
 /// (0.04, not 0.03999999910593033).
@@ -143,7 +139,7 @@ pub struct Policy {
     pub weights: Vec<f64>,
     /// Beyond the paper, with the encoder's `gains`: each direction's score
     /// adds this times its own gain (the state's numbers after the
-    /// [`STATE_HEIGHTS`]). 0 (and absent from the file) without.
+    /// paper's [`STATE_LEN`]). 0 (and absent from the file) without.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub gain_weight: f64,
     /// How the fit went.
@@ -169,7 +165,7 @@ impl Policy {
             let row = &self.weights[c * (self.dims + 1)..(c + 1) * (self.dims + 1)];
             *o = row[self.dims] + f.iter().zip(row).map(|(a, b)| a * b).sum::<f64>();
             if self.gain_weight != 0.0 {
-                let gain = state.get(STATE_HEIGHTS + c).copied().unwrap_or(0.0);
+                let gain = state.get(STATE_LEN + c).copied().unwrap_or(0.0);
                 *o += self.gain_weight * gain as f64;
             }
         }
@@ -285,21 +281,10 @@ impl Policy {
                 differ,
             });
         };
-        // A setting at its default may be left out of either side's JSON
-        // (`gains` when false): compare both sides' keys.
-        let unset = serde_json::Value::Bool(false);
-        let mut keys: Vec<&String> = mine.keys().chain(theirs.keys()).collect();
-        keys.sort();
-        keys.dedup();
-        let differ: Vec<String> = keys
-            .into_iter()
-            .filter_map(|k| {
-                let (a, b) = (
-                    mine.get(k).unwrap_or(&unset),
-                    theirs.get(k).unwrap_or(&unset),
-                );
-                (a != b).then(|| format!("{k} = {} ({})", shown(a), shown(b)))
-            })
+        let differ: Vec<String> = mine
+            .iter()
+            .filter(|(k, v)| theirs.get(k.as_str()) != Some(*v))
+            .map(|(k, v)| format!("{k} = {} ({})", shown(v), shown(&theirs[k.as_str()])))
             .collect();
         Err(PolicyError::Encoder {
             origin: origin.to_string(),

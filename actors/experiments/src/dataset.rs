@@ -10,10 +10,9 @@ use nalgebra::Point3;
 use serde::{Deserialize, Serialize};
 use std::io::{Read, Write};
 use std::path::Path;
-use vantage_episode::state::next_views;
+use vantage_episode::state::next_views_around;
 use vantage_episode::EpisodeConfig;
 use vantage_perception::{encode, FusionOutput, HafConfig, Plane, P3};
-use vantage_scene::viewsphere::{View, Viewsphere};
 
 /// The first 16 bytes of every dataset file.
 pub const MAGIC: &[u8; 16] = b"VANTAGE-DATASET\n";
@@ -122,12 +121,7 @@ impl Sample {
             first_centroid: Point3::from(r.first_centroid),
             frames: 0,
         };
-        let sphere = Viewsphere::new(fused.first_centroid.cast::<f64>(), episode.viewsphere);
-        let view = View {
-            theta_rad: r.view[0],
-            phi_rad: r.view[1],
-        };
-        let next = next_views(&sphere, &view, &episode.camera);
+        let next = next_views_around(fused.first_centroid, r.view, episode);
         encode(&fused, r.view, r.start, haf, &next)
     }
 }

@@ -7,11 +7,10 @@
 use crate::ExperimentError;
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
 use serde::{Deserialize, Serialize};
-use vantage_episode::policy::{
-    Policy, TrainingReport, CLASSES, POLICY_FORMAT, POLICY_VERSION, STATE_HEIGHTS,
-};
+use vantage_episode::policy::{Policy, TrainingReport, CLASSES, POLICY_FORMAT, POLICY_VERSION};
 use vantage_perception::HafConfig;
 use vantage_scene::rng::Rng;
+use vantage_schemas::STATE_LEN;
 
 /// How to fit.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -214,7 +213,7 @@ fn ridge_costs_with_gains(
                 row[b + j] = f[(i, j)];
             }
             row[b + d] = 1.0;
-            row[m - 1] = states[i][STATE_HEIGHTS + c] as f64;
+            row[m - 1] = states[i][STATE_LEN + c] as f64;
             xtx.ger(1.0, &row, &row, 1.0);
             xty.axpy(-costs[i][c], &row, 1.0);
         }
@@ -384,7 +383,7 @@ fn fit_once(
     let xs = DMatrix::from_fn(n, d, |i, j| (x[(i, j)] - mean[j]) / scale[j]);
     // The gains are not projected: each enters its own direction's score
     // with one shared weight, so PCA and LDA see the paper's 52 numbers.
-    let projected = if haf.gains { STATE_HEIGHTS } else { d };
+    let projected = if haf.gains { STATE_LEN } else { d };
     let xh = xs.columns(0, projected).into_owned();
     let p = pca(&xh, opts.variance);
     let z = &xh * &p.components;
@@ -613,7 +612,7 @@ mod tests {
             ..HafConfig::default()
         };
         let state = |rng: &mut Rng, best: usize| -> Vec<f32> {
-            let mut s: Vec<f32> = (0..STATE_HEIGHTS).map(|_| rng.uniform() as f32).collect();
+            let mut s: Vec<f32> = (0..STATE_LEN).map(|_| rng.uniform() as f32).collect();
             s.extend((0..CLASSES).map(|k| {
                 if k == best {
                     1.0
@@ -634,9 +633,7 @@ mod tests {
         assert_eq!(p.input_dims, 60);
         assert!(p.gain_weight > 0.5, "gain weight {}", p.gain_weight);
         // The projection leaves the gains out: PCA and LDA saw the 52 heights.
-        assert!(p.projection[STATE_HEIGHTS * p.dims..]
-            .iter()
-            .all(|&w| w == 0.0));
+        assert!(p.projection[STATE_LEN * p.dims..].iter().all(|&w| w == 0.0));
         let right = (0..80)
             .filter(|&i| {
                 let best = (i * 3) % CLASSES;

@@ -89,7 +89,8 @@ impl Method for InfoGainMethod {
         let mut best: Option<(usize, Direction)> = None;
         for (d, pose) in Direction::ALL.into_iter().zip(&next.world_to_camera) {
             let Some(pose) = pose else { continue };
-            let n = revealed(&obs.look.fused, pose, &next.camera, voxel, None);
+            let fused = &obs.look.fused;
+            let n = revealed(&fused.object, &fused.unexplored, pose, &next.camera, voxel);
             if best.is_none_or(|(m, _)| n > m) {
                 best = Some((n, d));
             }

@@ -4,6 +4,7 @@ use crate::fusion::FusionOutput;
 use crate::gain::{gains, NextViews};
 use crate::P3;
 use serde::{Deserialize, Serialize};
+use vantage_schemas::{STATE_CAPACITY, STATE_LEN};
 
 /// The axes of the height grids on the table.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -148,9 +149,9 @@ pub fn encode(
 /// The state's numbers under `config`: 52, or 60 with `gains`.
 pub fn state_len(config: &HafConfig) -> usize {
     if config.gains {
-        60
+        STATE_CAPACITY
     } else {
-        52
+        STATE_LEN
     }
 }
 
@@ -208,7 +209,6 @@ fn heights(fused: &FusionOutput, view: [f64; 2], start: [f64; 2], config: &HafCo
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::fusion::Plane;
     use nalgebra::Point3;
 
     fn box_cloud(cx: f32, cy: f32, sx: f32, sy: f32, h: f32, step: f32) -> Vec<P3> {
@@ -235,19 +235,7 @@ mod tests {
     }
 
     fn fused(object: Vec<P3>, unexplored: Vec<P3>) -> FusionOutput {
-        FusionOutput {
-            object_normals: vec![nalgebra::Vector3::z(); object.len()],
-            voxel_size_m: 0.0075,
-            object,
-            table: vec![],
-            plane: Plane {
-                normal: [0.0, 0.0, 1.0],
-                d: 0.0,
-            },
-            unexplored,
-            first_centroid: Point3::origin(),
-            frames: 1,
-        }
+        FusionOutput::of(object, unexplored)
     }
 
     #[test]

@@ -26,10 +26,9 @@ pub struct GainCamera {
     pub max_range_m: f32,
 }
 
-/// An axis-aligned box, world frame, metres: the unexplored points a
-/// count considers.
+/// An axis-aligned box, world frame, metres.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Region {
+struct Region {
     /// Smallest x, y, z.
     pub min: [f32; 3],
     /// Largest x, y, z.
@@ -38,7 +37,7 @@ pub struct Region {
 
 impl Region {
     /// The box around `points` grown by `margin` on every side (None without points).
-    pub fn around(points: &[P3], margin: f32) -> Option<Region> {
+    fn around(points: &[P3], margin: f32) -> Option<Region> {
         let first = points.first()?;
         let mut r = Region {
             min: [first.x, first.y, first.z],
@@ -58,21 +57,20 @@ impl Region {
     }
 
     /// Whether `p` lies inside (borders included).
-    pub fn contains(&self, p: &P3) -> bool {
+    fn contains(&self, p: &P3) -> bool {
         (0..3).all(|i| p[i] >= self.min[i] && p[i] <= self.max[i])
     }
 }
 
-/// The unexplored points of `fused` (inside `region`, when given) a
-/// camera at `world_to_camera` would see: in its image and range, and no
-/// farther than `tolerance` behind the nearest object point in the same
-/// pixel.
+/// How many of the `unexplored` points a camera at `world_to_camera`
+/// would see: in its image and range, and no farther than `tolerance`
+/// behind the nearest of the `object` points in the same pixel.
 pub fn revealed(
-    fused: &FusionOutput,
+    object: &[P3],
+    unexplored: &[P3],
     world_to_camera: &Isometry3<f32>,
     camera: &GainCamera,
     tolerance: f32,
-    region: Option<&Region>,
 ) -> usize {
     let (w, h) = (camera.width, camera.height);
     let fx = w as f32 / 2.0 / (camera.hfov_deg.to_radians() / 2.0).tan();
@@ -90,15 +88,13 @@ pub fn revealed(
         Some((v as usize * w + u as usize, q.z))
     };
     let mut zbuf = vec![f32::INFINITY; w * h];
-    for p in &fused.object {
+    for p in object {
         if let Some((k, z)) = project(p) {
             zbuf[k] = zbuf[k].min(z);
         }
     }
-    fused
-        .unexplored
+    unexplored
         .iter()
-        .filter(|p| region.is_none_or(|r| r.contains(p)))
         .filter_map(project)
         .filter(|&(k, z)| z <= zbuf[k] + tolerance)
         .count()
@@ -123,10 +119,17 @@ pub struct NextViews {
 /// a small one's read alike.
 pub fn gains(fused: &FusionOutput, next: &NextViews, margin: f32) -> [f32; 8] {
     let tolerance = fused.voxel_size_m;
-    let Some(near) = Region::around(&fused.object, margin) else {
+    let Some(box_) = Region::around(&fused.object, margin) else {
         return [0.0; 8];
     };
-    let count = |p: &Isometry3<f32>| revealed(fused, p, &next.camera, tolerance, Some(&near));
+    // Filtered once, counted from eight views.
+    let near: Vec<P3> = fused
+        .unexplored
+        .iter()
+        .copied()
+        .filter(|p| box_.contains(p))
+        .collect();
+    let count = |p: &Isometry3<f32>| revealed(&fused.object, &near, p, &next.camera, tolerance);
     let counts = next
         .world_to_camera
         .map(|pose| pose.as_ref().map_or(0, count));
@@ -143,7 +146,6 @@ pub fn gains(fused: &FusionOutput, next: &NextViews, margin: f32) -> [f32; 8] {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::fusion::Plane;
     use nalgebra::{Point3, Translation3, UnitQuaternion, Vector3};
 
     fn camera() -> GainCamera {
@@ -154,22 +156,6 @@ mod tests {
             vfov_deg: 45.0,
             min_range_m: 0.1,
             max_range_m: 2.0,
-        }
-    }
-
-    fn fused(object: Vec<P3>, unexplored: Vec<P3>) -> FusionOutput {
-        FusionOutput {
-            object_normals: vec![Vector3::z(); object.len()],
-            voxel_size_m: 0.0075,
-            object,
-            table: Vec::new(),
-            plane: Plane {
-                normal: [0.0, 0.0, 1.0],
-                d: 0.0,
-            },
-            unexplored,
-            first_centroid: Point3::origin(),
-            frames: 1,
         }
     }
 
@@ -197,9 +183,12 @@ mod tests {
                 hidden.push(Point3::new(-0.05, y, z));
             }
         }
-        let f = fused(wall, hidden);
-        let front = revealed(&f, &looking_at_origin_from(0.4), &camera(), 0.0075, None);
-        let back = revealed(&f, &looking_at_origin_from(-0.4), &camera(), 0.0075, None);
+        let f = FusionOutput::of(wall, hidden);
+        let seen = |from: f32| {
+            let pose = looking_at_origin_from(from);
+            revealed(&f.object, &f.unexplored, &pose, &camera(), 0.0075)
+        };
+        let (front, back) = (seen(0.4), seen(-0.4));
         assert!(front < 20, "the wall hides them: {front}");
         assert!(back > 300, "seen from behind: {back}");
 
@@ -220,19 +209,15 @@ mod tests {
         assert_eq!(g[1], 1.0);
         assert!(g[0] < 0.1);
         assert!(g[2..].iter().all(|&x| x == 0.0));
-        let empty = fused(Vec::new(), Vec::new());
+        let empty = FusionOutput::of(Vec::new(), Vec::new());
         assert_eq!(gains(&empty, &next, 0.06), [0.0; 8]);
         // The hidden points lie 5 cm behind the wall: a 4 cm margin leaves
         // them out of the count, so nothing is revealed anywhere.
         assert_eq!(gains(&f, &next, 0.04), [0.0; 8]);
         let near = Region::around(&f.object, 0.04).unwrap();
-        let inside = revealed(
-            &f,
-            &looking_at_origin_from(-0.4),
-            &camera(),
-            0.0075,
-            Some(&near),
-        );
-        assert_eq!(inside, 0);
+        assert!(f.unexplored.iter().all(|p| !near.contains(p)));
+        assert!(Region::around(&f.object, 0.06)
+            .unwrap()
+            .contains(&f.unexplored[0]));
     }
 }

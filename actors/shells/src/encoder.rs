@@ -5,12 +5,11 @@ use crate::config_params;
 use crate::shell::{Actor, Ports};
 use crate::wire::fused_output;
 use crate::{topics, ActorKind, ShellError};
-use vantage_episode::state::next_views;
+use vantage_episode::state::next_views_around;
 use vantage_episode::EpisodeConfig;
 use vantage_perception::{encode, HafConfig};
 use vantage_runtime::descriptor::{ParamSpec, Params};
 use vantage_runtime::port::{Publisher, SliceSubscriber};
-use vantage_scene::viewsphere::{View, Viewsphere};
 use vantage_schemas::{Cloud, FusedHeader, Point, Stage, StateMsg};
 
 /// The encoder actor.
@@ -50,12 +49,7 @@ impl Actor for Encoder {
         let c = &cloud.header().camera;
         // The view relative to the episode's start: the state the policy learned on.
         let fused = fused_output(&cloud);
-        let sphere = Viewsphere::new(fused.first_centroid.cast::<f64>(), self.episode.viewsphere);
-        let view = View {
-            theta_rad: c.view_rad[0],
-            phi_rad: c.view_rad[1],
-        };
-        let next = next_views(&sphere, &view, &self.episode.camera);
+        let next = next_views_around(fused.first_centroid, c.view_rad, &self.episode);
         let values = encode(&fused, c.view_rad, c.start_rad, &self.config, &next);
         let mut msg = StateMsg {
             tag: cloud.header().tag,

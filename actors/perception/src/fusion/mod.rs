@@ -166,6 +166,27 @@ pub struct FusionOutput {
     pub voxel_size_m: f32,
 }
 
+impl FusionOutput {
+    /// For tests: `object` (normals up) and `unexplored` above a level
+    /// table at z = 0, fused on 7.5 mm voxels from one frame.
+    #[cfg(test)]
+    pub(crate) fn of(object: Vec<P3>, unexplored: Vec<P3>) -> FusionOutput {
+        FusionOutput {
+            object_normals: vec![Vector3::z(); object.len()],
+            voxel_size_m: 0.0075,
+            object,
+            table: Vec::new(),
+            plane: Plane {
+                normal: [0.0, 0.0, 1.0],
+                d: 0.0,
+            },
+            unexplored,
+            first_centroid: Point3::origin(),
+            frames: 1,
+        }
+    }
+}
+
 /// An episode's fusion state.
 #[derive(Debug, Clone)]
 pub struct Fusion {
