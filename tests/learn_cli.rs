@@ -109,6 +109,31 @@ fn gen_data_then_train_is_reproducible_and_the_policy_drives_eval() {
     );
     let e = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && e.contains("--regress"), "{e}");
+    // Beyond the paper: regression trees on the whole state (version 2),
+    // the same file from the same data and seed; they need the costs.
+    let forest = |out: &Path, extra: &[&str]| {
+        let mut args = vec!["train", "--regress", "--forest", "--min-leaf", "2"];
+        args.extend_from_slice(extra);
+        args.push("--data");
+        vantage(&args, &[&a, Path::new("--out"), out])
+    };
+    let (f, f2) = (dir.join("f.json"), dir.join("f2.json"));
+    ok(&forest(&f, &[]));
+    ok(&forest(&f2, &[]));
+    assert_eq!(std::fs::read(&f).unwrap(), std::fs::read(&f2).unwrap());
+    let ff = file(&f);
+    assert_eq!(ff["version"], 2);
+    assert_eq!(ff["forest"]["trees"].as_array().map(Vec::len), Some(50));
+    assert_eq!(rf["version"], 1);
+    let out = forest(&dir.join("t.json"), &["--trees", "0"]);
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && e.contains("at least 1"), "{e}");
+    let out = vantage(
+        &["train", "--forest", "--data"],
+        &[&a, Path::new("--out"), &dir.join("t.json")],
+    );
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && e.contains("add --regress"), "{e}");
     // The state's frame: the policy file says which it was fitted on (the
     // camera's by default), and eval encodes the policy's states so.
     let w = dir.join("w.json");
@@ -134,7 +159,7 @@ fn gen_data_then_train_is_reproducible_and_the_policy_drives_eval() {
         "{e}"
     );
 
-    for policy in [&p, &w, &r] {
+    for policy in [&p, &w, &r, &f] {
         let out = vantage(
             &[
                 "eval",

@@ -88,6 +88,27 @@ def sequential_scores(doc, state):
     return out
 
 
+def linear(doc):
+    """The shipped file's linear model alone (a forest file carries one)."""
+    doc = {k: v for k, v in doc.items() if k != "forest"}
+    doc["version"] = 1
+    return doc
+
+
+def hand_forest(doc):
+    """Two copies of Rust's test tree (actors/episode/src/forest.rs): x0 < 0.5
+    ? (x1 < 0.5 ? leaf 0 : leaf 1) : leaf 2, leaf k costing k + c; the
+    second copy costs 2 more."""
+    tree = {
+        "feature": [0, 1, -1, -1, -1],
+        "threshold": [0.5, 0.5, 0.0, 0.0, 0.0],
+        "link": [4, 3, 0, 1, 2],
+        "costs": [float(k + c) for k in range(3) for c in range(CLASSES)],
+    }
+    shifted = json.loads(json.dumps(dict(tree, costs=[v + 2.0 for v in tree["costs"]])))
+    return dict(doc, version=2, forest={"min_leaf": 1, "linear_share": 0.0, "trees": [tree, shifted]})
+
+
 class PolicyFile(unittest.TestCase):
     def setUp(self):
         with open(SHIPPED, encoding="utf-8") as f:
@@ -101,14 +122,14 @@ class PolicyFile(unittest.TestCase):
         return f.name
 
     def test_scores_are_rust_s_sums_to_the_bit(self):
-        policy = Policy.load(SHIPPED)
+        policy = Policy.load(self.write(linear(self.doc)))
         d = self.doc["input_dims"]
         values = (ctypes.c_float * d)()
         for trial in range(200):
             for j in range(d):
                 values[j] = ((trial * 53 + j * 17) % 101) / 100.0
             got = list(policy.scores(values))
-            self.assertEqual(got, sequential_scores(self.doc, list(values)))
+            self.assertEqual(got, sequential_scores(linear(self.doc), list(values)))
             self.assertEqual(policy.predict(values), got.index(max(got)))
 
     def test_bad_files_are_refused_naming_the_field(self):
@@ -116,7 +137,7 @@ class PolicyFile(unittest.TestCase):
         no_gains = dict(self.doc["haf"], gains=False)
         for field, value, says in [
             ("format", "other", "`format`"),
-            ("version", 2, "`version`"),
+            ("version", 3, "`version`: 3, this reader reads versions 1 to 2"),
             ("mean", [0.0] * 3, f"`mean`: 3 numbers, expected {d}"),
             ("scale", [0.0] * d, "`scale`: number 0 is not positive"),
             ("weights", "x", "`weights`: expected a list of 64 numbers"),
@@ -144,6 +165,49 @@ class PolicyFile(unittest.TestCase):
         with self.assertRaises(PolicyFileError) as e:
             Policy.load("/no/such/policy.json")
         self.assertIn("/no/such/policy.json", str(e.exception))
+
+    def test_a_forest_walks_as_rust_s_and_averages_its_trees(self):
+        policy = Policy.load(self.write(hand_forest(self.doc)))
+        state = [0.0] * self.doc["input_dims"]
+        state[0], state[1] = 0.2, 0.7
+        # Leaf 1 of both trees: minus the mean of 1 + c and 3 + c.
+        self.assertEqual(list(policy.scores(state)), [-(2.0 + c) for c in range(CLASSES)])
+        # At the threshold a state goes right, as in Rust.
+        state[0] = 0.5
+        self.assertEqual(policy.scores(state)[0], -3.0)
+        self.assertEqual(policy.predict(state), 0)
+        # Blended: a quarter of the linear scores, three quarters the trees'.
+        doc = hand_forest(self.doc)
+        doc["forest"]["linear_share"] = 0.25
+        blended = Policy.load(self.write(doc))
+        as_f32 = list((ctypes.c_float * len(state))(*state))
+        linear_scores = sequential_scores(linear(doc), as_f32)
+        want = [0.25 * linear_scores[c] + 0.75 * policy.scores(state)[c] for c in range(CLASSES)]
+        self.assertEqual(list(blended.scores(state)), want)
+
+    def test_a_damaged_forest_is_refused_naming_tree_and_node_as_rust_does(self):
+        def damaged(change):
+            doc = hand_forest(self.doc)
+            tree = doc["forest"]["trees"][1]
+            change(doc, tree)
+            return doc
+
+        for change, says in [
+            (lambda d, t: t["link"].__setitem__(1, 1), "`forest`: tree 1: node 1: right child 1"),
+            (lambda d, t: t["feature"].__setitem__(0, 60), "tree 1: node 0: feature 60: -1 or a state number 0 to 59"),
+            (lambda d, t: t["link"].__setitem__(4, 3), "node 4: leaf row 3, there are 3"),
+            (lambda d, t: t["costs"].pop(), "tree 1: 23 costs: 8 per leaf"),
+            (lambda d, t: t["threshold"].pop(), "5 features, 4 thresholds and 5 links"),
+            (lambda d, t: t["link"].__setitem__(0, -4), "none below 0"),
+            (lambda d, t: t["costs"].__setitem__(9, "x"), "hold numbers"),
+            (lambda d, t: t["costs"].__setitem__(9, 1e39), "cost 9 is not finite"),
+            (lambda d, t: d["forest"].__setitem__("trees", []), "`forest`: no trees"),
+            (lambda d, t: d["forest"].__setitem__("linear_share", 1.5), "`forest`: linear_share 1.5: use 0 to 1"),
+            (lambda d, t: d.__setitem__("version", 1), "`version`: 1 holds no forest"),
+        ]:
+            with self.assertRaises(PolicyFileError) as e:
+                Policy.load(self.write(damaged(change)))
+            self.assertIn(says, str(e.exception))
 
     def test_a_nan_score_never_wins_as_in_rust(self):
         policy = Policy.load(SHIPPED)

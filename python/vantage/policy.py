@@ -27,7 +27,10 @@ except ImportError as _missing:
 from .messages import STATE_LEN  # noqa: E402  (the paper's 52, generated from Rust)
 
 FORMAT = "vantage.policy"
-VERSION = 1
+# Version 1 is the linear model; version 2 may add a forest of regression
+# trees (``forest``), as Rust's POLICY_VERSION and LINEAR_VERSION.
+LINEAR_VERSION = 1
+VERSION = 2
 CLASSES = 8
 
 
@@ -56,8 +59,10 @@ class Policy:
                 raise field(name, "missing")
         if doc["format"] != FORMAT:
             raise field("format", f"{doc['format']!r}, expected `{FORMAT}`")
-        if not _is_int(doc["version"]) or doc["version"] != VERSION:
-            raise field("version", f"{doc['version']!r}, this reader reads version {VERSION}")
+        if not _is_int(doc["version"]) or not LINEAR_VERSION <= doc["version"] <= VERSION:
+            raise field("version", f"{doc['version']!r}, this reader reads versions {LINEAR_VERSION} to {VERSION}")
+        if doc["version"] == LINEAR_VERSION and "forest" in doc:
+            raise field("version", f"{LINEAR_VERSION} holds no forest; a forest needs {VERSION}")
         for name in ("input_dims", "dims"):
             if not _is_int(doc[name]) or doc[name] <= 0:
                 raise field(name, f"{doc[name]!r}, expected a positive integer")
@@ -111,6 +116,12 @@ class Policy:
         if not _is_number(self.gain_weight) or not np.isfinite(self.gain_weight) or (self.gain_weight != 0 and not gains):
             raise field("gain_weight", f"{self.gain_weight!r}: a finite weight, and 0 unless the encoder's `gains` is set")
         self.gain_weight = float(self.gain_weight)
+        self.forest, self.linear_share = None, 0.0
+        if "forest" in doc:
+            trees, problem = _forest(doc["forest"], d)
+            if problem:
+                raise field("forest", problem)
+            self.forest, self.linear_share = trees, float(doc["forest"]["linear_share"])
 
     @classmethod
     def load(cls, path: str) -> "Policy":
@@ -130,10 +141,22 @@ class Policy:
         return cls(doc, path)
 
     def scores(self, state) -> np.ndarray:
-        """The 8 class scores of a state (a sequence of float32 values)."""
+        """The 8 class scores of a state (a sequence of float32 values): the
+        linear model's, or with a forest its trees' blended with them."""
         x = np.zeros(self.input_dims, dtype=np.float64)
         values = np.asarray(state, dtype=np.float32)[: self.input_dims]
         x[: values.size] = values
+        if self.forest is None:
+            return self._linear_scores(x)
+        trees = _forest_scores(self.forest, x.tolist())
+        share = self.linear_share
+        if share == 0.0:
+            return trees
+        linear = self._linear_scores(x).tolist()
+        # As Rust's Forest::blend: share x linear + (1 - share) x trees.
+        return np.array([share * linear[c] + (1.0 - share) * trees[c] for c in range(CLASSES)])
+
+    def _linear_scores(self, x) -> np.ndarray:
         xs = (x - self.mean) / self.scale
         # f[k] = sum_j xs[j] * P[j, k], added in j order as Rust does.
         f = np.zeros(self.dims)
@@ -158,3 +181,76 @@ class Policy:
             if s[c] > s[best]:
                 best = c
         return best
+
+
+def _forest(doc, dims):
+    """The forest's trees as lists of Python numbers (thresholds and costs
+    rounded to float32, as Rust reads them), or the problem Rust names."""
+    if not isinstance(doc, dict) or not isinstance(doc.get("trees"), list) or not _is_int(doc.get("min_leaf")) or doc["min_leaf"] < 0:
+        return None, "expected an object with `min_leaf` (an integer), `linear_share` and `trees` (a list)"
+    share = doc.get("linear_share")
+    if not _is_number(share) or not 0.0 <= share <= 1.0:
+        return None, f"linear_share {share!r}: use 0 to 1"
+    if not doc["trees"]:
+        return None, "no trees"
+    trees = []
+    for t, tree in enumerate(doc["trees"]):
+        parsed, problem = _tree(tree, dims)
+        if problem:
+            return None, f"tree {t}: {problem}"
+        trees.append(parsed)
+    return trees, None
+
+
+def _tree(doc, dims):
+    names = ("feature", "threshold", "link", "costs")
+    if not isinstance(doc, dict) or any(not isinstance(doc.get(n), list) for n in names):
+        return None, "expected an object with the lists " + ", ".join(f"`{n}`" for n in names)
+    feature, link = doc["feature"], doc["link"]
+    if any(not _is_int(v) for v in feature) or any(not _is_int(v) or v < 0 for v in link):
+        return None, "`feature` and `link` hold integers, `link` none below 0"
+    if any(not _is_number(v) for v in doc["threshold"] + doc["costs"]):
+        return None, "`threshold` and `costs` hold numbers"
+    threshold = np.asarray(doc["threshold"], dtype=np.float64).astype(np.float32).tolist()
+    costs = np.asarray(doc["costs"], dtype=np.float64).astype(np.float32).tolist()
+    nodes = len(feature)
+    if nodes == 0 or len(threshold) != nodes or len(link) != nodes:
+        return None, (f"{nodes} features, {len(threshold)} thresholds and {len(link)} links: "
+                      "one of each per node, at least one node")
+    if len(costs) % CLASSES:
+        return None, f"{len(costs)} costs: {CLASSES} per leaf"
+    leaves = len(costs) // CLASSES
+    for node in range(nodes):
+        f, nxt = feature[node], link[node]
+        bad = None
+        if f == -1:
+            if nxt >= leaves:
+                bad = f"leaf row {nxt}, there are {leaves}"
+        elif f < 0 or f >= dims:
+            bad = f"feature {f}: -1 or a state number 0 to {dims - 1}"
+        elif not np.isfinite(threshold[node]):
+            bad = "threshold is not finite"
+        elif nxt <= node + 1 or nxt >= nodes:
+            bad = f"right child {nxt}: after node {node + 1} and below {nodes}"
+        if bad:
+            return None, f"node {node}: {bad}"
+    bad = np.flatnonzero(~np.isfinite(np.asarray(costs)))
+    if bad.size:
+        return None, f"cost {bad[0]} is not finite"
+    return (feature, threshold, link, costs), None
+
+
+def _forest_scores(trees, x):
+    """Minus the trees' mean cost per direction, summed tree by tree in
+    float64 as Rust does; a state number below a split's threshold goes
+    to the next node, the others to the split's right child."""
+    total = [0.0] * CLASSES
+    for feature, threshold, link, costs in trees:
+        node = 0
+        while feature[node] != -1:
+            node = node + 1 if x[feature[node]] < threshold[node] else link[node]
+        row = link[node] * CLASSES
+        for c in range(CLASSES):
+            total[c] += costs[row + c]
+    n = float(len(trees))
+    return np.array([-t / n for t in total])

@@ -4,6 +4,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 use vantage_experiments::dataset;
 use vantage_experiments::learn::fit_dataset;
+use vantage_experiments::trees::ForestOptions;
 use vantage_experiments::EpisodeConfig;
 use vantage_perception::HafFrame;
 
@@ -35,6 +36,19 @@ pub struct Args {
     /// encoder's default) and `false` without (the paper's classifier).
     #[arg(long)]
     gains: Option<bool>,
+    /// Beyond the paper, with --regress: regression trees on the whole state.
+    #[arg(long)]
+    forest: bool,
+    /// With --forest: the number of trees.
+    #[arg(long, default_value_t = ForestOptions::default().trees)]
+    trees: usize,
+    /// With --forest: the fewest samples in a leaf.
+    #[arg(long, default_value_t = ForestOptions::default().min_leaf)]
+    min_leaf: usize,
+    /// With --forest: the share, 0 to 1, of the linear model's scores in the
+    /// policy's; the rest are the trees'.
+    #[arg(long, default_value_t = ForestOptions::default().linear_share)]
+    linear_share: f64,
 }
 
 /// `--frame`'s values.
@@ -50,6 +64,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         // Before the dataset is read: the classifier has no term for them.
         anyhow::bail!(
             "--gains true: the gains are fitted by the cost regression only; add --regress"
+        );
+    }
+    if args.forest && !args.regress {
+        anyhow::bail!("--forest: the trees regress each direction's cost; add --regress");
+    }
+    if !(0.0..=1.0).contains(&args.linear_share) {
+        anyhow::bail!("--linear-share {}: use 0 to 1", args.linear_share);
+    }
+    if args.trees == 0 || args.min_leaf == 0 {
+        anyhow::bail!(
+            "--trees {} --min-leaf {}: each must be at least 1",
+            args.trees,
+            args.min_leaf
         );
     }
     let (header, samples) = dataset::read(data)?;
@@ -69,7 +96,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     haf.gains = args.gains.unwrap_or(args.regress && haf.gains);
     let started = Instant::now();
-    let policy = fit_dataset(&samples, haf, args.regress, args.seed)?;
+    let forest = args.forest.then_some(ForestOptions {
+        trees: args.trees,
+        min_leaf: args.min_leaf,
+        linear_share: args.linear_share,
+    });
+    let policy = fit_dataset(&samples, haf, args.regress, forest, args.seed)?;
     let r = &policy.report;
     eprintln!(
         "{} samples of {} (seed {}); PCA kept {} components ({:.1}% of the variance), LDA {} dimensions",

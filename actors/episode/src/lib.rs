@@ -14,6 +14,7 @@ mod config;
 mod end_rule;
 mod error;
 pub mod execution;
+pub mod forest;
 pub mod policy;
 mod setup;
 pub mod state;

@@ -4,6 +4,7 @@
 //! the experiments' job (`vantage train`); the policy actor and the
 //! in-process loop only load it and predict.
 
+use crate::forest::Forest;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use vantage_perception::HafConfig;
@@ -11,8 +12,13 @@ use vantage_schemas::{Direction, STATE_LEN};
 
 /// The policy file's format name.
 pub const POLICY_FORMAT: &str = "vantage.policy";
-/// The policy file's version this build reads and writes.
-pub const POLICY_VERSION: u32 = 1;
+/// The newest policy file version this build reads and writes: version 2
+/// may hold a [`Forest`]. A linear policy is still written as version 1
+/// (`LINEAR_VERSION`), so that readers older than the forest keep reading it
+/// and refuse only what they cannot score.
+pub const POLICY_VERSION: u32 = 2;
+/// The version of a policy without a forest.
+pub const LINEAR_VERSION: u32 = 1;
 /// The number of classes: the eight directions.
 pub const CLASSES: usize = 8;
 
@@ -120,7 +126,7 @@ pub struct TrainingReport {
 pub struct Policy {
     /// Always [`POLICY_FORMAT`].
     pub format: String,
-    /// Always [`POLICY_VERSION`].
+    /// [`LINEAR_VERSION`], or [`POLICY_VERSION`] with a forest.
     pub version: u32,
     /// The encoder the states came from (the policy is only valid with it).
     pub haf: HafConfig,
@@ -142,13 +148,28 @@ pub struct Policy {
     /// paper's [`STATE_LEN`]). 0 (and absent from the file) without.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub gain_weight: f64,
+    /// Beyond the paper: regression trees on the whole state that replace
+    /// the linear scores (`train --model forest`); absent for a linear policy.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub forest: Option<Forest>,
     /// How the fit went.
     pub report: TrainingReport,
 }
 
 impl Policy {
-    /// Class scores of a state (the logistic regression's logits).
+    /// Class scores of a state: the linear model's (the logistic
+    /// regression's logits, or minus its predicted costs), or with a forest
+    /// its minus mean costs, blended with the linear ones by its `linear_share`.
     pub fn scores(&self, state: &[f32]) -> [f64; CLASSES] {
+        match &self.forest {
+            Some(f) if f.linear_share == 0.0 => f.scores(state),
+            Some(f) => f.blend(self.linear_scores(state), f.scores(state)),
+            None => self.linear_scores(state),
+        }
+    }
+
+    /// The linear model's scores (a forest file carries one too, unused).
+    fn linear_scores(&self, state: &[f32]) -> [f64; CLASSES] {
         let d = self.input_dims;
         let xs: Vec<f64> = (0..d)
             .map(|j| (state.get(j).copied().unwrap_or(0.0) as f64 - self.mean[j]) / self.scale[j])
@@ -195,11 +216,15 @@ impl Policy {
             let got = format!("`{}`, expected `{POLICY_FORMAT}`", self.format);
             return Err(field("format", got));
         }
-        if self.version != POLICY_VERSION {
+        if !(LINEAR_VERSION..=POLICY_VERSION).contains(&self.version) {
             let got = format!(
-                "{}, this build reads version {POLICY_VERSION}",
+                "{}, this build reads versions {LINEAR_VERSION} to {POLICY_VERSION}",
                 self.version
             );
+            return Err(field("version", got));
+        }
+        if self.version == LINEAR_VERSION && self.forest.is_some() {
+            let got = format!("{LINEAR_VERSION} holds no forest; a forest needs {POLICY_VERSION}");
             return Err(field("version", got));
         }
         // The encoder settings it was fitted with are the ones eval and
@@ -220,6 +245,9 @@ impl Policy {
                 self.gain_weight
             );
             return Err(field("gain_weight", got));
+        }
+        if let Some(problem) = self.forest.as_ref().and_then(|f| f.problem(d)) {
+            return Err(field("forest", problem));
         }
         let expect = [
             ("mean", self.mean.len(), d),
@@ -250,7 +278,8 @@ impl Policy {
         // A state of zeros and one of ones stand for the encoder's range.
         for probe in [0.0f32, 1.0] {
             let state = vec![probe; d];
-            if let Some(c) = self.scores(&state).iter().position(|x| !x.is_finite()) {
+            let scores = self.linear_scores(&state);
+            if let Some(c) = scores.iter().position(|x| !x.is_finite()) {
                 let problem = format!(
                     "the score of class {c} for a state of all {probe} is not finite: the numbers are too large"
                 );

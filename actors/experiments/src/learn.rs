@@ -4,10 +4,13 @@
 //! analysis (at most 7 dimensions for 8 classes), then multinomial logistic
 //! regression on the discriminant features. All fitted with nalgebra.
 
+use crate::trees::{fit_forest, ForestOptions};
 use crate::ExperimentError;
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
 use serde::{Deserialize, Serialize};
-use vantage_episode::policy::{Policy, TrainingReport, CLASSES, POLICY_FORMAT, POLICY_VERSION};
+use vantage_episode::policy::{
+    Policy, TrainingReport, CLASSES, LINEAR_VERSION, POLICY_FORMAT, POLICY_VERSION,
+};
 use vantage_perception::HafConfig;
 use vantage_scene::rng::Rng;
 use vantage_schemas::STATE_LEN;
@@ -27,6 +30,9 @@ pub struct FitOptions {
     pub learning_rate: f64,
     /// Cross-validation folds (default 5; at least 2, at most one per sample).
     pub folds: usize,
+    /// Beyond the paper, with costs: a forest of regression trees on the
+    /// whole state scores the directions instead of the linear model.
+    pub forest: Option<ForestOptions>,
 }
 
 impl Default for FitOptions {
@@ -38,6 +44,7 @@ impl Default for FitOptions {
             iterations: 3000,
             learning_rate: 0.5,
             folds: 5,
+            forest: None,
         }
     }
 }
@@ -251,6 +258,7 @@ pub fn fit_dataset(
     samples: &[crate::dataset::Sample],
     haf: HafConfig,
     regress: bool,
+    forest: Option<ForestOptions>,
     seed: u64,
 ) -> Result<Policy, ExperimentError> {
     let episode = vantage_episode::EpisodeConfig::new();
@@ -263,7 +271,10 @@ pub fn fit_dataset(
         .iter()
         .map(|s| std::array::from_fn(|k| cost(s, k)))
         .collect();
-    let opts = FitOptions::default();
+    let opts = FitOptions {
+        forest,
+        ..FitOptions::default()
+    };
     let costs = regress.then_some(costs.as_slice());
     fit_with(&states, &labels, costs, haf, &opts, seed)
 }
@@ -296,7 +307,7 @@ pub fn fit_with(
             "one cost row per sample is needed".into(),
         ));
     }
-    let mut policy = fit_once(states, labels, costs, haf, opts)?;
+    let mut policy = fit_once(states, labels, costs, haf, opts, seed)?;
     let n = states.len();
     let folds = opts.folds.clamp(2, n.max(2));
     let mut order: Vec<usize> = (0..n).collect();
@@ -317,7 +328,7 @@ pub fn fit_with(
         let s: Vec<Vec<f32>> = train.iter().map(|&i| states[i].clone()).collect();
         let l: Vec<usize> = train.iter().map(|&i| labels[i]).collect();
         let c: Option<Vec<[f64; CLASSES]>> = costs.map(|c| train.iter().map(|&i| c[i]).collect());
-        let p = fit_once(&s, &l, c.as_deref(), haf, opts)?;
+        let p = fit_once(&s, &l, c.as_deref(), haf, opts, seed)?;
         right += test
             .iter()
             .filter(|&&i| p.predict(&states[i]).index() == labels[i])
@@ -335,6 +346,7 @@ fn fit_once(
     costs: Option<&[[f64; CLASSES]]>,
     haf: HafConfig,
     opts: &FitOptions,
+    seed: u64,
 ) -> Result<Policy, ExperimentError> {
     let n = states.len();
     if n < 2 || labels.len() != n {
@@ -342,6 +354,11 @@ fn fit_once(
             "at least 2 samples with one label each are needed ({n} states, {} labels)",
             labels.len()
         )));
+    }
+    if opts.forest.is_some() && costs.is_none() {
+        return Err(ExperimentError::Training(
+            "the forest regresses the costs: it needs them (train --regress)".into(),
+        ));
     }
     let d = states[0].len();
     if let Some((i, s)) = states.iter().enumerate().find(|(_, s)| s.len() != d) {
@@ -411,7 +428,7 @@ fn fit_once(
     let majority = *label_counts.iter().max().unwrap_or(&0) as f64 / n as f64;
     let mut policy = Policy {
         format: POLICY_FORMAT.to_string(),
-        version: POLICY_VERSION,
+        version: LINEAR_VERSION,
         haf,
         input_dims: d,
         mean,
@@ -420,6 +437,7 @@ fn fit_once(
         dims,
         weights: row_major(&w),
         gain_weight,
+        forest: None,
         report: TrainingReport {
             samples: n,
             label_counts,
@@ -434,6 +452,10 @@ fn fit_once(
             objective: costs.map(|_| "regress".to_string()),
         },
     };
+    if let (Some(f), Some(c)) = (opts.forest, costs) {
+        policy.forest = Some(fit_forest(states, c, &f, seed));
+        policy.version = POLICY_VERSION;
+    }
     let right = (0..n)
         .filter(|&i| policy.predict(&states[i]).index() == labels[i])
         .count();
@@ -599,6 +621,40 @@ mod tests {
             .to_string();
         assert!(e.contains("missing.json"), "{e}");
         std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn a_forest_policy_is_version_2_reloads_identically_and_needs_costs() {
+        let (states, labels) = blobs(4);
+        let costs: Vec<[f64; CLASSES]> = labels
+            .iter()
+            .map(|&l| std::array::from_fn(|k| if k == l { 1.0 } else { 5.0 }))
+            .collect();
+        let opts = FitOptions {
+            iterations: 200,
+            forest: Some(ForestOptions {
+                trees: 10,
+                min_leaf: 5,
+                linear_share: 0.5,
+            }),
+            ..FitOptions::default()
+        };
+        let p = fit_with(&states, &labels, Some(&costs), paper(), &opts, 3).unwrap();
+        assert_eq!(p.version, POLICY_VERSION);
+        assert!(p.report.cv_accuracy > 0.85, "{:?}", p.report);
+        let text = serde_json::to_string(&p).unwrap();
+        assert_eq!(Policy::from_json(&text, "x").unwrap(), p);
+        // A linear file claiming a forest is refused: its readers would not score it.
+        let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        v["version"] = serde_json::json!(LINEAR_VERSION);
+        let e = Policy::from_json(&v.to_string(), "x")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("field `version`: 1 holds no forest"), "{e}");
+        let e = fit(&states, &labels, paper(), &opts, 3)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("needs them (train --regress)"), "{e}");
     }
 
     #[test]

@@ -21,6 +21,7 @@ pub mod merge;
 pub mod methods;
 pub mod report;
 pub mod shard;
+pub mod trees;
 
 pub use error::{DatasetError, ExperimentError};
 pub use eval::{
