@@ -127,7 +127,10 @@ fn gen_data_then_train_is_reproducible_and_the_policy_drives_eval() {
     assert_eq!(rf["version"], 1);
     let out = forest(&dir.join("t.json"), &["--trees", "0"]);
     let e = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success() && e.contains("at least 1"), "{e}");
+    assert!(
+        !out.status.success() && e.contains("use 1 to 1000 trees"),
+        "{e}"
+    );
     let out = vantage(
         &["train", "--forest", "--data"],
         &[&a, Path::new("--out"), &dir.join("t.json")],

@@ -5,6 +5,10 @@ use std::time::Instant;
 use vantage_experiments::dataset;
 use vantage_experiments::learn::fit_dataset;
 use vantage_experiments::trees::ForestOptions;
+
+/// More trees add little past a few hundred, and each adds about 40 kB to
+/// the policy file.
+const MAX_TREES: usize = 1000;
 use vantage_experiments::EpisodeConfig;
 use vantage_perception::HafFrame;
 
@@ -72,9 +76,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if !(0.0..=1.0).contains(&args.linear_share) {
         anyhow::bail!("--linear-share {}: use 0 to 1", args.linear_share);
     }
-    if args.trees == 0 || args.min_leaf == 0 {
+    if !(1..=MAX_TREES).contains(&args.trees) || args.min_leaf == 0 {
         anyhow::bail!(
-            "--trees {} --min-leaf {}: each must be at least 1",
+            "--trees {} --min-leaf {}: use 1 to {MAX_TREES} trees and a leaf of at least 1 sample",
             args.trees,
             args.min_leaf
         );

@@ -85,21 +85,30 @@ struct Grower<'a> {
 }
 
 impl Grower<'_> {
-    /// Adds the subtree of the samples `idx` in pre-order.
+    /// Grows the tree of the samples `idx` in pre-order, with a stack of
+    /// the subtrees still to grow rather than recursion: a tree's depth
+    /// grows with the samples, a thread's stack does not.
     fn grow(&mut self, idx: &mut [usize]) {
-        let node = self.tree.feature.len();
-        let Some(split) = self.best_split(idx) else {
-            self.leaf(idx);
-            return;
-        };
-        self.tree.feature.push(split.feature as i32);
-        self.tree.threshold.push(split.threshold);
-        self.tree.link.push(0);
-        let left = partition(idx, |i| self.states[i][split.feature] < split.threshold);
-        let (l, r) = idx.split_at_mut(left);
-        self.grow(l);
-        self.tree.link[node] = self.tree.feature.len() as u32;
-        self.grow(r);
+        // (first sample, end, the split whose right child this subtree is)
+        let mut todo = vec![(0, idx.len(), None::<usize>)];
+        while let Some((start, end, parent)) = todo.pop() {
+            let node = self.tree.feature.len();
+            if let Some(p) = parent {
+                self.tree.link[p] = node as u32;
+            }
+            let here = &mut idx[start..end];
+            let Some(split) = self.best_split(here) else {
+                self.leaf(here);
+                continue;
+            };
+            self.tree.feature.push(split.feature as i32);
+            self.tree.threshold.push(split.threshold);
+            self.tree.link.push(0);
+            let left = partition(here, |i| self.states[i][split.feature] < split.threshold);
+            // The left subtree is grown next, so it follows its parent.
+            todo.push((start + left, end, Some(node)));
+            todo.push((start, start + left, None));
+        }
     }
 
     fn leaf(&mut self, idx: &[usize]) {
