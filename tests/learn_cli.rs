@@ -137,6 +137,13 @@ fn gen_data_then_train_is_reproducible_and_the_policy_drives_eval() {
     );
     let e = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && e.contains("add --regress"), "{e}");
+    // The trees' options without --forest would be silently unused.
+    let out = vantage(
+        &["train", "--regress", "--trees", "7", "--data"],
+        &[&a, Path::new("--out"), &dir.join("t.json")],
+    );
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && e.contains("--forest"), "{e}");
     // The state's frame: the policy file says which it was fitted on (the
     // camera's by default), and eval encodes the policy's states so.
     let w = dir.join("w.json");

@@ -43,6 +43,13 @@ def serve(flag_file) -> None:
     policy_file = flag_file or actor.params.get("policy_file") or SHIPPED
     if not isinstance(policy_file, str):
         raise vantage.ActorError(f"param `policy_file` must be a path, found {policy_file!r}")
+    if not os.path.isabs(policy_file) and not os.path.exists(policy_file):
+        # An external actor's params are not resolved against its
+        # descriptor, as the Rust policy actor's are: say how to.
+        raise vantage.ActorError(
+            f"policy file {policy_file}: not found from the working directory {os.getcwd()}; "
+            f"for a path beside the descriptor write \"{{dir}}/{policy_file}\" in `policy_file`"
+        )
     try:
         policy = Policy.load(policy_file)
     except PolicyFileError as e:

@@ -152,6 +152,12 @@ class PolicyFile(unittest.TestCase):
             ("haf", dict(self.doc["haf"], gain_margin_m="x"), "`haf`: `gain_margin_m` = 'x'"),
             ("input_dims", 52, "`input_dims`: 52, but a state with the encoder's gains has 60"),
             ("gain_weight", "0.4", "`gain_weight`: '0.4'"),
+            ("depth", 3, "`depth`: unknown field"),
+            ("haf", dict(self.doc["haf"], cells=0), "`haf`: `cells` = 0: use 5 to 5"),
+            ("haf", dict(self.doc["haf"], frame="sideways"), "`haf`: `frame` = 'sideways'"),
+            ("haf", dict(self.doc["haf"], depth=1), "`haf`: unknown field `depth`"),
+            ("weights", [1e308] * len(self.doc["weights"]), "`weights`: the score of class 0 for a state of all 0 is not finite"),
+            ("report", None, "`report`: expected an object"),
         ]:
             doc = dict(self.doc, **{field: value})
             with self.assertRaises(PolicyFileError) as e:
@@ -204,10 +210,38 @@ class PolicyFile(unittest.TestCase):
             (lambda d, t: d["forest"].__setitem__("trees", []), "`forest`: no trees"),
             (lambda d, t: d["forest"].__setitem__("linear_share", 1.5), "`forest`: linear_share 1.5: use 0 to 1"),
             (lambda d, t: d.__setitem__("version", 1), "`version`: 1 holds no forest"),
+            (lambda d, t: t.__setitem__("depth", 3), "tree 1: unknown field `depth`"),
+            (lambda d, t: d["forest"].__setitem__("depth", 3), "`forest`: unknown field `depth`"),
+            (lambda d, t: t["threshold"].__setitem__(2, 1e39), "tree 1: node 2: threshold is not finite"),
+            (lambda d, t: d["forest"].__setitem__("min_leaf", 2**64), "`forest`: expected an object with `min_leaf`"),
         ]:
             with self.assertRaises(PolicyFileError) as e:
                 Policy.load(self.write(damaged(change)))
             self.assertIn(says, str(e.exception))
+
+    def test_json_serde_refuses_is_refused_and_a_null_forest_is_none(self):
+        text = json.dumps(self.doc)
+        for bad, says in [
+            (text.replace('"dims":', '"dims": 7, "dims":', 1), "duplicate field `dims`"),
+            (text.replace('"gain_weight": ', '"gain_weight": NaN, "x": ', 1), "NaN is not a JSON number"),
+            ("[" * 100000 + "]" * 100000, "nested too deeply"),
+            (json.dumps(dict(self.doc, mean=[int("9" * 400)] + self.doc["mean"][1:])), "too large for a float"),
+        ]:
+            path = self.write({})
+            with open(path, "w", encoding="utf-8") as f:
+                f.write(bad)
+            with self.assertRaises(PolicyFileError) as e:
+                Policy.load(path)
+            self.assertIn(says, str(e.exception))
+        path = self.write({})
+        with open(path, "wb") as f:
+            f.write(b'{"format": "\xff"}')
+        with self.assertRaises(PolicyFileError):
+            Policy.load(path)
+        # serde reads `"forest": null` as no forest, in a file of either version.
+        for version in (1, 2):
+            policy = Policy.load(self.write(dict(linear(self.doc), version=version, forest=None)))
+            self.assertIsNone(policy.forest)
 
     def test_a_nan_score_never_wins_as_in_rust(self):
         policy = Policy.load(SHIPPED)

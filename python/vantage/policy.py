@@ -47,6 +47,45 @@ class PolicyFileError(Exception):
     """The policy file cannot be used; the text names the file and the field."""
 
 
+# The fields Rust's Policy, HafConfig, Forest and Tree know (serde's
+# deny_unknown_fields): a field Rust refuses is refused here too.
+_KEYS = {"format", "version", "haf", "input_dims", "mean", "scale", "projection",
+         "dims", "weights", "gain_weight", "forest", "report"}
+_HAF_KEYS = {"cells", "unexplored_scale", "frame", "gains", "gain_margin_m"}
+_FOREST_KEYS = {"min_leaf", "linear_share", "trees"}
+_TREE_KEYS = {"feature", "threshold", "link", "costs"}
+
+
+def _refuse_constant(name):
+    raise ValueError(f"{name} is not a JSON number")
+
+
+def _no_duplicates(pairs):
+    doc = {}
+    for key, value in pairs:
+        if key in doc:
+            raise ValueError(f"duplicate field `{key}`")
+        doc[key] = value
+    return doc
+
+
+def _haf_problem(haf):
+    """What HafConfig::validate (and serde) would refuse in `haf`, or None."""
+    unknown = sorted(set(haf) - _HAF_KEYS)
+    if unknown:
+        return f"unknown field `{unknown[0]}`"
+    cells = haf.get("cells", 5)
+    if not _is_int(cells) or cells != 5:
+        return f"`cells` = {cells!r}: use 5 to 5"
+    scale = haf.get("unexplored_scale", 1.5)
+    if not _is_number(scale) or not 0.1 <= scale <= 10.0:
+        return f"`unexplored_scale` = {scale!r}: use 0.1 to 10"
+    frame = haf.get("frame", "world")
+    if frame not in ("world", "camera"):
+        return f"`frame` = {frame!r}, expected `world` or `camera`"
+    return None
+
+
 class Policy:
     """A loaded, checked policy."""
 
@@ -54,24 +93,34 @@ class Policy:
         def field(name, problem):
             return PolicyFileError(f"policy file {origin}: field `{name}`: {problem}")
 
-        for name in ("format", "version", "input_dims", "mean", "scale", "projection", "dims", "weights"):
+        for name in ("format", "version", "haf", "input_dims", "mean", "scale", "projection", "dims", "weights", "report"):
             if name not in doc:
                 raise field(name, "missing")
+        unknown = sorted(set(doc) - _KEYS)
+        if unknown:
+            raise field(unknown[0], "unknown field (Rust refuses it too)")
+        # `"forest": null` is no forest, as serde reads it.
+        forest = doc.get("forest")
         if doc["format"] != FORMAT:
             raise field("format", f"{doc['format']!r}, expected `{FORMAT}`")
         if not _is_int(doc["version"]) or not LINEAR_VERSION <= doc["version"] <= VERSION:
             raise field("version", f"{doc['version']!r}, this reader reads versions {LINEAR_VERSION} to {VERSION}")
-        if doc["version"] == LINEAR_VERSION and "forest" in doc:
+        if doc["version"] == LINEAR_VERSION and forest is not None:
             raise field("version", f"{LINEAR_VERSION} holds no forest; a forest needs {VERSION}")
         for name in ("input_dims", "dims"):
             if not _is_int(doc[name]) or doc[name] <= 0:
                 raise field(name, f"{doc[name]!r}, expected a positive integer")
         d, k = doc["input_dims"], doc["dims"]
-        # The encoder settings, as Rust checks them (a file without `haf`
-        # or without `gains` was written before they existed: no gains).
-        haf = doc.get("haf", {})
+        # The encoder settings, as Rust checks them (a file without `gains`
+        # was written before they existed: no gains).
+        haf = doc["haf"]
         if not isinstance(haf, dict):
             raise field("haf", f"{haf!r}, expected an object")
+        problem = _haf_problem(haf)
+        if problem:
+            raise field("haf", problem)
+        if not isinstance(doc["report"], dict):
+            raise field("report", "expected an object")
         gains = haf.get("gains", False)
         if not isinstance(gains, bool):
             raise field("haf", f"`gains` = {gains!r}, expected true or false")
@@ -116,12 +165,20 @@ class Policy:
         if not _is_number(self.gain_weight) or not np.isfinite(self.gain_weight) or (self.gain_weight != 0 and not gains):
             raise field("gain_weight", f"{self.gain_weight!r}: a finite weight, and 0 unless the encoder's `gains` is set")
         self.gain_weight = float(self.gain_weight)
+        # As Rust: the linear model's scores must stay finite over the
+        # encoder's range, forest or not (a state of zeros, one of ones).
+        for probe in (0.0, 1.0):
+            with np.errstate(all="ignore"):
+                scores = self._linear_scores(np.full(d, probe))
+            bad = np.flatnonzero(~np.isfinite(scores))
+            if bad.size:
+                raise field("weights", f"the score of class {bad[0]} for a state of all {probe:g} is not finite: the numbers are too large")
         self.forest, self.linear_share = None, 0.0
-        if "forest" in doc:
-            trees, problem = _forest(doc["forest"], d)
+        if forest is not None:
+            trees, problem = _forest(forest, d)
             if problem:
                 raise field("forest", problem)
-            self.forest, self.linear_share = trees, float(doc["forest"]["linear_share"])
+            self.forest, self.linear_share = trees, float(forest["linear_share"]) + 0.0
 
     @classmethod
     def load(cls, path: str) -> "Policy":
@@ -131,14 +188,22 @@ class Policy:
             raise PolicyFileError(f"policy file {path}: not a regular file")
         try:
             with open(path, encoding="utf-8") as f:
-                doc = json.load(f)
+                # JSON as serde reads it: no NaN or Infinity, no key twice.
+                doc = json.load(f, parse_constant=_refuse_constant, object_pairs_hook=_no_duplicates)
         except OSError as e:
             raise PolicyFileError(f"policy file {path}: {e.strerror}") from e
         except json.JSONDecodeError as e:
             raise PolicyFileError(f"policy file {path}:{e.lineno}:{e.colno}: {e.msg}") from e
+        except (UnicodeDecodeError, ValueError) as e:
+            raise PolicyFileError(f"policy file {path}: {e}") from e
+        except RecursionError as e:
+            raise PolicyFileError(f"policy file {path}: nested too deeply to be a policy") from e
         if not isinstance(doc, dict):
             raise PolicyFileError(f"policy file {path}: not a JSON object")
-        return cls(doc, path)
+        try:
+            return cls(doc, path)
+        except OverflowError as e:
+            raise PolicyFileError(f"policy file {path}: a number is too large for a float ({e})") from e
 
     def scores(self, state) -> np.ndarray:
         """The 8 class scores of a state (a sequence of float32 values): the
@@ -186,7 +251,9 @@ class Policy:
 def _forest(doc, dims):
     """The forest's trees as lists of Python numbers (thresholds and costs
     rounded to float32, as Rust reads them), or the problem Rust names."""
-    if not isinstance(doc, dict) or not isinstance(doc.get("trees"), list) or not _is_int(doc.get("min_leaf")) or doc["min_leaf"] < 0:
+    if isinstance(doc, dict) and set(doc) - _FOREST_KEYS:
+        return None, f"unknown field `{sorted(set(doc) - _FOREST_KEYS)[0]}`"
+    if not isinstance(doc, dict) or not isinstance(doc.get("trees"), list) or not _is_int(doc.get("min_leaf")) or not 0 <= doc["min_leaf"] < 2**64:
         return None, "expected an object with `min_leaf` (an integer), `linear_share` and `trees` (a list)"
     share = doc.get("linear_share")
     if not _is_number(share) or not 0.0 <= share <= 1.0:
@@ -204,6 +271,8 @@ def _forest(doc, dims):
 
 def _tree(doc, dims):
     names = ("feature", "threshold", "link", "costs")
+    if isinstance(doc, dict) and set(doc) - _TREE_KEYS:
+        return None, f"unknown field `{sorted(set(doc) - _TREE_KEYS)[0]}`"
     if not isinstance(doc, dict) or any(not isinstance(doc.get(n), list) for n in names):
         return None, "expected an object with the lists " + ", ".join(f"`{n}`" for n in names)
     feature, link = doc["feature"], doc["link"]
@@ -211,8 +280,13 @@ def _tree(doc, dims):
         return None, "`feature` and `link` hold integers, `link` none below 0"
     if any(not _is_number(v) for v in doc["threshold"] + doc["costs"]):
         return None, "`threshold` and `costs` hold numbers"
-    threshold = np.asarray(doc["threshold"], dtype=np.float64).astype(np.float32).tolist()
-    costs = np.asarray(doc["costs"], dtype=np.float64).astype(np.float32).tolist()
+    # Rust reads them as f32: beyond its range they are refused (as infinite here).
+    with np.errstate(over="ignore"):
+        threshold = np.asarray(doc["threshold"], dtype=np.float64).astype(np.float32).tolist()
+        costs = np.asarray(doc["costs"], dtype=np.float64).astype(np.float32).tolist()
+    bad = np.flatnonzero(~np.isfinite(np.asarray(threshold)))
+    if bad.size:
+        return None, f"node {bad[0]}: threshold is not finite"
     nodes = len(feature)
     if nodes == 0 or len(threshold) != nodes or len(link) != nodes:
         return None, (f"{nodes} features, {len(threshold)} thresholds and {len(link)} links: "

@@ -21,7 +21,7 @@ pub struct Args {
     /// The policy file to write.
     #[arg(long)]
     out: PathBuf,
-    /// Seed of the cross-validation folds.
+    /// Seed of the cross-validation folds and of the trees' thresholds.
     #[arg(long, default_value_t = 0)]
     seed: u64,
     /// Print the training report as JSON on stdout.
@@ -44,14 +44,19 @@ pub struct Args {
     #[arg(long)]
     forest: bool,
     /// With --forest: the number of trees.
-    #[arg(long, default_value_t = ForestOptions::default().trees)]
+    #[arg(long, requires = "forest", default_value_t = ForestOptions::default().trees)]
     trees: usize,
     /// With --forest: the fewest samples in a leaf.
-    #[arg(long, default_value_t = ForestOptions::default().min_leaf)]
+    #[arg(long, requires = "forest", default_value_t = ForestOptions::default().min_leaf)]
     min_leaf: usize,
     /// With --forest: the share, 0 to 1, of the linear model's scores in the
     /// policy's; the rest are the trees'.
-    #[arg(long, default_value_t = ForestOptions::default().linear_share)]
+    #[arg(
+        long,
+        requires = "forest",
+        allow_negative_numbers = true,
+        default_value_t = ForestOptions::default().linear_share
+    )]
     linear_share: f64,
 }
 
@@ -91,6 +96,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             samples.len()
         );
     }
+    if args.forest && 2 * args.min_leaf > samples.len() {
+        eprintln!(
+            "note: --min-leaf {} with {} samples: no node can split, every tree is one leaf",
+            args.min_leaf,
+            samples.len()
+        );
+    }
+    if args.forest && args.linear_share == 1.0 {
+        eprintln!("note: --linear-share 1: the trees are written but change no score");
+    }
     let mut haf = EpisodeConfig::new().haf;
     if let Some(frame) = args.frame {
         haf.frame = match frame {
@@ -103,7 +118,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let forest = args.forest.then_some(ForestOptions {
         trees: args.trees,
         min_leaf: args.min_leaf,
-        linear_share: args.linear_share,
+        // -0 is 0: the file says 0.
+        linear_share: args.linear_share + 0.0,
     });
     let policy = fit_dataset(&samples, haf, args.regress, forest, args.seed)?;
     let r = &policy.report;

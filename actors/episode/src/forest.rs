@@ -1,7 +1,8 @@
 //! Beyond the paper: a forest of extremely randomised regression trees
 //! (Geurts, Ernst and Wehenkel, 2006) that predicts every direction's cost
 //! (moves to a good grasp) from the whole state. `vantage train --regress
-//! --model forest` fits it; the policy picks the lowest mean prediction.
+//! --forest` fits it; the policy blends the trees' scores (minus the mean
+//! predicted cost) with its linear ones.
 
 use crate::policy::CLASSES;
 use serde::{Deserialize, Serialize};

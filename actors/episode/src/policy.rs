@@ -148,8 +148,9 @@ pub struct Policy {
     /// paper's [`STATE_LEN`]). 0 (and absent from the file) without.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub gain_weight: f64,
-    /// Beyond the paper: regression trees on the whole state that replace
-    /// the linear scores (`train --model forest`); absent for a linear policy.
+    /// Beyond the paper: regression trees on the whole state whose scores
+    /// are blended with the linear ones (`train --regress --forest`); absent
+    /// (or null) for a linear policy.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub forest: Option<Forest>,
     /// How the fit went.
