@@ -1,8 +1,9 @@
-//! The fitted policy model: a small, versioned JSON file that maps the
-//! 52-number HAF state to a direction (standardise, one linear projection
-//! that is PCA then LDA, then one linear score per direction). Fitting it is
-//! the experiments' job (`vantage train`); the policy actor and the
-//! in-process loop only load it and predict.
+//! The fitted policy model: a versioned JSON file that maps the HAF state
+//! (52 numbers, 60 with the gains) to a direction (standardise, one linear
+//! projection that is PCA then LDA, then one linear score per direction;
+//! version 2 may blend in a [`Forest`]'s scores). Fitting it is the
+//! experiments' job (`vantage train`); the policy actor and the in-process
+//! loop only load it and predict.
 
 use crate::forest::Forest;
 use serde::{Deserialize, Serialize};

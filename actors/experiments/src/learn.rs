@@ -3,6 +3,8 @@
 //! principal component analysis (85% of the variance), linear discriminant
 //! analysis (at most 7 dimensions for 8 classes), then multinomial logistic
 //! regression on the discriminant features. All fitted with nalgebra.
+//! Beyond the paper: cost regression instead of the classifier, the gains
+//! with one shared weight, and regression trees blended in (`crate::trees`).
 
 use crate::trees::{fit_forest, ForestOptions};
 use crate::ExperimentError;
@@ -31,7 +33,8 @@ pub struct FitOptions {
     /// Cross-validation folds (default 5; at least 2, at most one per sample).
     pub folds: usize,
     /// Beyond the paper, with costs: a forest of regression trees on the
-    /// whole state scores the directions instead of the linear model.
+    /// whole state whose scores are blended with the linear model's
+    /// (`crate::trees`).
     pub forest: Option<ForestOptions>,
 }
 
