@@ -83,6 +83,13 @@ def _haf_problem(haf):
     frame = haf.get("frame", "world")
     if frame not in ("world", "camera"):
         return f"`frame` = {frame!r}, expected `world` or `camera`"
+    # A file without `gains` was written before they existed: no gains.
+    gains = haf.get("gains", False)
+    if not isinstance(gains, bool):
+        return f"`gains` = {gains!r}, expected true or false"
+    margin = haf.get("gain_margin_m", 0.04)
+    if not _is_number(margin) or not (0.0 <= margin <= 1.0):
+        return f"`gain_margin_m` = {margin!r}: use 0 to 1"
     return None
 
 
@@ -111,8 +118,7 @@ class Policy:
             if not _is_int(doc[name]) or doc[name] <= 0:
                 raise field(name, f"{doc[name]!r}, expected a positive integer")
         d, k = doc["input_dims"], doc["dims"]
-        # The encoder settings, as Rust checks them (a file without `gains`
-        # was written before they existed: no gains).
+        # The encoder settings, as Rust checks them.
         haf = doc["haf"]
         if not isinstance(haf, dict):
             raise field("haf", f"{haf!r}, expected an object")
@@ -122,11 +128,6 @@ class Policy:
         if not isinstance(doc["report"], dict):
             raise field("report", "expected an object")
         gains = haf.get("gains", False)
-        if not isinstance(gains, bool):
-            raise field("haf", f"`gains` = {gains!r}, expected true or false")
-        margin = haf.get("gain_margin_m", 0.04)
-        if not _is_number(margin) or not (0.0 <= margin <= 1.0):
-            raise field("haf", f"`gain_margin_m` = {margin!r}: use 0 to 1")
         want = STATE_LEN + CLASSES if gains else STATE_LEN
         if d != want:
             raise field("input_dims", f"{d}, but a state {'with' if gains else 'without'} the encoder's gains has {want} numbers")
@@ -158,7 +159,7 @@ class Policy:
         self.mean, self.scale = arrays["mean"], arrays["scale"]
         self.projection = arrays["projection"].reshape(d, k)
         self.weights = arrays["weights"].reshape(CLASSES, k + 1)
-        self.haf = doc.get("haf")
+        self.haf = haf
         # Beyond the paper: each direction's score adds gain_weight x its own
         # information gain, the state's numbers after the 52 HAF ones.
         self.gain_weight = doc.get("gain_weight", 0.0)
@@ -194,7 +195,7 @@ class Policy:
             raise PolicyFileError(f"policy file {path}: {e.strerror}") from e
         except json.JSONDecodeError as e:
             raise PolicyFileError(f"policy file {path}:{e.lineno}:{e.colno}: {e.msg}") from e
-        except (UnicodeDecodeError, ValueError) as e:
+        except ValueError as e:  # bad UTF-8, NaN, a key twice
             raise PolicyFileError(f"policy file {path}: {e}") from e
         except RecursionError as e:
             raise PolicyFileError(f"policy file {path}: nested too deeply to be a policy") from e

@@ -23,7 +23,7 @@ pub struct Forest {
 }
 
 /// One tree, its nodes in pre-order: a split's left child is the next node.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Tree {
     /// Per node: the state number a split compares, or -1 for a leaf.

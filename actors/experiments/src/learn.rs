@@ -567,6 +567,14 @@ mod tests {
         (states, labels)
     }
 
+    /// Per sample, its label's direction costs 1 move and every other 5.
+    fn label_costs(labels: &[usize]) -> Vec<[f64; CLASSES]> {
+        labels
+            .iter()
+            .map(|&l| std::array::from_fn(|k| if k == l { 1.0 } else { 5.0 }))
+            .collect()
+    }
+
     /// The paper's 52-number state (the encoder's default adds the gains).
     fn paper() -> HafConfig {
         HafConfig {
@@ -600,10 +608,7 @@ mod tests {
         assert_eq!(p, again);
 
         // Cost regression: each blob's own direction is cheap, the rest dear.
-        let costs: Vec<[f64; CLASSES]> = labels
-            .iter()
-            .map(|&l| std::array::from_fn(|k| if k == l { 1.0 } else { 5.0 }))
-            .collect();
+        let costs = label_costs(&labels);
         let r = fit_with(&states, &labels, Some(&costs), paper(), &opts, 9).unwrap();
         assert_eq!(r.report.objective.as_deref(), Some("regress"));
         assert!(r.report.cv_accuracy > 0.85, "{:?}", r.report);
@@ -629,10 +634,7 @@ mod tests {
     #[test]
     fn a_forest_policy_is_version_2_reloads_identically_and_needs_costs() {
         let (states, labels) = blobs(4);
-        let costs: Vec<[f64; CLASSES]> = labels
-            .iter()
-            .map(|&l| std::array::from_fn(|k| if k == l { 1.0 } else { 5.0 }))
-            .collect();
+        let costs = label_costs(&labels);
         let opts = FitOptions {
             iterations: 200,
             forest: Some(ForestOptions {

@@ -41,19 +41,16 @@ pub fn fit_forest(
     opts: &ForestOptions,
     seed: u64,
 ) -> Forest {
+    // The leaf size used is the one the file records.
+    let min_leaf = opts.min_leaf.max(1);
     let trees = (0..opts.trees)
         .map(|t| {
             let mut grower = Grower {
                 states,
                 costs,
-                min_leaf: opts.min_leaf.max(1),
+                min_leaf,
                 rng: Rng::stream(seed, t as u64),
-                tree: Tree {
-                    feature: Vec::new(),
-                    threshold: Vec::new(),
-                    link: Vec::new(),
-                    costs: Vec::new(),
-                },
+                tree: Tree::default(),
             };
             let mut all: Vec<usize> = (0..states.len()).collect();
             grower.grow(&mut all);
@@ -61,7 +58,7 @@ pub fn fit_forest(
         })
         .collect();
     Forest {
-        min_leaf: opts.min_leaf,
+        min_leaf,
         linear_share: opts.linear_share,
         trees,
     }
