@@ -125,6 +125,15 @@ fn gen_data_then_train_is_reproducible_and_the_policy_drives_eval() {
     assert_eq!(ff["version"], 2);
     assert_eq!(ff["forest"]["trees"].as_array().map(Vec::len), Some(50));
     assert_eq!(rf["version"], 1);
+    // --mirror fits on each sample and its mirror image: twice the samples,
+    // a different policy, and a note that cross-validation is optimistic.
+    let m = dir.join("m.json");
+    let out = forest(&m, &["--mirror", "--json"]);
+    let e = String::from_utf8_lossy(&out.stderr);
+    let v: serde_json::Value = serde_json::from_slice(&ok_out(&out)).unwrap();
+    assert_eq!(v["samples"], 20, "{e}");
+    assert!(e.contains("10 samples and their mirror images"), "{e}");
+    assert_ne!(std::fs::read(&m).unwrap(), std::fs::read(&f).unwrap());
     let out = forest(&dir.join("t.json"), &["--trees", "0"]);
     let e = String::from_utf8_lossy(&out.stderr);
     assert!(

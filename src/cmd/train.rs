@@ -2,9 +2,9 @@
 
 use std::path::PathBuf;
 use std::time::Instant;
-use vantage_experiments::dataset;
 use vantage_experiments::learn::fit_dataset;
 use vantage_experiments::trees::ForestOptions;
+use vantage_experiments::{dataset, mirror};
 
 /// More trees add little past a few hundred, and each adds about 40 kB to
 /// the policy file.
@@ -58,6 +58,11 @@ pub struct Args {
         default_value_t = ForestOptions::default().linear_share
     )]
     linear_share: f64,
+    /// Beyond the paper: fit on each sample and on its mirror image (the
+    /// vertical plane through the camera; east and west trade labels).
+    /// Measured in docs/results.md and not the default.
+    #[arg(long)]
+    mirror: bool,
 }
 
 /// `--frame`'s values.
@@ -88,7 +93,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             args.min_leaf
         );
     }
-    let (header, samples) = dataset::read(data)?;
+    let (header, mut samples) = dataset::read(data)?;
     if samples.len() < 8 {
         anyhow::bail!(
             "{}: {} samples; training needs at least 8",
@@ -105,6 +110,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     if args.forest && args.linear_share == 1.0 {
         eprintln!("note: --linear-share 1: the trees are written but change no score");
+    }
+    if args.mirror {
+        let mirrored: Vec<_> = samples.iter().map(mirror::mirrored).collect();
+        samples.extend(mirrored);
+        eprintln!(
+            "note: --mirror: {} samples and their mirror images; cross-validation may test a sample whose mirror it trained on, so its figure is optimistic",
+            samples.len() / 2
+        );
     }
     let mut haf = EpisodeConfig::new().haf;
     if let Some(frame) = args.frame {

@@ -19,6 +19,7 @@ pub mod labelling;
 pub mod learn;
 pub mod merge;
 pub mod methods;
+pub mod mirror;
 pub mod report;
 pub mod shard;
 pub mod trees;
