@@ -1,13 +1,14 @@
 //! `vantage bench shards`: N shards of `eval` and of `gen-data`, S of them
 //! at a time on S cores, as separate `vantage` processes of one thread each
 //! (as a cluster runs them), against the same work unsharded in one process
-//! of one thread: the throughput of the S slots over S times the throughput
-//! of one. With more shards than slots the rest wait in a queue, as an
-//! Indexed Job with `parallelism` below `completions` or a Slurm array with
-//! a `%S` throttle runs them: a slot that ends early takes the next shard,
-//! which evens out jobs of uneven cost that a static split of N alone
-//! cannot. The shards are merged and the merge compared with the unsharded
-//! result, so a figure comes only from shards that gave the whole run.
+//! of one thread, timed just before and just after the shards: the
+//! throughput of the S slots over S times the throughput of one. With more
+//! shards than slots the rest wait in a queue, as an Indexed Job with
+//! `parallelism` below `completions` or a Slurm array with a `%S` throttle
+//! runs them: a slot that ends early takes the next shard, which evens out
+//! jobs of uneven cost that a static split of N alone cannot. The shards
+//! are merged and the merge compared with the unsharded result, so a
+//! figure comes only from shards that gave the whole run.
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -47,8 +48,13 @@ impl Split {
 struct Round {
     /// Jobs (trials or samples) of the workload.
     jobs: usize,
-    /// Seconds of the unsharded run on one thread.
+    /// Seconds of the unsharded run on one thread: the mean of the runs
+    /// just before and just after the shards.
     one_s: f64,
+    /// The unsharded run before the shards, seconds.
+    one_before_s: f64,
+    /// The unsharded run after the shards, seconds.
+    one_after_s: f64,
     /// Seconds from starting the first shard until the last one ended.
     shards_s: f64,
     /// Each shard's own seconds, start to exit, in shard order: their
@@ -56,8 +62,9 @@ struct Round {
     shard_s: Vec<f64>,
     /// one_s / (slots * shards_s): 1 is perfect scaling.
     scaling: f64,
-    /// The merged shards equal the unsharded run (results.json figures
-    /// for eval, the bytes for gen-data).
+    /// The merged shards equal the unsharded run, and the two unsharded
+    /// runs each other (results.json figures for eval, the bytes for
+    /// gen-data).
     identical: bool,
 }
 
@@ -210,14 +217,22 @@ fn time_round(
     round: usize,
 ) -> anyhow::Result<Round> {
     let out = |tag: &str| dir.join(format!("{}-{round}-{tag}", work.name));
-    let started = Instant::now();
-    finish(command(work, &out("one"), None)?.spawn()?, work.name)?;
-    let one_s = started.elapsed().as_secs_f64();
+    let unsharded = |tag: &str| -> anyhow::Result<f64> {
+        let started = Instant::now();
+        finish(command(work, &out(tag), None)?.spawn()?, work.name)?;
+        Ok(started.elapsed().as_secs_f64())
+    };
+    // The unsharded run before and after the shards: the machine's speed
+    // drifts (by up to 1.5x within an hour on a shared VM), and the mean of
+    // the two cancels a steady drift across the round.
+    let one_before_s = unsharded("one")?;
     let started = Instant::now();
     let shard_s = run_queued(split, |i| {
         command(work, &out(&format!("shard-{i}")), Some((i, split.shards)))
     })?;
     let shards_s = started.elapsed().as_secs_f64();
+    let one_after_s = unsharded("one-after")?;
+    let one_s = (one_before_s + one_after_s) / 2.0;
     let merged = out("merged");
     merge(
         (0..split.shards)
@@ -226,10 +241,11 @@ fn time_round(
         &merged,
         work.name,
     )?;
-    let identical = (work.same)(&out("one"), &merged)?;
+    let identical =
+        (work.same)(&out("one"), &merged)? && (work.same)(&out("one"), &out("one-after"))?;
     let scaling = one_s / (split.slots as f64 * shards_s);
     eprintln!(
-        "{} round {}: {} jobs unsharded on one thread {one_s:.1} s; as {} shards {} at a time {shards_s:.1} s (each {}); scaling {scaling:.3}; merge identical: {identical}",
+        "{} round {}: {} jobs unsharded on one thread {one_s:.1} s ({one_before_s:.1} before, {one_after_s:.1} after); as {} shards {} at a time {shards_s:.1} s (each {}); scaling {scaling:.3}; merge identical: {identical}",
         work.name,
         round + 1,
         work.jobs,
@@ -240,6 +256,8 @@ fn time_round(
     Ok(Round {
         jobs: work.jobs,
         one_s,
+        one_before_s,
+        one_after_s,
         shards_s,
         shard_s,
         scaling,
