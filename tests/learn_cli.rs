@@ -131,9 +131,41 @@ fn gen_data_then_train_is_reproducible_and_the_policy_drives_eval() {
     let out = forest(&m, &["--mirror", "--json"]);
     let e = String::from_utf8_lossy(&out.stderr);
     let v: serde_json::Value = serde_json::from_slice(&ok_out(&out)).unwrap();
-    assert_eq!(v["samples"], 20, "{e}");
+    assert_eq!(
+        (&v["samples"], &v["mirrored"]),
+        (&20.into(), &true.into()),
+        "{e}"
+    );
     assert!(e.contains("10 samples and their mirror images"), "{e}");
     assert_ne!(std::fs::read(&m).unwrap(), std::fs::read(&f).unwrap());
+    assert_eq!(
+        file(&f)["report"].get("mirrored"),
+        None,
+        "left out when false"
+    );
+    // Leaves of 6: no split in 10 samples, but there is one in 20.
+    let leaves_of_6 = |extra: &[&str]| {
+        let mut args = vec!["train", "--regress", "--forest", "--min-leaf", "6"];
+        args.extend_from_slice(extra);
+        args.push("--data");
+        vantage(&args, &[&a, Path::new("--out"), &dir.join("t.json")])
+    };
+    let out = leaves_of_6(&[]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no node can split"));
+    let out = leaves_of_6(&["--mirror"]);
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        out.status.success() && !e.contains("no node can split"),
+        "{e}"
+    );
+    // The policy is never written over the dataset it is fitted on.
+    let out = vantage(&["train", "--data"], &[&a, Path::new("--out"), &a]);
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && e.contains("that is the dataset"),
+        "{e}"
+    );
+    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
     let out = forest(&dir.join("t.json"), &["--trees", "0"]);
     let e = String::from_utf8_lossy(&out.stderr);
     assert!(

@@ -1,6 +1,6 @@
 //! `vantage train`: fit the policy to labelled data (docs/method.md section 9).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 use vantage_experiments::learn::fit_dataset;
 use vantage_experiments::trees::ForestOptions;
@@ -93,12 +93,21 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             args.min_leaf
         );
     }
+    refuse_writing_over(data, out)?;
     let (header, mut samples) = dataset::read(data)?;
     if samples.len() < 8 {
         anyhow::bail!(
             "{}: {} samples; training needs at least 8",
             data.display(),
             samples.len()
+        );
+    }
+    if args.mirror {
+        let mirrored: Vec<_> = samples.iter().map(mirror::mirrored).collect();
+        samples.extend(mirrored);
+        eprintln!(
+            "note: --mirror: {} samples and their mirror images; cross-validation may test a sample whose mirror it trained on, so its figure is optimistic",
+            samples.len() / 2
         );
     }
     if args.forest && 2 * args.min_leaf > samples.len() {
@@ -110,14 +119,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     if args.forest && args.linear_share == 1.0 {
         eprintln!("note: --linear-share 1: the trees are written but change no score");
-    }
-    if args.mirror {
-        let mirrored: Vec<_> = samples.iter().map(mirror::mirrored).collect();
-        samples.extend(mirrored);
-        eprintln!(
-            "note: --mirror: {} samples and their mirror images; cross-validation may test a sample whose mirror it trained on, so its figure is optimistic",
-            samples.len() / 2
-        );
     }
     let mut haf = EpisodeConfig::new().haf;
     if let Some(frame) = args.frame {
@@ -134,7 +135,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         // -0 is 0: the file says 0.
         linear_share: args.linear_share + 0.0,
     });
-    let policy = fit_dataset(&samples, haf, args.regress, forest, args.seed)?;
+    let mut policy = fit_dataset(&samples, haf, args.regress, forest, args.seed)?;
+    policy.report.mirrored = args.mirror;
     let r = &policy.report;
     eprintln!(
         "{} samples of {} (seed {}); PCA kept {} components ({:.1}% of the variance), LDA {} dimensions",
@@ -157,6 +159,23 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     eprintln!("wrote {}", out.display());
     if args.json {
         println!("{}", serde_json::to_string(&policy.report)?);
+    }
+    Ok(())
+}
+
+/// An error when `out` is the dataset itself (or a link to it): writing the
+/// policy would destroy the labelled samples it was fitted on.
+fn refuse_writing_over(data: &Path, out: &Path) -> anyhow::Result<()> {
+    let same = match (std::fs::canonicalize(data), std::fs::canonicalize(out)) {
+        (Ok(d), Ok(o)) => d == o,
+        _ => false,
+    };
+    if same {
+        anyhow::bail!(
+            "--out {}: that is the dataset (--data {}); writing the policy there would destroy it",
+            out.display(),
+            data.display()
+        );
     }
     Ok(())
 }

@@ -119,6 +119,16 @@ pub struct TrainingReport {
     /// classifier's logits; absent for the paper's classifier.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub objective: Option<String>,
+    /// Beyond the paper: half of `samples` are the others' mirror images
+    /// (`train --mirror`); absent when false, so older files read and
+    /// write the same.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub mirrored: bool,
+}
+
+/// For serde: a false flag is left out of the file.
+fn is_false(flag: &bool) -> bool {
+    !*flag
 }
 
 /// The fitted policy: a small, versioned serde file.

@@ -453,6 +453,7 @@ fn fit_once(
             majority_accuracy: majority,
             seed: 0,
             objective: costs.map(|_| "regress".to_string()),
+            mirrored: false,
         },
     };
     if let (Some(f), Some(c)) = (opts.forest, costs) {
