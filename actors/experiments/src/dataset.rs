@@ -268,6 +268,7 @@ pub fn read(path: &Path) -> Result<(Header, Vec<Sample>), DatasetError> {
                 .iter()
                 .chain(&record.view)
                 .any(|v| !v.is_finite())
+            || record.first_centroid.iter().any(|v| !v.is_finite())
         {
             return Err(corrupt(format!("{what}: a number is not finite")));
         }
