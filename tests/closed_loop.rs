@@ -532,8 +532,16 @@ fn kills_during_realtime_moves_recover_without_waiting_for_the_move() {
         "{recoveries} recoveries of {kills} kills"
     );
     // Fusion's death replays the episode: the driven move under way stops
-    // for the replay's requests rather than run to its end first.
-    let (_, log) = run("fusion", "--no-execute");
+    // for the replay's requests rather than run to its end first. A kill
+    // lands in a move only when its second falls there (in a CI run on
+    // 2026-12-25 none of 7 did), so up to three runs look for one.
+    let mut log = String::new();
+    for _ in 0..3 {
+        log = run("fusion", "--no-execute").1;
+        if log.contains("the move stopped after") {
+            break;
+        }
+    }
     assert!(log.contains("the move stopped after"), "{log}");
     assert!(log.contains("for a later attempt"), "{log}");
     assert!(log.contains("`fusion` answered the loop"), "{log}");
