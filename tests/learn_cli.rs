@@ -111,12 +111,13 @@ fn gen_data_then_train_is_reproducible_and_the_policy_drives_eval() {
     assert!(!out.status.success() && e.contains("--regress"), "{e}");
     // Beyond the paper: regression trees on the whole state (version 2),
     // the same file from the same data and seed; they need the costs.
-    let forest = |out: &Path, extra: &[&str]| {
-        let mut args = vec!["train", "--regress", "--forest", "--min-leaf", "2"];
+    let forest_with = |min_leaf: &str, out: &Path, extra: &[&str]| {
+        let mut args = vec!["train", "--regress", "--forest", "--min-leaf", min_leaf];
         args.extend_from_slice(extra);
         args.push("--data");
         vantage(&args, &[&a, Path::new("--out"), out])
     };
+    let forest = |out: &Path, extra: &[&str]| forest_with("2", out, extra);
     let (f, f2) = (dir.join("f.json"), dir.join("f2.json"));
     ok(&forest(&f, &[]));
     ok(&forest(&f2, &[]));
@@ -144,15 +145,10 @@ fn gen_data_then_train_is_reproducible_and_the_policy_drives_eval() {
         "left out when false"
     );
     // Leaves of 6: no split in 10 samples, but there is one in 20.
-    let leaves_of_6 = |extra: &[&str]| {
-        let mut args = vec!["train", "--regress", "--forest", "--min-leaf", "6"];
-        args.extend_from_slice(extra);
-        args.push("--data");
-        vantage(&args, &[&a, Path::new("--out"), &dir.join("t.json")])
-    };
-    let out = leaves_of_6(&[]);
+    let t = dir.join("t.json");
+    let out = forest_with("6", &t, &[]);
     assert!(String::from_utf8_lossy(&out.stderr).contains("no node can split"));
-    let out = leaves_of_6(&["--mirror"]);
+    let out = forest_with("6", &t, &["--mirror"]);
     let e = String::from_utf8_lossy(&out.stderr);
     assert!(
         out.status.success() && !e.contains("no node can split"),

@@ -3,11 +3,12 @@
 //! the viewsphere's centre and the camera. It leaves the camera where it is
 //! and swaps its left and right, so east and west trade their labels, and
 //! so do the diagonals; north and south keep theirs. The viewsphere's
-//! workspace bounds only the polar angle, and the grasp planner has no
-//! handedness, so the mirrored scene's labels are the mirrored labels: a
-//! policy fitted on both sees every situation from both sides. (What is not
-//! symmetric: the arm's reach, and fusion's voxel grid, which is aligned
-//! with the world's axes; both move the labels little.)
+//! workspace bounds only the polar angle, and the grasp planner scores a
+//! pair of contacts alike in the mirror, so the mirrored scene's labels are
+//! nearly the mirrored labels: a policy fitted on both sees every situation
+//! from both sides. What is not mirror-symmetric (the arm's reach, the
+//! world-aligned voxel grid and gains' box, and more) is listed in
+//! docs/method.md section 9.
 
 use crate::dataset::Sample;
 use nalgebra::{Point3, Vector3};
@@ -52,10 +53,10 @@ pub fn mirrored(sample: &Sample) -> Sample {
 
 /// `a` in (-pi, pi], as the viewsphere keeps azimuths.
 fn wrap_angle(a: f64) -> f64 {
-    let tau = std::f64::consts::TAU;
-    let w = a - tau * ((a + std::f64::consts::PI) / tau).floor();
-    if w <= -std::f64::consts::PI {
-        w + tau
+    use std::f64::consts::{PI, TAU};
+    let w = a.rem_euclid(TAU);
+    if w > PI {
+        w - TAU
     } else {
         w
     }
