@@ -44,8 +44,9 @@ pub struct EpisodeLog {
     /// The planner's verdicts, by cycle.
     pub verdicts: BTreeMap<u32, Verdict>,
     /// The recording holds the episode from its first view to its end: not
-    /// begun before the file (a restarted recorder's), nor the last one of
-    /// a file cut short, which may lack its end.
+    /// begun before the file (a restarted recorder's), no cycle's view or
+    /// verdict missing (see [`EpisodeLog::gap`]), nor the last one of a file
+    /// cut short, which may lack its end.
     pub complete: bool,
 }
 
@@ -147,7 +148,7 @@ impl ReplayLog {
             });
         for (&e, ep) in episodes.iter_mut() {
             let cut = rec.cut_short.is_some() && Some(e) == last;
-            ep.complete = ep.views.contains_key(&0) && !cut;
+            ep.complete = !cut && ep.gap().is_none();
         }
         Ok(ReplayLog {
             path: path.to_path_buf(),
@@ -261,6 +262,40 @@ fn parsed_plan(log: &ReplayLog) -> Result<serde_json::Value, ReadError> {
 }
 
 impl EpisodeLog {
+    /// What the episode lacks to be replayed, if anything. A restarted
+    /// recorder opens its subscriptions one by one while the loop runs, so
+    /// it can hear a cycle's view and miss its verdict: every cycle from 0
+    /// to the last must have both, and every grasp sent its outcome.
+    pub fn gap(&self) -> Option<String> {
+        if !self.views.contains_key(&0) {
+            return Some("no view of cycle 0 (it began before the file)".into());
+        }
+        let last = self.views.keys().chain(self.verdicts.keys()).max();
+        for cycle in 0..=last.copied().unwrap_or(0) {
+            match (
+                self.views.contains_key(&cycle),
+                self.verdicts.contains_key(&cycle),
+            ) {
+                (true, true) => {}
+                (false, _) => return Some(format!("no view of cycle {cycle}")),
+                (true, false) => return Some(format!("no verdict of cycle {cycle}")),
+            }
+        }
+        let sent = self
+            .executes
+            .keys()
+            .find(|k| !self.executions.contains_key(k));
+        let heard = self
+            .executions
+            .keys()
+            .find(|k| !self.executes.contains_key(k));
+        match (sent, heard) {
+            (Some((c, x)), _) => Some(format!("no outcome of execution {x} of cycle {c}")),
+            (None, Some((c, x))) => Some(format!("no grasp sent for execution {x} of cycle {c}")),
+            (None, None) => None,
+        }
+    }
+
     /// The episode in short: exploring cycles are those whose view is not a
     /// look after a failed grasp.
     pub fn outline(&self) -> EpisodeOutline {
@@ -307,4 +342,92 @@ fn records<T: DeserializeOwned>(rec: &Recording, topic: &str) -> Result<Vec<T>, 
         out.push(parsed);
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::records::PoseRecord;
+
+    fn at(cycle: u32) -> At {
+        At {
+            episode: 1,
+            cycle,
+            attempt: 0,
+            seed: 7,
+        }
+    }
+
+    fn view(cycle: u32) -> CameraRecord {
+        let pose = PoseRecord {
+            position_m: [0.0; 3],
+            orientation_xyzw: [0.0, 0.0, 0.0, 1.0],
+        };
+        CameraRecord {
+            at: at(cycle),
+            object_id: 0,
+            replaced: 0,
+            object_pose: pose,
+            camera_pose: pose,
+            view_rad: [0.0; 2],
+            start_rad: [0.0; 2],
+            asked: 0,
+            made: 0,
+            move_s: 0.0,
+            fresh: false,
+        }
+    }
+
+    /// An episode of `cycles` cycles, each with its view and verdict.
+    fn whole(cycles: u32) -> EpisodeLog {
+        let mut ep = EpisodeLog::default();
+        for cycle in 0..cycles {
+            ep.views.insert(cycle, view(cycle));
+            let verdict = Verdict {
+                cycle,
+                success: cycle + 1 == cycles,
+                quality_deg: 60.0,
+            };
+            ep.verdicts.insert(cycle, verdict);
+        }
+        ep
+    }
+
+    #[test]
+    fn an_episode_with_every_view_and_verdict_has_no_gap() {
+        assert_eq!(whole(1).gap(), None);
+        assert_eq!(whole(3).gap(), None);
+    }
+
+    #[test]
+    fn a_missing_first_view_verdict_or_middle_view_is_a_gap() {
+        let mut late = whole(3);
+        late.views.remove(&0);
+        assert!(late.gap().unwrap().contains("cycle 0"), "{:?}", late.gap());
+        // What a restarted recorder heard: view 0, not its verdict.
+        let mut deaf = whole(2);
+        deaf.verdicts.remove(&0);
+        assert_eq!(deaf.gap().as_deref(), Some("no verdict of cycle 0"));
+        let mut holed = whole(3);
+        holed.views.remove(&1);
+        assert_eq!(holed.gap().as_deref(), Some("no view of cycle 1"));
+        // A verdict past the last view is a view missing too.
+        let mut ahead = whole(2);
+        ahead.views.remove(&1);
+        assert_eq!(ahead.gap().as_deref(), Some("no view of cycle 1"));
+    }
+
+    #[test]
+    fn a_grasp_sent_without_its_outcome_is_a_gap() {
+        let mut ep = whole(2);
+        let sent = ExecuteRecord {
+            at: at(1),
+            execution: 0,
+            gripper_pose: ep.views[&0].camera_pose,
+            width_m: 0.05,
+        };
+        ep.executes.insert((1, 0), sent);
+        let gap = ep.gap().unwrap();
+        assert!(gap.contains("execution 0 of cycle 1"), "{gap}");
+    }
 }

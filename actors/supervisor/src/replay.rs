@@ -63,8 +63,9 @@ pub struct Comparison {
     /// Of the changed, those that left the recording.
     pub left_recording: usize,
     /// Episodes of the plan the recording does not hold whole, not replayed:
-    /// absent (a cut or resumed run, a restarted recorder's other file), or
-    /// begun before the file or cut off by its end.
+    /// absent (a cut or resumed run, a restarted recorder's other file),
+    /// begun before the file, cut off by its end, or missing a cycle's view
+    /// or verdict (a restarted recorder not yet subscribed to them all).
     pub not_recorded: Vec<usize>,
     /// Every changed episode.
     pub episodes: Vec<EpisodeChange>,
