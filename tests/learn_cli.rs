@@ -259,6 +259,66 @@ fn gen_data_then_train_is_reproducible_and_the_policy_drives_eval() {
         e.contains("bad.vds") && e.contains("not a vantage dataset"),
         "{e}"
     );
+    // A damaged point count mid-file reads past the end like a torn last
+    // sample, but the samples after it show it is damage: refused, by sample.
+    let second = find(&bytes[30..], b"{\"object\":").map(|i| i + 30);
+    let second = second.and_then(|i| find(&bytes[i + 1..], b"{\"object\":").map(|j| i + 1 + j));
+    let record = second.expect("a second sample");
+    let len = u32::from_le_bytes(bytes[record - 4..record].try_into().unwrap()) as usize;
+    let mut damaged = bytes.clone();
+    // Plausible for a cloud (MAX_POINTS is 20 million), beyond the file.
+    let past_the_end = (bytes.len() / 12 + 1) as u32;
+    damaged[record + len..record + len + 4].copy_from_slice(&past_the_end.to_le_bytes());
+    std::fs::write(&bad, &damaged).unwrap();
+    let out = vantage(
+        &["train", "--data"],
+        &[&bad, Path::new("--out"), &dir.join("x.json")],
+    );
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success()
+            && e.contains("a length in sample 1")
+            && e.contains("1 whole samples"),
+        "{e}"
+    );
+    // A step count the labelling cannot give is refused, by sample and field.
+    let at = find(&bytes, b"\"steps\":[").expect("a sample's steps") + 9;
+    let mut damaged = bytes.clone();
+    damaged[at] = b'9';
+    std::fs::write(&bad, &damaged).unwrap();
+    let out = vantage(
+        &["train", "--data"],
+        &[&bad, Path::new("--out"), &dir.join("x.json")],
+    );
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && e.contains("sample 0: field `steps[0]` is 9, outside 1 to 5"),
+        "{e}"
+    );
+    // Several datasets are fitted together, in the order given; one
+    // fused at another voxel size is refused by name and field.
+    let two = dir.join("two.json");
+    let out = vantage(
+        &["train", "--regress", "--json", "--data"],
+        &[&a, Path::new("--data"), &b, Path::new("--out"), &two],
+    );
+    let v: serde_json::Value = serde_json::from_slice(&ok_out(&out)).unwrap();
+    assert_eq!(v["samples"], 20);
+    let voxel = b"\"voxel_size_m\":0.0075";
+    let at = find(&bytes, voxel).expect("the header's voxel size") + voxel.len() - 1;
+    let mut other = bytes.clone();
+    other[at] = b'4';
+    let four = dir.join("four.vds");
+    std::fs::write(&four, &other).unwrap();
+    let out = vantage(
+        &["train", "--regress", "--data"],
+        &[&a, Path::new("--data"), &four, Path::new("--out"), &two],
+    );
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && e.contains("four.vds") && e.contains("voxel_size_m is 0.0074"),
+        "{e}"
+    );
     let out = vantage(
         &["eval", "--trials", "1", "--methods", "policy", "--policy"],
         &[&dir.join("none.json")],
@@ -266,4 +326,9 @@ fn gen_data_then_train_is_reproducible_and_the_policy_drives_eval() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("none.json"));
     std::fs::remove_dir_all(dir).ok();
+}
+
+/// Where `needle` first occurs in `hay`.
+fn find(hay: &[u8], needle: &[u8]) -> Option<usize> {
+    hay.windows(needle.len()).position(|w| w == needle)
 }

@@ -15,9 +15,10 @@ use vantage_perception::HafFrame;
 /// `vantage train`'s arguments.
 #[derive(clap::Args)]
 pub struct Args {
-    /// The dataset (`vantage gen-data`).
-    #[arg(long)]
-    data: PathBuf,
+    /// The dataset (`vantage gen-data`); give it more than once to fit on
+    /// several (their move limits and voxel sizes must agree).
+    #[arg(long, required = true)]
+    data: Vec<PathBuf>,
     /// The policy file to write.
     #[arg(long)]
     out: PathBuf,
@@ -93,12 +94,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             args.min_leaf
         );
     }
-    refuse_writing_over(data, out)?;
-    let (header, mut samples) = dataset::read(data)?;
+    for d in data {
+        refuse_writing_over(d, out)?;
+    }
+    let (objects, mut samples) = read_datasets(data)?;
     if samples.len() < 8 {
         anyhow::bail!(
             "{}: {} samples; training needs at least 8",
-            data.display(),
+            names(data),
             samples.len()
         );
     }
@@ -139,10 +142,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     policy.report.mirrored = args.mirror;
     let r = &policy.report;
     eprintln!(
-        "{} samples of {} (seed {}); PCA kept {} components ({:.1}% of the variance), LDA {} dimensions",
+        "{} samples of {}; PCA kept {} components ({:.1}% of the variance), LDA {} dimensions",
         r.samples,
-        header.objects.join(", "),
-        header.seed,
+        objects,
         r.pca_components,
         r.pca_explained * 100.0,
         r.lda_dims
@@ -161,6 +163,57 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string(&policy.report)?);
     }
     Ok(())
+}
+
+/// Every dataset's samples, in the order given, and their objects with
+/// each file's seed, to print. Datasets labelled with another move limit
+/// or fused at another voxel size are refused: their costs and clouds do
+/// not mean the same.
+fn read_datasets(paths: &[PathBuf]) -> anyhow::Result<(String, Vec<dataset::Sample>)> {
+    let mut samples = Vec::new();
+    let mut objects = Vec::new();
+    let mut first: Option<(&PathBuf, dataset::Header)> = None;
+    for path in paths {
+        let (header, read) = dataset::read(path)?;
+        if let Some((p, h)) = &first {
+            let field = if h.max_steps != header.max_steps {
+                Some((
+                    "max_steps",
+                    h.max_steps.to_string(),
+                    header.max_steps.to_string(),
+                ))
+            } else if h.voxel_size_m != header.voxel_size_m {
+                Some((
+                    "voxel_size_m",
+                    h.voxel_size_m.to_string(),
+                    header.voxel_size_m.to_string(),
+                ))
+            } else {
+                None
+            };
+            if let Some((field, ours, theirs)) = field {
+                anyhow::bail!(
+                    "{}: its header's {field} is {theirs}, where {} has {ours}; datasets fitted together must agree on it",
+                    path.display(),
+                    p.display()
+                );
+            }
+        }
+        objects.push(format!(
+            "{} (seed {})",
+            header.objects.join(", "),
+            header.seed
+        ));
+        samples.extend(read);
+        first.get_or_insert((path, header));
+    }
+    Ok((objects.join("; "), samples))
+}
+
+/// The files, as one name for messages.
+fn names(paths: &[PathBuf]) -> String {
+    let names: Vec<String> = paths.iter().map(|p| p.display().to_string()).collect();
+    names.join(", ")
 }
 
 /// An error when `out` is the dataset itself (or a link to it): writing the

@@ -235,7 +235,7 @@ pub fn read(path: &Path) -> Result<(Header, Vec<Sample>), DatasetError> {
     let header: Header = r.json("the header")?;
     let mut samples = Vec::new();
     while r.at < bytes.len() {
-        let k = samples.len();
+        let (k, begun) = (samples.len(), r.at);
         let what = format!("sample {k}");
         let parts = r.json::<SampleRecord>(&what).and_then(|record| {
             let object = r.points(&format!("{what}, object points"))?;
@@ -245,16 +245,23 @@ pub fn read(path: &Path) -> Result<(Header, Vec<Sample>), DatasetError> {
         let (record, object, unexplored) = match parts {
             Ok(parts) => parts,
             // A run killed while appending leaves the last sample short:
-            // the whole ones before it are kept.
-            Err(e) if r.truncated => {
-                eprintln!("{name}: ignoring the torn last sample ({e})");
-                break;
-            }
+            // the whole ones before it are kept. A damaged length mid-file
+            // also reads past the end, but another sample follows it.
+            Err(e) if r.truncated => match next_record(&bytes, begun) {
+                None => {
+                    eprintln!("{name}: ignoring the torn last sample ({e})");
+                    break;
+                }
+                Some(next) => {
+                    return Err(corrupt(format!(
+                        "{e}, yet another sample begins at byte {next}: a length in sample {k} (from byte {begun}) is damaged ({k} whole samples before it)"
+                    )))
+                }
+            },
             Err(e) => return Err(e),
         };
-        let bad = |field: &str| corrupt(format!("{what}: field `{field}` is out of range"));
-        if record.label >= 8 {
-            return Err(bad("label"));
+        if let Some(reason) = implausible(&record, header.max_steps) {
+            return Err(corrupt(format!("{what}: {reason}")));
         }
         if record.qualities.iter().any(|q| !q.is_finite())
             || !record
@@ -279,6 +286,57 @@ pub fn read(path: &Path) -> Result<(Header, Vec<Sample>), DatasetError> {
         });
     }
     Ok((header, samples))
+}
+
+/// Where a sample's record begins after the one at `begun` (its length
+/// prefix), if one does: each record is JSON that starts with its object's
+/// name, which a run of point coordinates does not spell by chance.
+fn next_record(bytes: &[u8], begun: usize) -> Option<usize> {
+    const START: &[u8] = b"{\"object\":";
+    let from = (begun + 5).min(bytes.len());
+    let at = bytes[from..]
+        .windows(START.len())
+        .position(|w| w == START)?;
+    // The record's own length prefix is the sample's first byte.
+    Some((from + at).saturating_sub(4))
+}
+
+/// What is out of range in a record whose numbers are finite, if
+/// anything: every step count is a move count the labelling can give
+/// (1 to the header's `max_steps`), the label is a direction with the
+/// fewest, the earlier moves fewer than the limit, the plane's normal a
+/// unit vector.
+fn implausible(r: &SampleRecord, max_steps: usize) -> Option<String> {
+    if let Some(k) = r.steps.iter().position(|s| !(1..=max_steps).contains(s)) {
+        let s = r.steps[k];
+        return Some(format!(
+            "field `steps[{k}]` is {s}, outside 1 to {max_steps} (the header's max_steps)"
+        ));
+    }
+    if r.label >= 8 {
+        return Some(format!("field `label` is {}, outside 0 to 7", r.label));
+    }
+    let fewest = r.steps.iter().min().copied().unwrap_or(0);
+    if r.steps[r.label] != fewest {
+        return Some(format!(
+            "field `label` is {} with {} steps, but another direction has {fewest}",
+            r.label, r.steps[r.label]
+        ));
+    }
+    if r.moves_before >= max_steps.max(1) {
+        return Some(format!(
+            "field `moves_before` is {}, outside 0 to {}",
+            r.moves_before,
+            max_steps.max(1) - 1
+        ));
+    }
+    let norm = r.plane.normal.iter().map(|v| v * v).sum::<f32>().sqrt();
+    if (norm - 1.0).abs() > 1e-3 {
+        return Some(format!(
+            "field `plane.normal` has length {norm}, where a unit vector is expected"
+        ));
+    }
+    None
 }
 
 struct Cursor<'a> {
