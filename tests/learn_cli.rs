@@ -328,6 +328,38 @@ fn gen_data_then_train_is_reproducible_and_the_policy_drives_eval() {
     std::fs::remove_dir_all(dir).ok();
 }
 
+#[test]
+fn every_training_shape_in_policies_loads_and_labels() {
+    // The shipped policy's reproduction (docs/results.md) labels these
+    // meshes: each must load, settle and give a sample.
+    let dir = common::temp_dir("shapes");
+    let shapes: Vec<String> = std::fs::read_dir("policies/shapes")
+        .unwrap()
+        .map(|e| e.unwrap().path().display().to_string())
+        .filter(|p| p.ends_with(".obj"))
+        .collect();
+    assert_eq!(shapes.len(), 8, "{shapes:?}");
+    let file = dir.join("shapes.vds");
+    let list = shapes.join(",");
+    let out = vantage(
+        &[
+            "gen-data",
+            "--objects",
+            &list,
+            "--per-object",
+            "1",
+            "--random-searches",
+            "0",
+            "--out",
+        ],
+        &[&file],
+    );
+    ok(&out);
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert!(log.contains("8 samples"), "{log}");
+    std::fs::remove_dir_all(dir).ok();
+}
+
 /// Where `needle` first occurs in `hay`.
 fn find(hay: &[u8], needle: &[u8]) -> Option<usize> {
     hay.windows(needle.len()).position(|w| w == needle)
