@@ -259,6 +259,16 @@ fn gen_data_then_train_is_reproducible_and_the_policy_drives_eval() {
         e.contains("bad.vds") && e.contains("not a vantage dataset"),
         "{e}"
     );
+    // Training on a damaged copy of `a` fails; what it said.
+    let refused = |damaged: &[u8]| {
+        std::fs::write(&bad, damaged).unwrap();
+        let out = vantage(
+            &["train", "--data"],
+            &[&bad, Path::new("--out"), &dir.join("x.json")],
+        );
+        assert!(!out.status.success());
+        String::from_utf8_lossy(&out.stderr).to_string()
+    };
     // A damaged point count mid-file reads past the end like a torn last
     // sample, but the samples after it show it is damage: refused, by sample.
     let second = find(&bytes[30..], b"{\"object\":").map(|i| i + 30);
@@ -269,30 +279,18 @@ fn gen_data_then_train_is_reproducible_and_the_policy_drives_eval() {
     // Plausible for a cloud (MAX_POINTS is 20 million), beyond the file.
     let past_the_end = (bytes.len() / 12 + 1) as u32;
     damaged[record + len..record + len + 4].copy_from_slice(&past_the_end.to_le_bytes());
-    std::fs::write(&bad, &damaged).unwrap();
-    let out = vantage(
-        &["train", "--data"],
-        &[&bad, Path::new("--out"), &dir.join("x.json")],
-    );
-    let e = String::from_utf8_lossy(&out.stderr);
+    let e = refused(&damaged);
     assert!(
-        !out.status.success()
-            && e.contains("a length in sample 1")
-            && e.contains("1 whole samples"),
+        e.contains("a length in sample 1") && e.contains("1 whole samples"),
         "{e}"
     );
     // A step count the labelling cannot give is refused, by sample and field.
     let at = find(&bytes, b"\"steps\":[").expect("a sample's steps") + 9;
     let mut damaged = bytes.clone();
     damaged[at] = b'9';
-    std::fs::write(&bad, &damaged).unwrap();
-    let out = vantage(
-        &["train", "--data"],
-        &[&bad, Path::new("--out"), &dir.join("x.json")],
-    );
-    let e = String::from_utf8_lossy(&out.stderr);
+    let e = refused(&damaged);
     assert!(
-        !out.status.success() && e.contains("sample 0: field `steps[0]` is 9, outside 1 to 5"),
+        e.contains("sample 0: field `steps[0]` is 9, outside 1 to 5"),
         "{e}"
     );
     // Several datasets are fitted together, in the order given; one
