@@ -302,6 +302,12 @@ fn gen_data_then_train_is_reproducible_and_the_policy_drives_eval() {
     );
     let v: serde_json::Value = serde_json::from_slice(&ok_out(&out)).unwrap();
     assert_eq!(v["samples"], 20);
+    let out = vantage(
+        &["train", "--regress", "--data"],
+        &[&a, Path::new("--data"), &a, Path::new("--out"), &two],
+    );
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && e.contains("given twice"), "{e}");
     let voxel = b"\"voxel_size_m\":0.0075";
     let at = find(&bytes, voxel).expect("the header's voxel size") + voxel.len() - 1;
     let mut other = bytes.clone();
@@ -317,6 +323,20 @@ fn gen_data_then_train_is_reproducible_and_the_policy_drives_eval() {
         !out.status.success() && e.contains("four.vds") && e.contains("voxel_size_m is 0.0074"),
         "{e}"
     );
+    // Alone, a voxel size of 0 is refused in the header.
+    other[at - 5..at + 1].copy_from_slice(b"0.0000");
+    let e = refused(&other);
+    assert!(e.contains("the header: field `voxel_size_m` is 0"), "{e}");
+    // A hard link to the dataset is the dataset.
+    let link = dir.join("link.vds");
+    std::fs::hard_link(&b, &link).unwrap();
+    let out = vantage(&["train", "--data"], &[&b, Path::new("--out"), &link]);
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && e.contains("that is the dataset"),
+        "{e}"
+    );
+    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
     let out = vantage(
         &["eval", "--trials", "1", "--methods", "policy", "--policy"],
         &[&dir.join("none.json")],

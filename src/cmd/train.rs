@@ -97,7 +97,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     for d in data {
         refuse_writing_over(d, out)?;
     }
-    let (objects, mut samples) = read_datasets(data)?;
+    let (headers, mut samples) = dataset::read_all(data)?;
+    let objects: Vec<String> = headers
+        .iter()
+        .map(|h| format!("{} (seed {})", h.objects.join(", "), h.seed))
+        .collect();
     if samples.len() < 8 {
         anyhow::bail!(
             "{}: {} samples; training needs at least 8",
@@ -144,7 +148,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     eprintln!(
         "{} samples of {}; PCA kept {} components ({:.1}% of the variance), LDA {} dimensions",
         r.samples,
-        objects,
+        objects.join("; "),
         r.pca_components,
         r.pca_explained * 100.0,
         r.lda_dims
@@ -165,65 +169,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Every dataset's samples, in the order given, and their objects with
-/// each file's seed, to print. Datasets labelled with another move limit
-/// or fused at another voxel size are refused: their costs and clouds do
-/// not mean the same.
-fn read_datasets(paths: &[PathBuf]) -> anyhow::Result<(String, Vec<dataset::Sample>)> {
-    let mut samples = Vec::new();
-    let mut objects = Vec::new();
-    let mut first: Option<(&PathBuf, dataset::Header)> = None;
-    for path in paths {
-        let (header, read) = dataset::read(path)?;
-        if let Some((p, h)) = &first {
-            let field = if h.max_steps != header.max_steps {
-                Some((
-                    "max_steps",
-                    h.max_steps.to_string(),
-                    header.max_steps.to_string(),
-                ))
-            } else if h.voxel_size_m != header.voxel_size_m {
-                Some((
-                    "voxel_size_m",
-                    h.voxel_size_m.to_string(),
-                    header.voxel_size_m.to_string(),
-                ))
-            } else {
-                None
-            };
-            if let Some((field, ours, theirs)) = field {
-                anyhow::bail!(
-                    "{}: its header's {field} is {theirs}, where {} has {ours}; datasets fitted together must agree on it",
-                    path.display(),
-                    p.display()
-                );
-            }
-        }
-        objects.push(format!(
-            "{} (seed {})",
-            header.objects.join(", "),
-            header.seed
-        ));
-        samples.extend(read);
-        first.get_or_insert((path, header));
-    }
-    Ok((objects.join("; "), samples))
-}
-
 /// The files, as one name for messages.
 fn names(paths: &[PathBuf]) -> String {
     let names: Vec<String> = paths.iter().map(|p| p.display().to_string()).collect();
     names.join(", ")
 }
 
-/// An error when `out` is the dataset itself (or a link to it): writing the
-/// policy would destroy the labelled samples it was fitted on.
+/// An error when `out` is the dataset itself (or a link of either kind to
+/// it): writing the policy would destroy the labelled samples it was fitted on.
 fn refuse_writing_over(data: &Path, out: &Path) -> anyhow::Result<()> {
-    let same = match (std::fs::canonicalize(data), std::fs::canonicalize(out)) {
-        (Ok(d), Ok(o)) => d == o,
-        _ => false,
-    };
-    if same {
+    let id = dataset::file_id(data);
+    if id.is_some() && id == dataset::file_id(out) {
         anyhow::bail!(
             "--out {}: that is the dataset (--data {}); writing the policy there would destroy it",
             out.display(),

@@ -9,7 +9,7 @@ use crate::error::DatasetError;
 use nalgebra::Point3;
 use serde::{Deserialize, Serialize};
 use std::io::{Read, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use vantage_episode::state::next_views_around;
 use vantage_episode::EpisodeConfig;
 use vantage_perception::{encode, FusionOutput, HafConfig, Plane, P3};
@@ -233,6 +233,9 @@ pub fn read(path: &Path) -> Result<(Header, Vec<Sample>), DatasetError> {
         )));
     }
     let header: Header = r.json("the header")?;
+    if let Some(reason) = implausible_header(&header) {
+        return Err(corrupt(format!("the header: {reason}")));
+    }
     let mut samples = Vec::new();
     while r.at < bytes.len() {
         let (k, begun) = (samples.len(), r.at);
@@ -253,14 +256,23 @@ pub fn read(path: &Path) -> Result<(Header, Vec<Sample>), DatasetError> {
                     break;
                 }
                 Some(next) => {
+                    let said = match e {
+                        DatasetError::Corrupt { reason, .. } => reason,
+                        other => other.to_string(),
+                    };
                     return Err(corrupt(format!(
-                        "{e}, yet another sample begins at byte {next}: a length in sample {k} (from byte {begun}) is damaged ({k} whole samples before it)"
-                    )))
+                        "{said}, yet another sample begins at byte {next}: a length in sample {k} (from byte {begun}) is damaged ({k} whole samples before it)"
+                    )));
                 }
             },
             Err(e) => return Err(e),
         };
-        if let Some(reason) = implausible(&record, header.max_steps) {
+        let where_ = implausible(&record, header.max_steps)
+            .or_else(|| unknown_object(&record, &header))
+            .or_else(|| {
+                far_point(&object, "object").or_else(|| far_point(&unexplored, "unexplored"))
+            });
+        if let Some(reason) = where_ {
             return Err(corrupt(format!("{what}: {reason}")));
         }
         if record.qualities.iter().any(|q| !q.is_finite())
@@ -288,6 +300,62 @@ pub fn read(path: &Path) -> Result<(Header, Vec<Sample>), DatasetError> {
     Ok((header, samples))
 }
 
+/// Several datasets read to be fitted together: every file's header, and
+/// their samples in the order given. Refused: a file given twice (its
+/// samples would count double), and one labelled with another move limit
+/// or fused at another voxel size than the first (its costs and clouds do
+/// not mean the same).
+pub fn read_all(paths: &[PathBuf]) -> Result<(Vec<Header>, Vec<Sample>), DatasetError> {
+    let mut headers: Vec<Header> = Vec::new();
+    let mut samples = Vec::new();
+    let mut seen = Vec::new();
+    for path in paths {
+        let mismatch = |reason: String| DatasetError::Mismatch {
+            path: path.display().to_string(),
+            reason,
+        };
+        let same = file_id(path);
+        if same.is_some() && seen.contains(&same) {
+            return Err(mismatch(
+                "given twice (or a link to one given before); its samples would count double"
+                    .into(),
+            ));
+        }
+        let (header, read) = read(path)?;
+        if let Some(first) = headers.first() {
+            let field = if first.max_steps != header.max_steps {
+                Some((
+                    "max_steps",
+                    first.max_steps.to_string(),
+                    header.max_steps.to_string(),
+                ))
+            } else if first.voxel_size_m != header.voxel_size_m {
+                let (a, b) = (first.voxel_size_m, header.voxel_size_m);
+                Some(("voxel_size_m", a.to_string(), b.to_string()))
+            } else {
+                None
+            };
+            if let Some((field, ours, theirs)) = field {
+                return Err(mismatch(format!(
+                    "its header's {field} is {theirs}, where {} has {ours}; datasets fitted together must agree on it",
+                    paths[0].display()
+                )));
+            }
+        }
+        seen.push(same);
+        headers.push(header);
+        samples.extend(read);
+    }
+    Ok((headers, samples))
+}
+
+/// The file a path names, however it is spelt (`./`, `..`, a symbolic or a
+/// hard link): its device and inode; none when it does not exist.
+pub fn file_id(path: &Path) -> Option<(u64, u64)> {
+    use std::os::unix::fs::MetadataExt;
+    std::fs::metadata(path).ok().map(|m| (m.dev(), m.ino()))
+}
+
 /// Where a sample's record begins after the one at `begun` (its length
 /// prefix), if one does: each record is JSON that starts with its object's
 /// name, which a run of point coordinates does not spell by chance.
@@ -301,11 +369,61 @@ fn next_record(bytes: &[u8], begun: usize) -> Option<usize> {
     Some((from + at).saturating_sub(4))
 }
 
+/// Farther than this from the world's origin, metres, no fused point,
+/// centroid or table lies: the arm reaches about one metre.
+const MAX_DISTANCE_M: f32 = 100.0;
+
+/// What is out of range in a header, if anything.
+fn implausible_header(h: &Header) -> Option<String> {
+    if !(1..=MAX_STEPS).contains(&h.max_steps) {
+        return Some(format!(
+            "field `max_steps` is {}, outside 1 to {MAX_STEPS}",
+            h.max_steps
+        ));
+    }
+    let v = h.voxel_size_m;
+    if !(v.is_finite() && v > 0.0 && v <= 1.0) {
+        return Some(format!(
+            "field `voxel_size_m` is {v}, outside 0 (excluded) to 1 metre"
+        ));
+    }
+    None
+}
+
+/// The move limit a dataset can have been labelled with at most (eval's
+/// `--max-steps` allows 1 to 20).
+const MAX_STEPS: usize = 20;
+
+/// A sample of an object the header does not list.
+fn unknown_object(r: &SampleRecord, h: &Header) -> Option<String> {
+    (!h.objects.contains(&r.object)).then(|| {
+        format!(
+            "field `object` is `{}`, which the header's objects ({}) do not list",
+            r.object,
+            h.objects.join(", ")
+        )
+    })
+}
+
+/// The first point farther than [`MAX_DISTANCE_M`] from the origin.
+fn far_point(points: &[P3], cloud: &str) -> Option<String> {
+    // In f64: a coordinate near f32's limit would square to infinity.
+    let distance = |p: &P3| p.coords.cast::<f64>().norm();
+    let i = points
+        .iter()
+        .position(|p| distance(p) > f64::from(MAX_DISTANCE_M))?;
+    Some(format!(
+        "{cloud} point {i} is {:.3e} m from the origin, beyond {MAX_DISTANCE_M} m",
+        distance(&points[i])
+    ))
+}
+
 /// What is out of range in a record whose numbers are finite, if
 /// anything: every step count is a move count the labelling can give
 /// (1 to the header's `max_steps`), the label is a direction with the
-/// fewest, the earlier moves fewer than the limit, the plane's normal a
-/// unit vector.
+/// fewest, the earlier moves fewer than the limit, the qualities 0 to 180
+/// degrees, the angles and distances within reason, the plane's normal a
+/// unit vector pointing up.
 fn implausible(r: &SampleRecord, max_steps: usize) -> Option<String> {
     if let Some(k) = r.steps.iter().position(|s| !(1..=max_steps).contains(s)) {
         let s = r.steps[k];
@@ -330,10 +448,44 @@ fn implausible(r: &SampleRecord, max_steps: usize) -> Option<String> {
             max_steps.max(1) - 1
         ));
     }
+    if let Some(k) = r.qualities.iter().position(|q| !(0.0..=180.0).contains(q)) {
+        return Some(format!(
+            "field `qualities[{k}]` is {}, outside 0 to 180 degrees",
+            r.qualities[k]
+        ));
+    }
+    let angles = r.start.iter().chain(&r.view);
+    if angles
+        .clone()
+        .any(|a| a.abs() > 2.0 * std::f64::consts::TAU)
+    {
+        return Some(format!(
+            "fields `start` {:?} and `view` {:?}: an angle beyond 4 pi radians",
+            r.start, r.view
+        ));
+    }
+    let far = r
+        .first_centroid
+        .iter()
+        .chain([&r.plane.d])
+        .any(|v| v.abs() > MAX_DISTANCE_M);
+    if far {
+        return Some(format!(
+            "fields `first_centroid` {:?} and `plane.d` {}: beyond {MAX_DISTANCE_M} m from the origin",
+            r.first_centroid, r.plane.d
+        ));
+    }
     let norm = r.plane.normal.iter().map(|v| v * v).sum::<f32>().sqrt();
     if (norm - 1.0).abs() > 1e-3 {
         return Some(format!(
             "field `plane.normal` has length {norm}, where a unit vector is expected"
+        ));
+    }
+    // Fusion orients the table's normal up, away from the table.
+    if r.plane.normal[2] <= 0.0 {
+        return Some(format!(
+            "field `plane.normal` {:?} does not point up (its z is not positive)",
+            r.plane.normal
         ));
     }
     None

@@ -104,4 +104,12 @@ pub enum DatasetError {
         /// Where and what (byte offset, sample, field).
         reason: String,
     },
+    /// Datasets to be fitted together do not go together.
+    #[error("{path}: {reason}")]
+    Mismatch {
+        /// The dataset that does not go with the first.
+        path: String,
+        /// Which field differs, its two values, and the first file.
+        reason: String,
+    },
 }
