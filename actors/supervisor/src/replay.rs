@@ -83,6 +83,33 @@ pub struct ReplayReport {
     pub comparison: Comparison,
 }
 
+/// Why each recorded episode is not whole (the first few), and why the
+/// file ends early if it does: what a user needs when none can be replayed.
+fn why_none_whole(log: &ReplayLog) -> String {
+    const SHOWN: usize = 4;
+    let mut why: Vec<String> = log
+        .episodes
+        .iter()
+        .take(SHOWN)
+        .map(|(e, ep)| {
+            let gap = ep
+                .gap()
+                .unwrap_or_else(|| "cut off where the recording ends".into());
+            format!("episode {e}: {gap}")
+        })
+        .collect();
+    if log.episodes.len() > SHOWN {
+        why.push(format!("{} more", log.episodes.len() - SHOWN));
+    }
+    if log.episodes.is_empty() {
+        why.push("no view of any episode".into());
+    }
+    if let Some(cut) = &log.cut_short {
+        why.push(format!("the recording ends early: {cut}"));
+    }
+    why.join("; ")
+}
+
 /// Replays a recording.
 pub fn replay(opts: &ReplayOptions) -> Result<ReplayReport, SupervisorError> {
     let log = ReplayLog::read_any(&opts.recording)?;
@@ -103,7 +130,7 @@ pub fn replay(opts: &ReplayOptions) -> Result<ReplayReport, SupervisorError> {
     if whole.is_empty() {
         return Err(vantage_recording::ReadError::NotReplayable {
             path: opts.recording.clone(),
-            reason: "it holds no whole episode".into(),
+            reason: format!("it holds no whole episode ({})", why_none_whole(&log)),
         }
         .into());
     }
