@@ -275,22 +275,6 @@ pub fn read(path: &Path) -> Result<(Header, Vec<Sample>), DatasetError> {
         if let Some(reason) = where_ {
             return Err(corrupt(format!("{what}: {reason}")));
         }
-        if record.qualities.iter().any(|q| !q.is_finite())
-            || !record
-                .plane
-                .normal
-                .iter()
-                .chain([&record.plane.d])
-                .all(|v| v.is_finite())
-            || record
-                .start
-                .iter()
-                .chain(&record.view)
-                .any(|v| !v.is_finite())
-            || record.first_centroid.iter().any(|v| !v.is_finite())
-        {
-            return Err(corrupt(format!("{what}: a number is not finite")));
-        }
         samples.push(Sample {
             record,
             object,
@@ -418,13 +402,27 @@ fn far_point(points: &[P3], cloud: &str) -> Option<String> {
     ))
 }
 
-/// What is out of range in a record whose numbers are finite, if
-/// anything: every step count is a move count the labelling can give
-/// (1 to the header's `max_steps`), the label is a direction with the
-/// fewest, the earlier moves fewer than the limit, the qualities 0 to 180
-/// degrees, the angles and distances within reason, the plane's normal a
-/// unit vector pointing up.
+/// What is wrong with a record's numbers, if anything: each is finite;
+/// then see [`implausible_labels`] and [`implausible_geometry`].
 fn implausible(r: &SampleRecord, max_steps: usize) -> Option<String> {
+    let finite = r.qualities.iter().all(|q| q.is_finite())
+        && r.plane
+            .normal
+            .iter()
+            .chain([&r.plane.d])
+            .all(|v| v.is_finite())
+        && r.start.iter().chain(&r.view).all(|v| v.is_finite())
+        && r.first_centroid.iter().all(|v| v.is_finite());
+    if !finite {
+        return Some("a number is not finite".into());
+    }
+    implausible_labels(r, max_steps).or_else(|| implausible_geometry(r))
+}
+
+/// Labels the labelling cannot give: every step count is a move count
+/// (1 to the header's `max_steps`), the label a direction with the fewest,
+/// the earlier moves fewer than the limit, the qualities 0 to 180 degrees.
+fn implausible_labels(r: &SampleRecord, max_steps: usize) -> Option<String> {
     if let Some(k) = r.steps.iter().position(|s| !(1..=max_steps).contains(s)) {
         let s = r.steps[k];
         return Some(format!(
@@ -448,28 +446,28 @@ fn implausible(r: &SampleRecord, max_steps: usize) -> Option<String> {
             max_steps.max(1) - 1
         ));
     }
-    if let Some(k) = r.qualities.iter().position(|q| !(0.0..=180.0).contains(q)) {
-        return Some(format!(
-            "field `qualities[{k}]` is {}, outside 0 to 180 degrees",
-            r.qualities[k]
-        ));
-    }
-    let angles = r.start.iter().chain(&r.view);
-    if angles
-        .clone()
-        .any(|a| a.abs() > 2.0 * std::f64::consts::TAU)
-    {
+    let k = r
+        .qualities
+        .iter()
+        .position(|q| !(0.0..=180.0).contains(q))?;
+    Some(format!(
+        "field `qualities[{k}]` is {}, outside 0 to 180 degrees",
+        r.qualities[k]
+    ))
+}
+
+/// A scene no fusion gives: angles within 4 pi, the centroid and table
+/// within [`MAX_DISTANCE_M`], the plane's normal a unit vector pointing up.
+fn implausible_geometry(r: &SampleRecord) -> Option<String> {
+    let turned = |a: &f64| a.abs() > 2.0 * std::f64::consts::TAU;
+    if r.start.iter().chain(&r.view).any(turned) {
         return Some(format!(
             "fields `start` {:?} and `view` {:?}: an angle beyond 4 pi radians",
             r.start, r.view
         ));
     }
-    let far = r
-        .first_centroid
-        .iter()
-        .chain([&r.plane.d])
-        .any(|v| v.abs() > MAX_DISTANCE_M);
-    if far {
+    let far = |v: &f32| v.abs() > MAX_DISTANCE_M;
+    if r.first_centroid.iter().chain([&r.plane.d]).any(far) {
         return Some(format!(
             "fields `first_centroid` {:?} and `plane.d` {}: beyond {MAX_DISTANCE_M} m from the origin",
             r.first_centroid, r.plane.d
@@ -482,13 +480,12 @@ fn implausible(r: &SampleRecord, max_steps: usize) -> Option<String> {
         ));
     }
     // Fusion orients the table's normal up, away from the table.
-    if r.plane.normal[2] <= 0.0 {
-        return Some(format!(
+    (r.plane.normal[2] <= 0.0).then(|| {
+        format!(
             "field `plane.normal` {:?} does not point up (its z is not positive)",
             r.plane.normal
-        ));
-    }
-    None
+        )
+    })
 }
 
 struct Cursor<'a> {
@@ -554,5 +551,64 @@ impl<'a> Cursor<'a> {
             return Err(self.corrupt(format!("{what}: point {i} is not finite")));
         }
         Ok(pts)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn record() -> SampleRecord {
+        SampleRecord {
+            object: "square_prism".into(),
+            trial_seed: 0,
+            moves_before: 2,
+            start: [2.9, 1.0],
+            view: [-2.8, 1.05],
+            plane: Plane {
+                normal: [0.0, 0.0, 1.0],
+                d: 0.0,
+            },
+            first_centroid: [0.6, 0.0, 0.08],
+            steps: [5, 1, 3, 5, 5, 2, 5, 5],
+            qualities: [40.0, 170.0, 165.0, 0.0, 20.0, 160.0, 50.0, 90.0],
+            label: 1,
+        }
+    }
+
+    /// What `implausible` says of the record after `change`.
+    fn said(change: impl FnOnce(&mut SampleRecord)) -> String {
+        let mut r = record();
+        change(&mut r);
+        implausible(&r, 5).unwrap_or_default()
+    }
+
+    #[test]
+    fn a_labelled_record_passes_and_each_bad_field_is_named() {
+        assert_eq!(implausible(&record(), 5), None);
+        assert!(said(|r| r.steps[3] = 6).contains("`steps[3]` is 6"));
+        assert!(said(|r| r.label = 2).contains("`label` is 2 with 3 steps"));
+        assert!(said(|r| r.moves_before = 5).contains("`moves_before` is 5"));
+        assert!(said(|r| r.qualities[4] = -1.0).contains("`qualities[4]`"));
+        assert!(said(|r| r.view[0] = 13.0).contains("beyond 4 pi"));
+        assert!(said(|r| r.plane.d = 1e6).contains("beyond 100 m"));
+        assert!(said(|r| r.plane.normal = [0.0, 0.0, 2.0]).contains("has length 2"));
+        assert!(said(|r| r.plane.normal = [0.0, 0.0, -1.0]).contains("does not point up"));
+    }
+
+    #[test]
+    fn a_number_that_is_not_finite_is_named_so_before_any_range() {
+        assert_eq!(
+            said(|r| r.qualities[0] = f32::NAN),
+            "a number is not finite"
+        );
+        assert_eq!(
+            said(|r| r.plane.normal[2] = f32::NAN),
+            "a number is not finite"
+        );
+        assert_eq!(
+            said(|r| r.first_centroid[1] = f32::INFINITY),
+            "a number is not finite"
+        );
     }
 }
