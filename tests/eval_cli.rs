@@ -43,7 +43,12 @@ fn eval_on_two_objects_and_five_trials_has_the_contract_fields() {
             assert!(at
                 .iter()
                 .all(|x| (0.0..=1.0).contains(&x.as_f64().unwrap())));
-            assert!(s["mean_steps"].as_f64().is_some());
+            // A mean of the successes' moves, or null when none succeeded.
+            let succeeded = at.last().unwrap().as_f64().unwrap() > 0.0;
+            match s["mean_steps"].as_f64() {
+                Some(m) => assert!(succeeded && (1.0..=5.0).contains(&m), "{s}"),
+                None => assert!(!succeeded && s["mean_steps"].is_null(), "{s}"),
+            }
         }
         assert_eq!(
             v["methods"][m]["overall"]["success_at"]

@@ -238,7 +238,7 @@ fn gen_data_then_train_is_reproducible_and_the_policy_drives_eval() {
     ok(&out);
     let e = String::from_utf8_lossy(&out.stderr);
     assert!(
-        e.contains("cut.vds")
+        e.matches("cut.vds").count() == 1
             && e.contains("ignoring the torn last sample")
             && e.contains("sample 9"),
         "{e}"
@@ -284,6 +284,20 @@ fn gen_data_then_train_is_reproducible_and_the_policy_drives_eval() {
         e.contains("a length in sample 1") && e.contains("1 whole samples"),
         "{e}"
     );
+    // An unexplored point count lowered by one ends sample 0 a point early:
+    // sample 1's record is then misread, and the message says that sample 0
+    // may be the damaged one.
+    let first = find(&bytes[30..], b"{\"object\":").unwrap() + 30;
+    let len = u32::from_le_bytes(bytes[first - 4..first].try_into().unwrap()) as usize;
+    let u32_at = |at: usize| u32::from_le_bytes(bytes[at..at + 4].try_into().unwrap());
+    let unexplored = first + len + 4 + 12 * u32_at(first + len) as usize;
+    let mut damaged = bytes.clone();
+    let fewer = u32_at(unexplored)
+        .checked_sub(1)
+        .expect("unexplored points");
+    damaged[unexplored..unexplored + 4].copy_from_slice(&fewer.to_le_bytes());
+    let e = refused(&damaged);
+    assert!(e.contains("a point count in sample 0 is damaged"), "{e}");
     // A step count the labelling cannot give is refused, by sample and field.
     let at = find(&bytes, b"\"steps\":[").expect("a sample's steps") + 9;
     let mut damaged = bytes.clone();
@@ -293,15 +307,43 @@ fn gen_data_then_train_is_reproducible_and_the_policy_drives_eval() {
         e.contains("sample 0: field `steps[0]` is 9, outside 1 to 5"),
         "{e}"
     );
-    // Several datasets are fitted together, in the order given; one
-    // fused at another voxel size is refused by name and field.
+    // Several datasets are fitted together, in the order given; a copy of
+    // one under another name, and one fused at another voxel size, are
+    // refused by name and field.
+    let c = dir.join("c.vds");
+    ok(&vantage(
+        &[
+            "gen-data",
+            "--objects",
+            "square_prism",
+            "--per-object",
+            "5",
+            "--random-searches",
+            "0",
+            "--seed",
+            "5",
+            "--out",
+        ],
+        &[&c],
+    ));
     let two = dir.join("two.json");
     let out = vantage(
         &["train", "--regress", "--json", "--data"],
-        &[&a, Path::new("--data"), &b, Path::new("--out"), &two],
+        &[&a, Path::new("--data"), &c, Path::new("--out"), &two],
     );
     let v: serde_json::Value = serde_json::from_slice(&ok_out(&out)).unwrap();
-    assert_eq!(v["samples"], 20);
+    assert_eq!(v["samples"], 15);
+    let out = vantage(
+        &["train", "--regress", "--data"],
+        &[&a, Path::new("--data"), &b, Path::new("--out"), &two],
+    );
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success()
+            && e.contains("b.vds: sample 0 is sample 0 of")
+            && e.contains("count double"),
+        "{e}"
+    );
     let out = vantage(
         &["train", "--regress", "--data"],
         &[&a, Path::new("--data"), &a, Path::new("--out"), &two],
@@ -337,6 +379,14 @@ fn gen_data_then_train_is_reproducible_and_the_policy_drives_eval() {
         "{e}"
     );
     assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+    // An --out that cannot be written fails before the fit, not after it.
+    let nowhere = dir.join("missing").join("p.json");
+    let out = vantage(&["train", "--data"], &[&b, Path::new("--out"), &nowhere]);
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && e.contains("p.json") && !e.contains("samples of"),
+        "{e}"
+    );
     let out = vantage(
         &["eval", "--trials", "1", "--methods", "policy", "--policy"],
         &[&dir.join("none.json")],

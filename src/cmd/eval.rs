@@ -216,11 +216,11 @@ pub fn print_table(report: &EvalReport) {
         "object", "method", "hard", setup.max_steps
     );
     let row = |object: &str, method: &str, s: &vantage_experiments::Summary| {
+        let mean = s.mean_steps.map_or("-".to_string(), |m| format!("{m:.2}"));
         eprintln!(
-            "{object:<18} {method:<10} {:>5}  {}  {:>5.2}",
+            "{object:<18} {method:<10} {:>5}  {}  {mean:>5}",
             s.hard_trials,
             percentages(&s.success_at),
-            s.mean_steps
         )
     };
     for o in &report.object_order {

@@ -2,15 +2,16 @@
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+use vantage_episode::Policy;
 use vantage_experiments::learn::fit_dataset;
 use vantage_experiments::trees::ForestOptions;
+use vantage_experiments::EpisodeConfig;
 use vantage_experiments::{dataset, mirror};
+use vantage_perception::HafFrame;
 
 /// More trees add little past a few hundred, and each adds about 40 kB to
 /// the policy file.
 const MAX_TREES: usize = 1000;
-use vantage_experiments::EpisodeConfig;
-use vantage_perception::HafFrame;
 
 /// `vantage train`'s arguments.
 #[derive(clap::Args)]
@@ -97,6 +98,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     for d in data {
         refuse_writing_over(d, out)?;
     }
+    Policy::check_writable(out)?;
     let (headers, mut samples) = dataset::read_all(data)?;
     let objects: Vec<String> = headers
         .iter()

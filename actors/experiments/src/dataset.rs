@@ -240,11 +240,14 @@ pub fn read(path: &Path) -> Result<(Header, Vec<Sample>), DatasetError> {
     while r.at < bytes.len() {
         let (k, begun) = (samples.len(), r.at);
         let what = format!("sample {k}");
-        let parts = r.json::<SampleRecord>(&what).and_then(|record| {
-            let object = r.points(&format!("{what}, object points"))?;
-            let unexplored = r.points(&format!("{what}, unexplored points"))?;
-            Ok((record, object, unexplored))
-        });
+        let parts = r
+            .json::<SampleRecord>(&what)
+            .map_err(|e| misaligned(e, k, begun, r.truncated))
+            .and_then(|record| {
+                let object = r.points(&format!("{what}, object points"))?;
+                let unexplored = r.points(&format!("{what}, unexplored points"))?;
+                Ok((record, object, unexplored))
+            });
         let (record, object, unexplored) = match parts {
             Ok(parts) => parts,
             // A run killed while appending leaves the last sample short:
@@ -252,14 +255,11 @@ pub fn read(path: &Path) -> Result<(Header, Vec<Sample>), DatasetError> {
             // also reads past the end, but another sample follows it.
             Err(e) if r.truncated => match next_record(&bytes, begun) {
                 None => {
-                    eprintln!("{name}: ignoring the torn last sample ({e})");
+                    eprintln!("{name}: ignoring the torn last sample ({})", reason(e));
                     break;
                 }
                 Some(next) => {
-                    let said = match e {
-                        DatasetError::Corrupt { reason, .. } => reason,
-                        other => other.to_string(),
-                    };
+                    let said = reason(e);
                     return Err(corrupt(format!(
                         "{said}, yet another sample begins at byte {next}: a length in sample {k} (from byte {begun}) is damaged ({k} whole samples before it)"
                     )));
@@ -284,6 +284,31 @@ pub fn read(path: &Path) -> Result<(Header, Vec<Sample>), DatasetError> {
     Ok((header, samples))
 }
 
+/// A sample's record that cannot be read where the sample before it
+/// ended: a point count lowered in that one ends it early, so the error
+/// would blame the wrong sample without this hint.
+fn misaligned(e: DatasetError, k: usize, begun: usize, truncated: bool) -> DatasetError {
+    match e {
+        DatasetError::Corrupt { path, reason } if k > 0 && !truncated => DatasetError::Corrupt {
+            path,
+            reason: format!(
+                "{reason} (if no sample begins at byte {begun}, a point count in sample {} is damaged)",
+                k - 1
+            ),
+        },
+        other => other,
+    }
+}
+
+/// A read error's reason without the file's name, for a message that
+/// already names it.
+fn reason(e: DatasetError) -> String {
+    match e {
+        DatasetError::Corrupt { reason, .. } => reason,
+        other => other.to_string(),
+    }
+}
+
 /// Several datasets read to be fitted together: every file's header, and
 /// their samples in the order given. Refused: a file given twice (its
 /// samples would count double), and one labelled with another move limit
@@ -293,7 +318,8 @@ pub fn read_all(paths: &[PathBuf]) -> Result<(Vec<Header>, Vec<Sample>), Dataset
     let mut headers: Vec<Header> = Vec::new();
     let mut samples = Vec::new();
     let mut seen = Vec::new();
-    for path in paths {
+    let mut sample_seen = SampleSeen::default();
+    for (file, path) in paths.iter().enumerate() {
         let mismatch = |reason: String| DatasetError::Mismatch {
             path: path.display().to_string(),
             reason,
@@ -326,11 +352,42 @@ pub fn read_all(paths: &[PathBuf]) -> Result<(Vec<Header>, Vec<Sample>), Dataset
                 )));
             }
         }
+        if let Some(reason) = copied_sample(&read, file, &mut sample_seen, paths) {
+            return Err(mismatch(reason));
+        }
         seen.push(same);
         headers.push(header);
         samples.extend(read);
     }
     Ok((headers, samples))
+}
+
+/// Where each sample read so far came from, by its record (object, trial
+/// seed, views, plane, labels) and point counts: file index, sample index.
+type SampleSeen = std::collections::HashMap<(String, usize, usize), (usize, usize)>;
+
+/// Why the samples `read` of `paths[file]` repeat one read before: a copy
+/// of a dataset under another name, or a run with the same seed, whose
+/// samples would count double. The same mesh at another scale gives other
+/// planes, centroids and labels, so it passes.
+fn copied_sample(
+    read: &[Sample],
+    file: usize,
+    seen: &mut SampleSeen,
+    paths: &[PathBuf],
+) -> Option<String> {
+    for (k, s) in read.iter().enumerate() {
+        let record = serde_json::to_string(&s.record).unwrap_or_default();
+        let key = (record, s.object.len(), s.unexplored.len());
+        if let Some(&(f, j)) = seen.get(&key) {
+            return Some(format!(
+                "sample {k} is sample {j} of {} (the same object, trial seed, views and labels): a copy of it, or labelled with the same seed; its samples would count double",
+                paths[f].display()
+            ));
+        }
+        seen.insert(key, (file, k));
+    }
+    None
 }
 
 /// The file a path names, however it is spelt (`./`, `..`, a symbolic or a
@@ -530,7 +587,9 @@ impl<'a> Cursor<'a> {
             return Err(self.corrupt(format!("{what} at byte {at}: length {n} is implausible")));
         }
         let b = self.take(n as usize, what)?;
-        serde_json::from_slice(b).map_err(|e| self.corrupt(format!("{what} at byte {at}: {e}")))
+        // serde's line and column count from the JSON, after the length.
+        serde_json::from_slice(b)
+            .map_err(|e| self.corrupt(format!("{what}, JSON from byte {}: {e}", at + 4)))
     }
 
     fn points(&mut self, what: &str) -> Result<Vec<P3>, DatasetError> {

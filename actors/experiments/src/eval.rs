@@ -21,8 +21,9 @@ pub struct Summary {
     pub hard_trials: usize,
     /// Cumulative share of hard trials that succeeded within k moves, k = 1..=max_steps.
     pub success_at: Vec<f64>,
-    /// Mean moves of the hard trials that succeeded.
-    pub mean_steps: f64,
+    /// Mean moves of the hard trials that succeeded (null when none did:
+    /// a mean of nothing is not 0 moves).
+    pub mean_steps: Option<f64>,
     /// With grasp execution: the good grasps of hard trials that were executed.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub executed: Option<usize>,
@@ -88,11 +89,8 @@ pub fn summarize(episodes: &[&Episode], max_steps: usize, executing: bool) -> Su
     Summary {
         hard_trials: n,
         success_at,
-        mean_steps: if done.is_empty() {
-            0.0
-        } else {
-            done.iter().sum::<usize>() as f64 / done.len() as f64
-        },
+        mean_steps: (!done.is_empty())
+            .then(|| done.iter().sum::<usize>() as f64 / done.len() as f64),
         executed: any.then_some(executed.len()),
         held_rate: any.then(|| {
             (!executed.is_empty())

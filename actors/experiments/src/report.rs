@@ -174,7 +174,8 @@ impl EvalReport {
                 for v in &s.success_at {
                     let _ = write!(csv, ",{v:.4}");
                 }
-                let _ = write!(csv, ",{:.3}", s.mean_steps);
+                let mean = s.mean_steps.map(|m| format!("{m:.3}"));
+                let _ = write!(csv, ",{}", mean.unwrap_or_default());
                 if self.setup.execute {
                     let rate = s.held_rate.flatten().map(|r| format!("{r:.4}"));
                     let _ = write!(
