@@ -340,7 +340,7 @@ fn gen_data_then_train_is_reproducible_and_the_policy_drives_eval() {
     let e = String::from_utf8_lossy(&out.stderr);
     assert!(
         !out.status.success()
-            && e.contains("b.vds: sample 0 is sample 0 of")
+            && e.contains("b.vds: sample 0 is the scene of sample 0 of")
             && e.contains("count double"),
         "{e}"
     );

@@ -9,6 +9,7 @@ use crate::forest::Forest;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use vantage_perception::HafConfig;
+use vantage_scene::files::WholeFile;
 use vantage_schemas::{Direction, STATE_LEN};
 
 /// The policy file's format name.
@@ -373,9 +374,9 @@ impl Policy {
         Self::from_json(SHIPPED, "(shipped) policies/default.json")
     }
 
-    /// Writes the policy as pretty JSON: into a file beside `path`, then
-    /// renamed over it, so that a write cut short never leaves a torn
-    /// policy in place of a whole one.
+    /// Writes the policy as pretty JSON, whole or not at all
+    /// ([`WholeFile`]: a write cut short never leaves a torn policy in
+    /// place of a whole one).
     pub fn save(&self, path: &Path) -> Result<(), PolicyError> {
         // What could not be loaded back is never written (a diverged fit).
         self.check(&path.display().to_string())?;
@@ -385,38 +386,26 @@ impl Policy {
         };
         let text =
             serde_json::to_string_pretty(self).map_err(|e| write(std::io::Error::other(e)))?;
-        let part = part_file(path);
-        std::fs::write(&part, text + "\n")
-            .and_then(|()| std::fs::rename(&part, path))
-            .inspect_err(|_| {
-                let _ = std::fs::remove_file(&part);
-            })
-            .map_err(write)
+        let out = WholeFile::new(path);
+        match std::fs::write(out.path(), text + "\n") {
+            Ok(()) => out.commit().map_err(write),
+            Err(e) => {
+                out.abandon();
+                Err(write(e))
+            }
+        }
     }
 
     /// Whether a policy could be written to `path`, found out before a fit
     /// that takes a while rather than after it.
     pub fn check_writable(path: &Path) -> Result<(), PolicyError> {
-        let write = |source| PolicyError::Write {
-            path: path.to_path_buf(),
-            source,
-        };
-        if path.is_dir() {
-            return Err(write(std::io::Error::other("it is a directory")));
-        }
-        let part = part_file(path);
-        std::fs::write(&part, b"")
-            .and_then(|()| std::fs::remove_file(&part))
-            .map_err(write)
+        WholeFile::new(path)
+            .check()
+            .map_err(|source| PolicyError::Write {
+                path: path.to_path_buf(),
+                source,
+            })
     }
-}
-
-/// The file a policy is written to before it is renamed to `path`: in the
-/// same directory (a rename does not cross file systems), hidden, and
-/// named by the process so that two writers do not share it.
-fn part_file(path: &Path) -> PathBuf {
-    let name = path.file_name().unwrap_or_default().to_string_lossy();
-    path.with_file_name(format!(".{name}.{}.part", std::process::id()))
 }
 
 #[cfg(test)]

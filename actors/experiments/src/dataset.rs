@@ -222,6 +222,7 @@ pub fn read(path: &Path) -> Result<(Header, Vec<Sample>), DatasetError> {
         at: 0,
         name: &name,
         truncated: false,
+        not_json: false,
     };
     if r.take(16, "the magic line")? != MAGIC {
         return Err(corrupt("not a vantage dataset (bad magic line)".into()));
@@ -242,7 +243,7 @@ pub fn read(path: &Path) -> Result<(Header, Vec<Sample>), DatasetError> {
         let what = format!("sample {k}");
         let parts = r
             .json::<SampleRecord>(&what)
-            .map_err(|e| misaligned(e, k, begun, r.truncated))
+            .map_err(|e| misaligned(e, k, begun, r.not_json && !r.truncated))
             .and_then(|record| {
                 let object = r.points(&format!("{what}, object points"))?;
                 let unexplored = r.points(&format!("{what}, unexplored points"))?;
@@ -287,9 +288,9 @@ pub fn read(path: &Path) -> Result<(Header, Vec<Sample>), DatasetError> {
 /// A sample's record that cannot be read where the sample before it
 /// ended: a point count lowered in that one ends it early, so the error
 /// would blame the wrong sample without this hint.
-fn misaligned(e: DatasetError, k: usize, begun: usize, truncated: bool) -> DatasetError {
+fn misaligned(e: DatasetError, k: usize, begun: usize, not_json: bool) -> DatasetError {
     match e {
-        DatasetError::Corrupt { path, reason } if k > 0 && !truncated => DatasetError::Corrupt {
+        DatasetError::Corrupt { path, reason } if k > 0 && not_json => DatasetError::Corrupt {
             path,
             reason: format!(
                 "{reason} (if no sample begins at byte {begun}, a point count in sample {} is damaged)",
@@ -362,14 +363,32 @@ pub fn read_all(paths: &[PathBuf]) -> Result<(Vec<Header>, Vec<Sample>), Dataset
     Ok((headers, samples))
 }
 
-/// Where each sample read so far came from, by its record (object, trial
-/// seed, views, plane, labels) and point counts: file index, sample index.
-type SampleSeen = std::collections::HashMap<(String, usize, usize), (usize, usize)>;
+/// Where each sample read so far came from, by its scene: file index,
+/// sample index.
+type SampleSeen = std::collections::HashMap<String, (usize, usize)>;
 
-/// Why the samples `read` of `paths[file]` repeat one read before: a copy
-/// of a dataset under another name, or a run with the same seed, whose
-/// samples would count double. The same mesh at another scale gives other
-/// planes, centroids and labels, so it passes.
+/// A sample's scene, whatever its labels: its object, trial seed, moves
+/// before it, views, first centroid and point counts. The same scene
+/// labelled twice (a copy, or a run of the same seed with other walks)
+/// has them all; the same mesh at another scale has another centroid.
+fn scene_key(s: &Sample) -> String {
+    let r = &s.record;
+    format!(
+        "{} {} {} {:?} {:?} {:?} {} {}",
+        r.object,
+        r.trial_seed,
+        r.moves_before,
+        r.start,
+        r.view,
+        r.first_centroid,
+        s.object.len(),
+        s.unexplored.len()
+    )
+}
+
+/// Why the samples `read` of `paths[file]` repeat a scene read before: a
+/// copy of a dataset under another name, or a run of the same objects with
+/// the same seed (with other walks or not), whose scenes would count double.
 fn copied_sample(
     read: &[Sample],
     file: usize,
@@ -377,15 +396,13 @@ fn copied_sample(
     paths: &[PathBuf],
 ) -> Option<String> {
     for (k, s) in read.iter().enumerate() {
-        let record = serde_json::to_string(&s.record).unwrap_or_default();
-        let key = (record, s.object.len(), s.unexplored.len());
-        if let Some(&(f, j)) = seen.get(&key) {
+        if let Some(&(f, j)) = seen.get(&scene_key(s)) {
             return Some(format!(
-                "sample {k} is sample {j} of {} (the same object, trial seed, views and labels): a copy of it, or labelled with the same seed; its samples would count double",
+                "sample {k} is the scene of sample {j} of {} (the same object, trial seed and views): a copy of it, or labelled from the same seed; its scenes would count double",
                 paths[f].display()
             ));
         }
-        seen.insert(key, (file, k));
+        seen.insert(scene_key(s), (file, k));
     }
     None
 }
@@ -551,6 +568,9 @@ struct Cursor<'a> {
     name: &'a str,
     /// A read ran past the end of the file.
     truncated: bool,
+    /// The last JSON read was not JSON at all (an implausible length, a
+    /// syntax error): the bytes there may not be where a record begins.
+    not_json: bool,
 }
 
 impl<'a> Cursor<'a> {
@@ -583,13 +603,17 @@ impl<'a> Cursor<'a> {
     fn json<T: serde::de::DeserializeOwned>(&mut self, what: &str) -> Result<T, DatasetError> {
         let at = self.at;
         let n = self.u32(what)?;
-        if n > MAX_JSON {
+        self.not_json = n > MAX_JSON;
+        if self.not_json {
             return Err(self.corrupt(format!("{what} at byte {at}: length {n} is implausible")));
         }
         let b = self.take(n as usize, what)?;
         // serde's line and column count from the JSON, after the length.
-        serde_json::from_slice(b)
-            .map_err(|e| self.corrupt(format!("{what}, JSON from byte {}: {e}", at + 4)))
+        serde_json::from_slice(b).map_err(|e| {
+            use serde_json::error::Category;
+            self.not_json = matches!(e.classify(), Category::Syntax | Category::Eof);
+            self.corrupt(format!("{what}, JSON from byte {}: {e}", at + 4))
+        })
     }
 
     fn points(&mut self, what: &str) -> Result<Vec<P3>, DatasetError> {
@@ -653,6 +677,35 @@ mod tests {
         assert!(said(|r| r.plane.d = 1e6).contains("beyond 100 m"));
         assert!(said(|r| r.plane.normal = [0.0, 0.0, 2.0]).contains("has length 2"));
         assert!(said(|r| r.plane.normal = [0.0, 0.0, -1.0]).contains("does not point up"));
+    }
+
+    #[test]
+    fn a_scene_labelled_twice_is_a_copy_and_one_at_another_scale_is_not() {
+        let sample = |change: &dyn Fn(&mut SampleRecord)| {
+            let mut record = record();
+            change(&mut record);
+            let point = Point3::new(0.6, 0.0, 0.1);
+            Sample {
+                record,
+                object: vec![point; 3],
+                unexplored: vec![point; 2],
+            }
+        };
+        let paths = [PathBuf::from("a.vds"), PathBuf::from("b.vds")];
+        let mut seen = SampleSeen::default();
+        assert_eq!(
+            copied_sample(&[sample(&|_| ())], 0, &mut seen, &paths),
+            None
+        );
+        // Other walks gave other labels: the same scene all the same.
+        let relabelled = sample(&|r| (r.steps[1], r.label) = (2, 5));
+        let e = copied_sample(&[relabelled], 1, &mut seen, &paths).unwrap_or_default();
+        assert!(
+            e.contains("sample 0 is the scene of sample 0 of a.vds"),
+            "{e}"
+        );
+        let scaled = sample(&|r| r.first_centroid[2] = 0.12);
+        assert_eq!(copied_sample(&[scaled], 1, &mut seen, &paths), None);
     }
 
     #[test]

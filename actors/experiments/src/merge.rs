@@ -12,6 +12,7 @@ use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use vantage_episode::{trial_seed, Stream};
+use vantage_scene::files::WholeFile;
 
 /// Why shards could not be merged, naming the folder or file and the field.
 #[derive(Debug, thiserror::Error)]
@@ -520,22 +521,16 @@ pub fn merge_datasets(paths: &[PathBuf], out: &Path) -> Result<usize, MergeError
             });
         }
     }
-    let partial = out.with_file_name(format!(
-        ".{}.partial-{}",
-        out.file_name()
-            .map(|n| n.to_string_lossy())
-            .unwrap_or_default(),
-        std::process::id()
-    ));
-    let written = write_in_job_order(&ordered, first, &partial);
+    let partial = WholeFile::new(out);
+    let written = write_in_job_order(&ordered, first, partial.path());
     let io = |source| MergeError::Io {
         path: out.display().to_string(),
         source,
     };
     match written {
-        Ok(n) => std::fs::rename(&partial, out).map(|()| n).map_err(io),
+        Ok(n) => partial.commit().map(|()| n).map_err(io),
         Err(e) => {
-            let _ = std::fs::remove_file(&partial);
+            partial.abandon();
             Err(e)
         }
     }

@@ -1,12 +1,14 @@
 //! The simulated world shared by the motion and sensor actors: the object
 //! library and mesh loading, the pose sampler, the viewsphere, the depth
-//! camera, and point-cloud export. Pure code: no processes, no physics engine.
+//! camera, point-cloud export, and writing output files whole. Pure code: no
+//! processes, no physics engine.
 #![warn(missing_docs)]
 
 pub mod camera;
 pub mod convert;
 mod error;
 pub mod export;
+pub mod files;
 pub mod mesh;
 mod obj;
 pub mod objects;

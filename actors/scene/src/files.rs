@@ -1,0 +1,155 @@
+//! Writing an output file whole or not at all: into a file beside it, then
+//! renamed over it, so that a kill, a full disk or a failed run never
+//! leaves a torn file in place of a whole one. What the user named is kept
+//! for what it is: a device or a pipe (`--out /dev/null`) is written into,
+//! not replaced, and a symbolic link's target is replaced, not the link.
+
+use std::path::{Path, PathBuf};
+
+/// Longest file name, in bytes, kept from the target in the part file's
+/// name: most file systems allow 255, and the part adds a dot, the process
+/// id and `.part`.
+const NAME_KEPT: usize = 200;
+
+/// An output file being written in place of another.
+#[derive(Debug)]
+pub struct WholeFile {
+    /// The file that is replaced when the write is done.
+    target: PathBuf,
+    /// The file written into first; none when the target is written into
+    /// directly (a device, a pipe, a dangling link).
+    part: Option<PathBuf>,
+}
+
+impl WholeFile {
+    /// Plans the write of `path`.
+    pub fn new(path: &Path) -> WholeFile {
+        let link = std::fs::symlink_metadata(path).is_ok_and(|m| m.file_type().is_symlink());
+        let target = match link {
+            true => std::fs::canonicalize(path).ok(),
+            false => Some(path.to_path_buf()),
+        };
+        let Some(target) = target else {
+            // A dangling link: writing through it creates its target.
+            return WholeFile {
+                target: path.to_path_buf(),
+                part: None,
+            };
+        };
+        let special = std::fs::metadata(&target).is_ok_and(|m| !m.is_file() && !m.is_dir());
+        let part = (!special).then(|| part_file(&target));
+        WholeFile { target, part }
+    }
+
+    /// The file to write into.
+    pub fn path(&self) -> &Path {
+        self.part.as_deref().unwrap_or(&self.target)
+    }
+
+    /// Whether the write could be done, found out before the work that
+    /// produces it: the part file is created and removed again. A device or
+    /// a pipe is not tried (opening a pipe waits for its reader).
+    pub fn check(&self) -> std::io::Result<()> {
+        if self.target.is_dir() {
+            return Err(std::io::Error::other("it is a directory"));
+        }
+        match &self.part {
+            Some(part) => std::fs::write(part, b"").and_then(|()| std::fs::remove_file(part)),
+            None => Ok(()),
+        }
+    }
+
+    /// Makes what was written into [`WholeFile::path`] the target: synced
+    /// to disk, given the old file's permissions, renamed over it.
+    pub fn commit(self) -> std::io::Result<()> {
+        let Some(part) = &self.part else {
+            return Ok(());
+        };
+        let done = std::fs::File::open(part)
+            .and_then(|f| f.sync_all())
+            .and_then(|()| match std::fs::metadata(&self.target) {
+                Ok(old) => std::fs::set_permissions(part, old.permissions()),
+                Err(_) => Ok(()),
+            })
+            .and_then(|()| std::fs::rename(part, &self.target));
+        if done.is_err() {
+            self.abandon();
+        }
+        done
+    }
+
+    /// Removes the part file of a write that failed.
+    pub fn abandon(&self) {
+        if let Some(part) = &self.part {
+            let _ = std::fs::remove_file(part);
+        }
+    }
+}
+
+/// The part file beside `target`: in the same directory (a rename does not
+/// cross file systems), hidden, named by the process so that two writers do
+/// not share it, and short enough for the file system.
+fn part_file(target: &Path) -> PathBuf {
+    let name = target.file_name().unwrap_or_default().to_string_lossy();
+    let mut cut = name.len().min(NAME_KEPT);
+    while !name.is_char_boundary(cut) {
+        cut -= 1;
+    }
+    target.with_file_name(format!(".{}.{}.part", &name[..cut], std::process::id()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scratch(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("vantage-files-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    #[test]
+    fn a_file_is_replaced_whole_keeping_its_permissions_and_no_part_is_left() {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = scratch("whole");
+        let out = dir.join("p.json");
+        std::fs::write(&out, "old").unwrap();
+        std::fs::set_permissions(&out, std::fs::Permissions::from_mode(0o600)).unwrap();
+        let r = WholeFile::new(&out);
+        r.check().unwrap();
+        assert_ne!(r.path(), out);
+        std::fs::write(r.path(), "new").unwrap();
+        assert_eq!(std::fs::read_to_string(&out).unwrap(), "old");
+        r.commit().unwrap();
+        assert_eq!(std::fs::read_to_string(&out).unwrap(), "new");
+        let mode = std::fs::metadata(&out).unwrap().permissions().mode() & 0o777;
+        assert_eq!(mode, 0o600);
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
+    }
+
+    #[test]
+    fn a_link_replaces_its_target_and_a_device_is_written_into() {
+        let dir = scratch("link");
+        let (target, link) = (dir.join("t.json"), dir.join("l.json"));
+        std::fs::write(&target, "old").unwrap();
+        std::os::unix::fs::symlink(&target, &link).unwrap();
+        let r = WholeFile::new(&link);
+        std::fs::write(r.path(), "new").unwrap();
+        r.commit().unwrap();
+        assert!(std::fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink());
+        assert_eq!(std::fs::read_to_string(&target).unwrap(), "new");
+        let null = WholeFile::new(Path::new("/dev/null"));
+        assert_eq!(null.path(), Path::new("/dev/null"));
+        null.check().unwrap();
+        null.commit().unwrap();
+        assert!(!std::fs::metadata("/dev/null").unwrap().is_file());
+        let long = dir.join("x".repeat(250));
+        let r = WholeFile::new(&long);
+        r.check().unwrap();
+        assert!(WholeFile::new(&dir).check().is_err());
+    }
+}
