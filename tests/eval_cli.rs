@@ -63,6 +63,18 @@ fn eval_on_two_objects_and_five_trials_has_the_contract_fields() {
         assert!((0.0..=1.0).contains(&r));
     }
     assert!(v["elapsed_s"].as_f64().unwrap() > 0.0);
+    // A method given twice, and no threads, are refused before any trial.
+    for (flag, value, says) in [
+        ("--methods", "random,random", "`random` is given twice"),
+        ("--threads", "0", "use at least 1"),
+    ] {
+        let out = common::output_within(
+            Command::new(common::EXE).args(["eval", "--trials", "1", flag, value]),
+            common::LIMIT,
+        );
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success() && e.contains(says), "{e}");
+    }
     for f in [
         "results.json",
         "episodes.jsonl",

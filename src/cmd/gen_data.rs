@@ -29,7 +29,7 @@ pub struct Args {
     #[arg(long)]
     out: PathBuf,
     /// Worker threads (default: every core). The file does not depend on it.
-    #[arg(long)]
+    #[arg(long, value_parser = crate::cmd::common::at_least_one)]
     threads: Option<usize>,
     /// Random walks per direction.
     #[arg(long, default_value_t = 3)]
