@@ -16,6 +16,21 @@ fn vantage(args: &[&str], paths: &[&Path]) -> Output {
     common::output_within(&mut c, common::LIMIT)
 }
 
+/// `train --data D... --out OUT`, which must refuse: what it said.
+fn train_refuses(data: &[&Path], out: &Path) -> String {
+    let mut paths = Vec::new();
+    for (k, d) in data.iter().enumerate() {
+        if k > 0 {
+            paths.push(Path::new("--data"));
+        }
+        paths.push(*d);
+    }
+    paths.extend([Path::new("--out"), out]);
+    let run = vantage(&["train", "--data"], &paths);
+    assert!(!run.status.success(), "train accepted {data:?}");
+    String::from_utf8_lossy(&run.stderr).into_owned()
+}
+
 fn ok_out(out: &Output) -> Vec<u8> {
     ok(out);
     out.stdout.clone()
@@ -155,12 +170,8 @@ fn gen_data_then_train_is_reproducible_and_the_policy_drives_eval() {
         "{e}"
     );
     // The policy is never written over the dataset it is fitted on.
-    let out = vantage(&["train", "--data"], &[&a, Path::new("--out"), &a]);
-    let e = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        !out.status.success() && e.contains("that is the dataset"),
-        "{e}"
-    );
+    let e = train_refuses(&[&a], &a);
+    assert!(e.contains("that is the dataset"), "{e}");
     assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
     let out = forest(&dir.join("t.json"), &["--trees", "0"]);
     let e = String::from_utf8_lossy(&out.stderr);
@@ -245,30 +256,19 @@ fn gen_data_then_train_is_reproducible_and_the_policy_drives_eval() {
     );
     let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(report["samples"], 9);
+    // Training on a damaged copy of `a` fails; what it said.
+    let bad = dir.join("bad.vds");
+    let refused = |damaged: &[u8]| {
+        std::fs::write(&bad, damaged).unwrap();
+        train_refuses(&[&bad], &dir.join("x.json"))
+    };
     let mut damaged = bytes.clone();
     damaged[3] ^= 0xff;
-    let bad = dir.join("bad.vds");
-    std::fs::write(&bad, &damaged).unwrap();
-    let out = vantage(
-        &["train", "--data"],
-        &[&bad, Path::new("--out"), &dir.join("x.json")],
-    );
-    assert!(!out.status.success());
-    let e = String::from_utf8_lossy(&out.stderr);
+    let e = refused(&damaged);
     assert!(
         e.contains("bad.vds") && e.contains("not a vantage dataset"),
         "{e}"
     );
-    // Training on a damaged copy of `a` fails; what it said.
-    let refused = |damaged: &[u8]| {
-        std::fs::write(&bad, damaged).unwrap();
-        let out = vantage(
-            &["train", "--data"],
-            &[&bad, Path::new("--out"), &dir.join("x.json")],
-        );
-        assert!(!out.status.success());
-        String::from_utf8_lossy(&out.stderr).to_string()
-    };
     // A damaged point count mid-file reads past the end like a torn last
     // sample, but the samples after it show it is damage: refused, by sample.
     let second = find(&bytes[30..], b"{\"object\":").map(|i| i + 30);
@@ -333,36 +333,22 @@ fn gen_data_then_train_is_reproducible_and_the_policy_drives_eval() {
     );
     let v: serde_json::Value = serde_json::from_slice(&ok_out(&out)).unwrap();
     assert_eq!(v["samples"], 15);
-    let out = vantage(
-        &["train", "--regress", "--data"],
-        &[&a, Path::new("--data"), &b, Path::new("--out"), &two],
-    );
-    let e = String::from_utf8_lossy(&out.stderr);
+    let e = train_refuses(&[&a, &b], &two);
     assert!(
-        !out.status.success()
-            && e.contains("b.vds: sample 0 is the scene of sample 0 of")
-            && e.contains("count double"),
+        e.contains("b.vds: sample 0 is the scene of sample 0 of") && e.contains("count double"),
         "{e}"
     );
-    let out = vantage(
-        &["train", "--regress", "--data"],
-        &[&a, Path::new("--data"), &a, Path::new("--out"), &two],
-    );
-    let e = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success() && e.contains("given twice"), "{e}");
+    let e = train_refuses(&[&a, &a], &two);
+    assert!(e.contains("given twice"), "{e}");
     let voxel = b"\"voxel_size_m\":0.0075";
     let at = find(&bytes, voxel).expect("the header's voxel size") + voxel.len() - 1;
     let mut other = bytes.clone();
     other[at] = b'4';
     let four = dir.join("four.vds");
     std::fs::write(&four, &other).unwrap();
-    let out = vantage(
-        &["train", "--regress", "--data"],
-        &[&a, Path::new("--data"), &four, Path::new("--out"), &two],
-    );
-    let e = String::from_utf8_lossy(&out.stderr);
+    let e = train_refuses(&[&a, &four], &two);
     assert!(
-        !out.status.success() && e.contains("four.vds") && e.contains("voxel_size_m is 0.0074"),
+        e.contains("four.vds") && e.contains("voxel_size_m is 0.0074"),
         "{e}"
     );
     // Alone, a voxel size of 0 is refused in the header.
@@ -372,21 +358,13 @@ fn gen_data_then_train_is_reproducible_and_the_policy_drives_eval() {
     // A hard link to the dataset is the dataset.
     let link = dir.join("link.vds");
     std::fs::hard_link(&b, &link).unwrap();
-    let out = vantage(&["train", "--data"], &[&b, Path::new("--out"), &link]);
-    let e = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        !out.status.success() && e.contains("that is the dataset"),
-        "{e}"
-    );
+    let e = train_refuses(&[&b], &link);
+    assert!(e.contains("that is the dataset"), "{e}");
     assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
     // An --out that cannot be written fails before the fit, not after it.
     let nowhere = dir.join("missing").join("p.json");
-    let out = vantage(&["train", "--data"], &[&b, Path::new("--out"), &nowhere]);
-    let e = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        !out.status.success() && e.contains("p.json") && !e.contains("samples of"),
-        "{e}"
-    );
+    let e = train_refuses(&[&b], &nowhere);
+    assert!(e.contains("p.json") && !e.contains("samples of"), "{e}");
     let out = vantage(
         &["eval", "--trials", "1", "--methods", "policy", "--policy"],
         &[&dir.join("none.json")],

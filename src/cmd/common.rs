@@ -21,7 +21,6 @@ pub fn objects_or(list: Option<&[String]>, split: Split) -> anyhow::Result<Vec<O
     }
 }
 
-/// Worker threads: as asked (at least one), else one per core.
 /// `--threads`' parser: 0 threads would run nothing, and was taken for 1
 /// without a word.
 pub fn at_least_one(text: &str) -> Result<usize, String> {
@@ -32,6 +31,7 @@ pub fn at_least_one(text: &str) -> Result<usize, String> {
     }
 }
 
+/// Worker threads: as asked (at least one), else one per core.
 pub fn threads(requested: Option<usize>) -> usize {
     let cores = || std::thread::available_parallelism().map(|n| n.get());
     requested.unwrap_or_else(|| cores().unwrap_or(1)).max(1)

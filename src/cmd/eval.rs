@@ -91,14 +91,6 @@ pub struct Args {
 pub fn run(args: Args) -> anyhow::Result<()> {
     let objects = objects_or(args.objects.as_deref(), Split::Test)?;
     let methods: Vec<String> = args.methods.iter().map(|m| m.name()).collect();
-    if let Some(m) = methods
-        .iter()
-        .enumerate()
-        .find_map(|(k, m)| methods[..k].contains(m).then_some(m))
-    {
-        // Its rows would be printed twice and its figures kept once.
-        anyhow::bail!("--methods {}: `{m}` is given twice", methods.join(","));
-    }
     if args.max_steps == 0 || args.max_steps > 20 {
         anyhow::bail!("--max-steps {}: use 1 to 20", args.max_steps);
     }

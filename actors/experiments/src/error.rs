@@ -64,6 +64,13 @@ pub enum ExperimentError {
         /// The methods, comma-separated.
         known: String,
     },
+    /// A method asked for twice: its rows would be printed twice and its
+    /// figures kept once.
+    #[error("method `{name}` is given twice")]
+    RepeatedMethod {
+        /// The method.
+        name: String,
+    },
     /// Labelling found only draws that already had a good grasp.
     #[error("object `{object}`: {attempts} draws in a row already had a good grasp; no hard sample found")]
     NoHardSample {

@@ -122,12 +122,15 @@ impl MethodSet {
         oracle_depth: usize,
         haf: &vantage_perception::HafConfig,
     ) -> Result<MethodSet, ExperimentError> {
-        for n in names {
+        for (k, n) in names.iter().enumerate() {
             if !METHODS.contains(&n.as_str()) {
                 return Err(ExperimentError::UnknownMethod {
                     name: n.clone(),
                     known: METHODS.join(", "),
                 });
+            }
+            if names[..k].contains(n) {
+                return Err(ExperimentError::RepeatedMethod { name: n.clone() });
             }
         }
         let policy = if names.iter().any(|n| n == "policy") {
