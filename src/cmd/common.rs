@@ -80,6 +80,14 @@ pub fn setup(object: &str, seed: u64) -> anyhow::Result<Setup> {
     })
 }
 
+/// A count with its noun, singular for one: "1 sample", "3 samples".
+pub fn counted(n: usize, noun: &str) -> String {
+    match n {
+        1 => format!("1 {noun}"),
+        _ => format!("{n} {noun}s"),
+    }
+}
+
 /// A number as a message shows it: huge ones in exponent form.
 pub fn shown(x: f64) -> String {
     if x.is_finite() && x.abs() >= 1e7 {

@@ -3,11 +3,13 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 use vantage_episode::Policy;
-use vantage_experiments::learn::fit_dataset;
+use vantage_experiments::learn::{fit_dataset, Objective};
 use vantage_experiments::trees::ForestOptions;
 use vantage_experiments::EpisodeConfig;
 use vantage_experiments::{dataset, mirror};
 use vantage_perception::HafFrame;
+
+use super::common::counted;
 
 /// More trees add little past a few hundred, and each adds about 40 kB to
 /// the policy file.
@@ -60,6 +62,11 @@ pub struct Args {
         default_value_t = ForestOptions::default().linear_share
     )]
     linear_share: f64,
+    /// Beyond the paper, with --regress: count a direction's moves up to
+    /// this many (2 up to one below the datasets' move limit), so that the fit ranks
+    /// the first moves and not how long a walk took past them.
+    #[arg(long, requires = "regress")]
+    cost_cap: Option<usize>,
     /// Beyond the paper: fit on each sample and on its mirror image (the
     /// vertical plane through the camera; east and west trade labels).
     /// Measured in docs/results.md and not the default.
@@ -100,15 +107,24 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     Policy::check_writable(out)?;
     let (headers, mut samples) = dataset::read_all(data)?;
+    let max_steps = headers.first().map_or(0, |h| h.max_steps);
+    if let Some(cap) = args.cost_cap.filter(|c| !(2..max_steps).contains(c)) {
+        // 1 would make every direction cost the same; at the limit or past
+        // it nothing is capped.
+        anyhow::bail!(
+            "--cost-cap {cap}: use 2 to {} (below the datasets' move limit, max_steps {max_steps})",
+            max_steps.saturating_sub(1)
+        );
+    }
     let objects: Vec<String> = headers
         .iter()
         .map(|h| format!("{} (seed {})", h.objects.join(", "), h.seed))
         .collect();
     if samples.len() < 8 {
         anyhow::bail!(
-            "{}: {} samples; training needs at least 8",
+            "{}: {}; training needs at least 8",
             names(data),
-            samples.len()
+            counted(samples.len(), "sample")
         );
     }
     if args.mirror {
@@ -121,9 +137,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     if args.forest && 2 * args.min_leaf > samples.len() {
         eprintln!(
-            "note: --min-leaf {} with {} samples: no node can split, every tree is one leaf",
+            "note: --min-leaf {} with {}: no node can split, every tree is one leaf",
             args.min_leaf,
-            samples.len()
+            counted(samples.len(), "sample")
         );
     }
     if args.forest && args.linear_share == 1.0 {
@@ -144,12 +160,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         // -0 is 0: the file says 0.
         linear_share: args.linear_share + 0.0,
     });
-    let mut policy = fit_dataset(&samples, haf, args.regress, forest, args.seed)?;
+    let objective = match args.regress {
+        false => Objective::Classify,
+        true => Objective::Regress { cap: args.cost_cap },
+    };
+    let mut policy = fit_dataset(&samples, haf, objective, forest, args.seed)?;
     policy.report.mirrored = args.mirror;
     let r = &policy.report;
     eprintln!(
-        "{} samples of {}; PCA kept {} components ({:.1}% of the variance), LDA {} dimensions",
-        r.samples,
+        "{} of {}; PCA kept {} components ({:.1}% of the variance), LDA {} dimensions",
+        counted(r.samples, "sample"),
         objects.join("; "),
         r.pca_components,
         r.pca_explained * 100.0,

@@ -125,6 +125,12 @@ pub struct TrainingReport {
     /// write the same.
     #[serde(default, skip_serializing_if = "is_false")]
     pub mirrored: bool,
+    /// Beyond the paper: with the cost regression, a direction's moves were
+    /// counted up to this many (`train --cost-cap`), so that the fit ranks
+    /// the early moves and not how long a failing walk took; absent when
+    /// every move counted.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cost_cap: Option<usize>,
 }
 
 /// For serde: a false flag is left out of the file.

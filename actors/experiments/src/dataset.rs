@@ -638,10 +638,11 @@ impl<'a> Cursor<'a> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    fn record() -> SampleRecord {
+    /// A plausible record (learn's tests use it too).
+    pub(crate) fn record() -> SampleRecord {
         SampleRecord {
             object: "square_prism".into(),
             trial_seed: 0,

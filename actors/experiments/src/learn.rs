@@ -254,32 +254,58 @@ fn softmax(scores: impl Iterator<Item = f64>) -> Vec<f64> {
     e.into_iter().map(|v| v / sum).collect()
 }
 
-/// Fits a policy to a labelled dataset: each sample's HAF state and label;
-/// with `regress`, each direction's cost instead (its moves to a good
-/// grasp, ties broken towards the higher quality).
+/// What a fit to labelled data predicts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Objective {
+    /// The paper's: classify the label.
+    Classify,
+    /// Regress each direction's cost: its moves to a good grasp, ties
+    /// broken towards the higher quality; with `cap`, moves past it count
+    /// as `cap`.
+    Regress {
+        /// The most moves a cost counts (None: every move, up to the walks'
+        /// limit and its "none found" record).
+        cap: Option<usize>,
+    },
+}
+
+/// Fits a policy to a labelled dataset: each sample's HAF state and label,
+/// or each direction's cost (see [`Objective`]).
 pub fn fit_dataset(
     samples: &[crate::dataset::Sample],
     haf: HafConfig,
-    regress: bool,
+    objective: Objective,
     forest: Option<ForestOptions>,
     seed: u64,
 ) -> Result<Policy, ExperimentError> {
     let episode = vantage_episode::EpisodeConfig::new();
     let states: Vec<Vec<f32>> = samples.iter().map(|s| s.state(&haf, &episode)).collect();
     let labels: Vec<usize> = samples.iter().map(|s| s.record.label).collect();
-    let cost = |s: &crate::dataset::Sample, k: usize| {
-        s.record.steps[k] as f64 - s.record.qualities[k] as f64 / 1000.0
+    let (regress, cap) = match objective {
+        Objective::Classify => (false, None),
+        Objective::Regress { cap } => (true, cap),
     };
     let costs: Vec<[f64; CLASSES]> = samples
         .iter()
-        .map(|s| std::array::from_fn(|k| cost(s, k)))
+        .map(|s| std::array::from_fn(|k| direction_cost(&s.record, k, cap)))
         .collect();
     let opts = FitOptions {
         forest,
         ..FitOptions::default()
     };
     let costs = regress.then_some(costs.as_slice());
-    fit_with(&states, &labels, costs, haf, &opts, seed)
+    let mut policy = fit_with(&states, &labels, costs, haf, &opts, seed)?;
+    policy.report.cost_cap = cap;
+    Ok(policy)
+}
+
+/// What the regression fits for direction `k` of a sample: its moves to a
+/// good grasp (counted up to `cap`), less its quality / 1000 so that ties
+/// go to the better grasp (qualities lie within 0 to 180 degrees: the
+/// tie-break never outweighs a move).
+fn direction_cost(record: &crate::dataset::SampleRecord, k: usize, cap: Option<usize>) -> f64 {
+    let steps = cap.map_or(record.steps[k], |c| record.steps[k].min(c));
+    steps as f64 - record.qualities[k] as f64 / 1000.0
 }
 
 /// Fits on `states` (rows) and their labels (direction indices).
@@ -454,6 +480,7 @@ fn fit_once(
             seed: 0,
             objective: costs.map(|_| "regress".to_string()),
             mirrored: false,
+            cost_cap: None,
         },
     };
     if let (Some(f), Some(c)) = (opts.forest, costs) {
@@ -476,6 +503,21 @@ fn row_major(m: &DMatrix<f64>) -> Vec<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_cost_cap_counts_moves_up_to_it_and_keeps_the_quality_tie_break() {
+        // steps [5, 1, 3, 5, 5, 2, 5, 5], qualities 40, 170, 165, 0, ...
+        let r = crate::dataset::tests::record();
+        let costs =
+            |cap| -> Vec<f64> { (0..CLASSES).map(|k| direction_cost(&r, k, cap)).collect() };
+        let (plain, capped) = (costs(None), costs(Some(2)));
+        assert!((plain[0] - 4.96).abs() < 1e-9 && (plain[2] - 2.835).abs() < 1e-9);
+        // 1 and 2 moves are as they were; 3 and 5 both count 2, and the
+        // better grasp (165 against 40) still costs less.
+        assert_eq!((capped[1], capped[5]), (plain[1], plain[5]));
+        assert!((capped[0] - 1.96).abs() < 1e-9 && (capped[2] - 1.835).abs() < 1e-9);
+        assert!(capped[2] < capped[0] && capped[1] < capped[5]);
+    }
 
     #[test]
     fn a_non_finite_state_is_refused_by_its_sample_and_number() {
