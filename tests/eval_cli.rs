@@ -75,6 +75,19 @@ fn eval_on_two_objects_and_five_trials_has_the_contract_fields() {
         let e = String::from_utf8_lossy(&out.stderr);
         assert!(!out.status.success() && e.contains(says), "{e}");
     }
+    // A file where the results folder should be is named as such.
+    let file = dir.join("results.json");
+    let out = common::output_within(
+        Command::new(common::EXE)
+            .args(["eval", "--trials", "1", "--out"])
+            .arg(&file),
+        common::LIMIT,
+    );
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && e.contains("a file, not a folder"),
+        "{e}"
+    );
     for f in [
         "results.json",
         "episodes.jsonl",

@@ -200,11 +200,15 @@ fn policy_identity(methods: &[String], text: Option<&String>) -> String {
     }
 }
 
-/// Success within 1..=max moves as percentages.
-fn percentages(success_at: &[f64]) -> String {
+/// Success within 1..=max moves as percentages; `-` where no trial
+/// counted (a share of nothing is not 0%).
+fn percentages(success_at: &[f64], trials: usize) -> String {
     let cells: Vec<String> = success_at
         .iter()
-        .map(|v| format!("{:>5.1}%", v * 100.0))
+        .map(|v| match trials {
+            0 => format!("{:>6}", "-"),
+            _ => format!("{:>5.1}%", v * 100.0),
+        })
         .collect();
     cells.join(" ")
 }
@@ -220,7 +224,7 @@ pub fn print_table(report: &EvalReport) {
         eprintln!(
             "{object:<18} {method:<10} {:>5}  {}  {mean:>5}",
             s.hard_trials,
-            percentages(&s.success_at),
+            percentages(&s.success_at, s.hard_trials),
         )
     };
     for o in &report.object_order {
@@ -274,12 +278,14 @@ fn print_execution(report: &EvalReport) {
         let (Some(n), Some(at)) = (s.executed, &s.held_at) else {
             return;
         };
-        let rate = s.held_rate.flatten().unwrap_or(0.0);
+        let rate = s
+            .held_rate
+            .flatten()
+            .map_or("-".to_string(), |r| format!("{:.1}%", r * 100.0));
         let failures: Vec<String> = s.failures.iter().map(|(k, v)| format!("{k} {v}")).collect();
         eprintln!(
-            "{object:<18} {method:<10} {n:>5} {:>5.1}%  {}  {:>4} ({} held)  {}",
-            rate * 100.0,
-            percentages(at),
+            "{object:<18} {method:<10} {n:>5} {rate:>6}  {}  {:>4} ({} held)  {}",
+            percentages(at, s.hard_trials),
             s.replanned.unwrap_or(0),
             s.held_after_replan.unwrap_or(0),
             failures.join(", ")
@@ -301,6 +307,13 @@ pub fn open_episodes(dir: &Path) -> anyhow::Result<BufWriter<File>> {
         // Its episodes.jsonl is a run's journal: overwriting it loses the run.
         anyhow::bail!(
             "--out {}: a `vantage run` folder; choose another folder for eval's results",
+            dir.display()
+        );
+    }
+    if dir.exists() && !dir.is_dir() {
+        // create_dir_all would say only "File exists".
+        anyhow::bail!(
+            "--out {}: a file, not a folder; eval writes a folder (episodes.jsonl, results.json, results.csv, figures)",
             dir.display()
         );
     }
@@ -335,4 +348,15 @@ pub fn write_folder(dir: &Path, report: &EvalReport) -> anyhow::Result<()> {
         dir.display()
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::percentages;
+
+    #[test]
+    fn a_share_of_no_trials_is_a_dash_not_zero() {
+        assert_eq!(percentages(&[0.5, 1.0], 2), " 50.0% 100.0%");
+        assert_eq!(percentages(&[0.0, 0.0], 0), "     -      -");
+    }
 }

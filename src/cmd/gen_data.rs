@@ -1,7 +1,7 @@
 //! `vantage gen-data`: labelled training data by the automated labelling
 //! (docs/method.md section 8).
 
-use crate::cmd::common::{objects_or, progress_bar, shard, threads};
+use crate::cmd::common::{counted, objects_or, progress_bar, shard, threads};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
@@ -148,7 +148,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         eprintln!("{}: labels {}", o.name, counts.join(", "));
     }
     eprintln!(
-        "{total} samples in {elapsed:.1} s on {threads} threads, written to {}",
+        "{} in {elapsed:.1} s on {}, written to {}",
+        counted(total, "sample"),
+        counted(threads, "thread"),
         args.out.display()
     );
     Ok(())

@@ -1,6 +1,7 @@
 //! `vantage merge`: the shards of one `eval` (their results folders) or of
 //! one `gen-data` (their dataset files) into the unsharded run's result.
 
+use crate::cmd::common::counted;
 use crate::cmd::eval::{open_episodes, print_table, write_folder};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -100,8 +101,9 @@ fn merge_data(args: &Args) -> anyhow::Result<()> {
     }
     let samples = merge_datasets(&args.shards, out)?;
     eprintln!(
-        "{samples} samples from {} shards, written to {}",
-        args.shards.len(),
+        "{} from {}, written to {}",
+        counted(samples, "sample"),
+        counted(args.shards.len(), "shard"),
         out.display()
     );
     if args.json {

@@ -72,8 +72,9 @@ impl WholeFile {
                 Err(_) => Ok(()),
             })
             .and_then(|()| std::fs::rename(part, &self.target));
-        if done.is_err() {
-            self.abandon();
+        match done {
+            Ok(()) => remove_stale_parts(&self.target),
+            Err(_) => self.abandon(),
         }
         done
     }
@@ -90,12 +91,48 @@ impl WholeFile {
 /// cross file systems), hidden, named by the process so that two writers do
 /// not share it, and short enough for the file system.
 fn part_file(target: &Path) -> PathBuf {
+    target.with_file_name(format!(
+        ".{}.{}.part",
+        kept_name(target),
+        std::process::id()
+    ))
+}
+
+/// The target's file name as its part files carry it.
+fn kept_name(target: &Path) -> String {
     let name = target.file_name().unwrap_or_default().to_string_lossy();
     let mut cut = name.len().min(NAME_KEPT);
     while !name.is_char_boundary(cut) {
         cut -= 1;
     }
-    target.with_file_name(format!(".{}.{}.part", &name[..cut], std::process::id()))
+    name[..cut].to_string()
+}
+
+/// Removes the part files of `target` that writers killed before their
+/// rename left behind: those whose process is gone. A live process's part
+/// (another writer at work, or a reused process id) is left alone.
+fn remove_stale_parts(target: &Path) {
+    let Some(dir) = target.parent().map(|d| match d.as_os_str().is_empty() {
+        true => Path::new("."),
+        false => d,
+    }) else {
+        return;
+    };
+    let prefix = format!(".{}.", kept_name(target));
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let pid = name
+            .strip_prefix(&prefix)
+            .and_then(|rest| rest.strip_suffix(".part"))
+            .filter(|pid| !pid.is_empty() && pid.bytes().all(|b| b.is_ascii_digit()));
+        let gone = pid.is_some_and(|pid| !Path::new("/proc").join(pid).exists());
+        if gone && entry.file_type().is_ok_and(|t| t.is_file()) {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
 }
 
 #[cfg(test)]
@@ -126,6 +163,28 @@ mod tests {
         let mode = std::fs::metadata(&out).unwrap().permissions().mode() & 0o777;
         assert_eq!(mode, 0o600);
         assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
+    }
+
+    #[test]
+    fn a_killed_writers_part_is_removed_by_the_next_write_and_a_live_ones_kept() {
+        let dir = scratch("stale");
+        let out = dir.join("p.json");
+        // Process ids stop below 2^22 on Linux: this one is never alive.
+        let stale = dir.join(".p.json.999999999.part");
+        let live = dir.join(format!(
+            ".p.json.{}.part",
+            std::os::unix::process::parent_id()
+        ));
+        let other = dir.join(".q.json.999999999.part");
+        for f in [&stale, &live, &other] {
+            std::fs::write(f, "torn").unwrap();
+        }
+        let r = WholeFile::new(&out);
+        std::fs::write(r.path(), "new").unwrap();
+        r.commit().unwrap();
+        assert_eq!(std::fs::read_to_string(&out).unwrap(), "new");
+        assert!(!stale.exists());
+        assert!(live.exists() && other.exists());
     }
 
     #[test]
