@@ -2,6 +2,7 @@
 
 use crate::common;
 
+use std::path::Path;
 use std::process::Command;
 
 #[test]
@@ -75,19 +76,27 @@ fn eval_on_two_objects_and_five_trials_has_the_contract_fields() {
         let e = String::from_utf8_lossy(&out.stderr);
         assert!(!out.status.success() && e.contains(says), "{e}");
     }
-    // A file where the results folder should be is named as such.
+    // A file where the results folder should be (with a '/' or without),
+    // or a link to nothing, is named as such.
+    let dangling = dir.join("nowhere");
+    std::os::unix::fs::symlink(dir.join("missing"), &dangling).unwrap();
     let file = dir.join("results.json");
-    let out = common::output_within(
-        Command::new(common::EXE)
-            .args(["eval", "--trials", "1", "--out"])
-            .arg(&file),
-        common::LIMIT,
-    );
-    let e = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        !out.status.success() && e.contains("a file, not a folder"),
-        "{e}"
-    );
+    let slashed = format!("{}/", file.display());
+    for (out_dir, says) in [
+        (file.as_path(), "a file, not a folder"),
+        (Path::new(&slashed), "a file, not a folder"),
+        (dangling.as_path(), "a symbolic link to nothing"),
+    ] {
+        let out = common::output_within(
+            Command::new(common::EXE)
+                .args(["eval", "--trials", "1", "--out"])
+                .arg(out_dir),
+            common::LIMIT,
+        );
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success() && e.contains(says), "{e}");
+    }
+    std::fs::remove_file(&dangling).unwrap();
     for f in [
         "results.json",
         "episodes.jsonl",

@@ -1,6 +1,6 @@
 //! `vantage eval`: the paper's protocol (docs/method.md section 10) in process.
 
-use crate::cmd::common::{objects_or, progress_bar, shard, threads};
+use crate::cmd::common::{counted, objects_or, progress_bar, shard, threads};
 use clap::ValueEnum;
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -175,8 +175,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     print_table(&report);
     eprintln!(
-        "{} episodes in {elapsed:.1} s on {threads} threads",
-        evaluation.episodes.len()
+        "{} in {elapsed:.1} s on {}",
+        counted(evaluation.episodes.len(), "episode"),
+        counted(threads, "thread")
     );
     if let Some(dir) = &args.out {
         write_folder(dir, &report)?;
@@ -301,6 +302,29 @@ fn print_execution(report: &EvalReport) {
     }
 }
 
+/// An error when `dir` names something other than a folder, or a link to
+/// nothing: create_dir_all would say only "File exists" of either.
+pub fn refuse_non_folder(dir: &Path) -> anyhow::Result<()> {
+    // "f.txt/" does not exist to the file system when f.txt is a file.
+    let text = dir.to_string_lossy();
+    let bare = Path::new(match text.trim_end_matches('/') {
+        "" => "/",
+        t => t,
+    });
+    let link = std::fs::symlink_metadata(bare).is_ok_and(|m| m.file_type().is_symlink());
+    match std::fs::metadata(bare) {
+        Ok(m) if !m.is_dir() => anyhow::bail!(
+            "--out {}: a file, not a folder; the results are a folder (episodes.jsonl, results.json, results.csv, figures)",
+            dir.display()
+        ),
+        Err(_) if link => anyhow::bail!(
+            "--out {}: a symbolic link to nothing; give a folder, or create the link's target",
+            dir.display()
+        ),
+        _ => Ok(()),
+    }
+}
+
 /// Creates the results folder and its episodes.jsonl, before any trial runs.
 pub fn open_episodes(dir: &Path) -> anyhow::Result<BufWriter<File>> {
     if dir.join("run.json").exists() {
@@ -310,13 +334,7 @@ pub fn open_episodes(dir: &Path) -> anyhow::Result<BufWriter<File>> {
             dir.display()
         );
     }
-    if dir.exists() && !dir.is_dir() {
-        // create_dir_all would say only "File exists".
-        anyhow::bail!(
-            "--out {}: a file, not a folder; eval writes a folder (episodes.jsonl, results.json, results.csv, figures)",
-            dir.display()
-        );
-    }
+    refuse_non_folder(dir)?;
     std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("--out {}: {e}", dir.display()))?;
     let path = dir.join("episodes.jsonl");
     let file = File::create(&path).map_err(|e| anyhow::anyhow!("--out {}: {e}", path.display()))?;

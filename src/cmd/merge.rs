@@ -2,7 +2,7 @@
 //! one `gen-data` (their dataset files) into the unsharded run's result.
 
 use crate::cmd::common::counted;
-use crate::cmd::eval::{open_episodes, print_table, write_folder};
+use crate::cmd::eval::{open_episodes, print_table, refuse_non_folder, write_folder};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use vantage_experiments::merge::{merge_datasets, merge_eval, read_eval_shard};
@@ -58,6 +58,10 @@ fn refuse_overwrite(out: &Path, shards: &[PathBuf]) -> anyhow::Result<()> {
 }
 
 fn merge_results(args: &Args) -> anyhow::Result<()> {
+    if let Some(dir) = &args.out {
+        // Before the shards are read and the table printed.
+        refuse_non_folder(dir)?;
+    }
     let shards = args
         .shards
         .iter()
@@ -73,9 +77,9 @@ fn merge_results(args: &Args) -> anyhow::Result<()> {
     );
     print_table(&report);
     eprintln!(
-        "{} episodes from {} shards",
-        merged.evaluation.episodes.len(),
-        shards.len()
+        "{} from {}",
+        counted(merged.evaluation.episodes.len(), "episode"),
+        counted(shards.len(), "shard")
     );
     if let Some(dir) = &args.out {
         let mut journal = open_episodes(dir)?;

@@ -111,10 +111,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(cap) = args.cost_cap.filter(|c| !(2..max_steps).contains(c)) {
         // 1 would make every direction cost the same; at the limit or past
         // it nothing is capped.
-        anyhow::bail!(
-            "--cost-cap {cap}: use 2 to {} (below the datasets' move limit, max_steps {max_steps})",
-            max_steps.saturating_sub(1)
-        );
+        match max_steps {
+            0..=2 => anyhow::bail!(
+                "--cost-cap {cap}: the datasets' move limit, max_steps {max_steps}, leaves nothing to cap; leave --cost-cap out"
+            ),
+            _ => anyhow::bail!(
+                "--cost-cap {cap}: use 2 to {} (below the datasets' move limit, max_steps {max_steps})",
+                max_steps - 1
+            ),
+        }
     }
     let objects: Vec<String> = headers
         .iter()

@@ -433,8 +433,9 @@ fn read_dataset_shard(path: &Path) -> Result<DatasetShard, MergeError> {
     let jobs: usize = info.per_object.iter().sum();
     if samples.len() != shard.jobs_of(jobs) {
         return Err(contents(format!(
-            "{} samples, where shard {shard} of {jobs} jobs has {}: the shard did not finish",
+            "{} sample{}, where shard {shard} of {jobs} jobs has {}: the shard did not finish",
             samples.len(),
+            if samples.len() == 1 { "" } else { "s" },
             shard.jobs_of(jobs)
         )));
     }

@@ -7,8 +7,8 @@
 use std::path::{Path, PathBuf};
 
 /// Longest file name, in bytes, kept from the target in the part file's
-/// name: most file systems allow 255, and the part adds a dot, the process
-/// id and `.part`.
+/// name: most file systems allow 255, and the part adds a dot, a `~` where
+/// the name was cut, the process id and `.part`.
 const NAME_KEPT: usize = 200;
 
 /// An output file being written in place of another.
@@ -52,6 +52,13 @@ impl WholeFile {
     pub fn check(&self) -> std::io::Result<()> {
         if self.target.is_dir() {
             return Err(std::io::Error::other("it is a directory"));
+        }
+        if self.target.as_os_str().as_encoded_bytes().ends_with(b"/") {
+            // The part file would be written beside it, and only the
+            // rename would fail, after the work.
+            return Err(std::io::Error::other(
+                "it ends in '/', as a directory's name does",
+            ));
         }
         match &self.part {
             Some(part) => std::fs::write(part, b"").and_then(|()| std::fs::remove_file(part)),
@@ -98,20 +105,30 @@ fn part_file(target: &Path) -> PathBuf {
     ))
 }
 
-/// The target's file name as its part files carry it.
+/// The target's file name as its part files carry it: whole, or cut and
+/// marked with a `~`, so that a cut name's part is never taken for the
+/// part of a file whose whole name is the cut.
 fn kept_name(target: &Path) -> String {
     let name = target.file_name().unwrap_or_default().to_string_lossy();
-    let mut cut = name.len().min(NAME_KEPT);
+    if name.len() <= NAME_KEPT {
+        return name.into_owned();
+    }
+    let mut cut = NAME_KEPT;
     while !name.is_char_boundary(cut) {
         cut -= 1;
     }
-    name[..cut].to_string()
+    format!("{}~", &name[..cut])
 }
 
 /// Removes the part files of `target` that writers killed before their
 /// rename left behind: those whose process is gone. A live process's part
-/// (another writer at work, or a reused process id) is left alone.
+/// (another writer at work, or a reused process id) is left alone, and so
+/// is every part of a name too long to keep whole: two such names may
+/// share their cut.
 fn remove_stale_parts(target: &Path) {
+    if target.file_name().is_some_and(|n| n.len() > NAME_KEPT) {
+        return;
+    }
     let Some(dir) = target.parent().map(|d| match d.as_os_str().is_empty() {
         true => Path::new("."),
         false => d,
@@ -210,5 +227,27 @@ mod tests {
         let r = WholeFile::new(&long);
         r.check().unwrap();
         assert!(WholeFile::new(&dir).check().is_err());
+        // A name ending in '/' is a directory's: refused before the work.
+        let slash = dir.join("new/");
+        assert!(WholeFile::new(&slash).check().is_err());
+    }
+
+    #[test]
+    fn a_cut_names_part_is_never_taken_for_a_whole_names() {
+        let dir = scratch("cut");
+        let (whole, longer) = ("a".repeat(NAME_KEPT), "a".repeat(NAME_KEPT + 30));
+        let cut = part_file(&dir.join(&longer));
+        let name = cut.file_name().unwrap().to_string_lossy().into_owned();
+        assert!(name.starts_with(&format!(".{whole}~.")), "{name}");
+        // The longer name's part, left by a killed writer, is not removed
+        // by a write of the 200-byte name, nor by one of the longer name.
+        let stale = dir.join(format!(".{whole}~.999999999.part"));
+        std::fs::write(&stale, "torn").unwrap();
+        for target in [&whole, &longer] {
+            let r = WholeFile::new(&dir.join(target));
+            std::fs::write(r.path(), "new").unwrap();
+            r.commit().unwrap();
+        }
+        assert!(stale.exists());
     }
 }
