@@ -159,13 +159,15 @@ fn gen_data_then_train_is_reproducible_and_the_policy_drives_eval() {
         None,
         "left out when false"
     );
-    // --cost-cap counts moves up to it (another file, and the report says
-    // so); 1, or the move limit itself, would cap nothing useful.
+    // --cost-cap counts moves up to it (other weights and trees, and the
+    // report says so); 1, or the move limit itself, would cap nothing useful.
     let c = dir.join("c.json");
     let out = forest(&c, &["--cost-cap", "2", "--json"]);
     let v: serde_json::Value = serde_json::from_slice(&ok_out(&out)).unwrap();
     assert_eq!(v["cost_cap"], 2);
-    assert_ne!(std::fs::read(&c).unwrap(), std::fs::read(&f).unwrap());
+    let (cf, ff) = (file(&c), file(&f));
+    assert_ne!(cf["weights"], ff["weights"]);
+    assert_ne!(cf["forest"], ff["forest"]);
     assert_eq!(file(&f)["report"].get("cost_cap"), None);
     for cap in ["1", "5"] {
         let e = String::from_utf8_lossy(&forest(&c, &["--cost-cap", cap]).stderr).into_owned();

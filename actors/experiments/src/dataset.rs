@@ -396,13 +396,14 @@ fn copied_sample(
     paths: &[PathBuf],
 ) -> Option<String> {
     for (k, s) in read.iter().enumerate() {
-        if let Some(&(f, j)) = seen.get(&scene_key(s)) {
+        let key = scene_key(s);
+        if let Some(&(f, j)) = seen.get(&key) {
             return Some(format!(
                 "sample {k} is the scene of sample {j} of {} (the same object, trial seed and views): a copy of it, or labelled from the same seed; its scenes would count double",
                 paths[f].display()
             ));
         }
-        seen.insert(scene_key(s), (file, k));
+        seen.insert(key, (file, k));
     }
     None
 }
